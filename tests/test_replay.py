@@ -1,0 +1,268 @@
+"""Replay buffers: storage semantics, PER sampling statistics, IS weights, bad input."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+from hypothesis import given, settings
+from hypothesis import strategies as st
+from scipy import stats
+
+from ddpg_lib import Batch, PrioritizedReplayBuffer, ReplayBuffer
+
+OBS, ACT = 3, 2
+SIGNIFICANCE = 1e-3  # chi-square tests reject at p < 0.001
+
+
+def fill(buf: ReplayBuffer, n: int, start: int = 0) -> None:
+    """Transition k has obs = [k, k, k], action = [-k, -k], reward = k, next_obs = k + 1."""
+    for k in range(start, start + n):
+        buf.add(np.full(OBS, k), np.full(ACT, -k), float(k), np.full(OBS, k + 1), k % 7 == 0)
+
+
+def sampled_counts(buf: ReplayBuffer, n_draws: int, batch_size: int = 64, beta: float = 0.0) -> np.ndarray:
+    counts = np.zeros(len(buf), dtype=np.int64)
+    for _ in range(n_draws // batch_size):
+        np.add.at(counts, buf.sample(batch_size, beta=beta).indices, 1)
+    return counts
+
+
+def chi_square_pvalue(counts: np.ndarray, probs: np.ndarray) -> float:
+    expected = counts.sum() * probs
+    return float(stats.chisquare(counts, expected).pvalue)
+
+
+# -- storage --------------------------------------------------------------------------------------
+@pytest.mark.parametrize("cls", [ReplayBuffer, PrioritizedReplayBuffer])
+def test_fields_round_trip_and_dtypes(cls):
+    buf = cls(10, OBS, ACT, seed=0)
+    fill(buf, 5)
+    batch = buf.sample(32)
+    assert isinstance(batch, Batch) and len(batch) == 32
+    k = batch.reward
+    np.testing.assert_array_equal(batch.obs, np.repeat(k[:, None], OBS, 1))
+    np.testing.assert_array_equal(batch.action, -np.repeat(k[:, None], ACT, 1))
+    np.testing.assert_array_equal(batch.next_obs, np.repeat(k[:, None] + 1, OBS, 1))
+    np.testing.assert_array_equal(batch.done, (k % 7 == 0).astype(np.float32))
+    np.testing.assert_array_equal(batch.indices, k.astype(np.int64))  # slot k holds transition k
+    for arr in (batch.obs, batch.action, batch.reward, batch.next_obs, batch.done, batch.weights):
+        assert arr.dtype == np.float32
+    assert batch.indices.dtype == np.int64
+    assert batch.obs.shape == (32, OBS) and batch.action.shape == (32, ACT)
+    assert batch.reward.shape == batch.done.shape == batch.weights.shape == (32,)
+
+
+@pytest.mark.parametrize("cls", [ReplayBuffer, PrioritizedReplayBuffer])
+def test_fifo_wraparound(cls):
+    buf = cls(5, OBS, ACT, seed=0)
+    fill(buf, 12)  # transitions 0..11 into 5 slots: slots hold 10, 11, 7, 8, 9
+    assert len(buf) == 5
+    np.testing.assert_array_equal(buf.reward, [10, 11, 7, 8, 9])
+    rewards = set(buf.sample(256).reward.tolist())
+    assert rewards == {7.0, 8.0, 9.0, 10.0, 11.0}
+
+
+@pytest.mark.parametrize("cls", [ReplayBuffer, PrioritizedReplayBuffer])
+def test_capacity_one(cls):
+    buf = cls(1, OBS, ACT, seed=0)
+    fill(buf, 3)
+    batch = buf.sample(4)
+    assert len(buf) == 1 and batch.indices.tolist() == [0, 0, 0, 0]
+    assert batch.reward.tolist() == [2.0] * 4
+    buf.update_priorities(batch.indices, [0.5, 0.1, 0.2, 3.0])
+    assert np.all(buf.sample(2, beta=1.0).weights == 1.0)
+
+
+# -- prioritized semantics ------------------------------------------------------------------------
+def test_new_transitions_get_max_priority_and_stored_priority_is_p_alpha():
+    buf = PrioritizedReplayBuffer(8, OBS, ACT, alpha=0.6, eps=1e-6, seed=0)
+    fill(buf, 4)
+    np.testing.assert_allclose(buf.priorities(), np.ones(4))  # max priority starts at 1
+    buf.update_priorities(np.array([0, 1, 2, 3]), np.array([2.0, -0.5, 0.0, 3.0]))
+    p = np.abs([2.0, -0.5, 0.0, 3.0]) + 1e-6
+    np.testing.assert_allclose(buf.priorities(), p**0.6, rtol=1e-12)
+    assert buf.max_priority == pytest.approx(3.0 + 1e-6)
+    fill(buf, 1, start=4)
+    assert buf.priorities()[4] == pytest.approx((3.0 + 1e-6) ** 0.6)
+    buf.update_priorities(np.array([3]), np.array([0.1]))  # the maximum never decreases
+    fill(buf, 1, start=5)
+    assert buf.priorities()[5] == pytest.approx((3.0 + 1e-6) ** 0.6)
+
+
+def test_duplicate_indices_last_wins():
+    buf = PrioritizedReplayBuffer(4, OBS, ACT, alpha=1.0, seed=0)
+    fill(buf, 4)
+    buf.update_priorities([1, 2, 1], [5.0, 2.0, 0.5])
+    np.testing.assert_allclose(buf.priorities(), [1.0, 0.5 + 1e-6, 2.0 + 1e-6, 1.0])
+
+
+def test_sampling_frequencies_match_p_alpha_chi_square():
+    """Marginal frequencies equal p_i^a / sum p^a. Stratified draws are less variable than i.i.d.
+    ones, so the multinomial chi-square test is conservative here."""
+    rng = np.random.default_rng(123)
+    n = 100
+    buf = PrioritizedReplayBuffer(n, OBS, ACT, alpha=0.6, seed=7)
+    fill(buf, n)
+    td = rng.exponential(1.0, n) * rng.choice([-1, 1], n)
+    buf.update_priorities(np.arange(n), td)
+    probs = (np.abs(td) + 1e-6) ** 0.6
+    probs /= probs.sum()
+    counts = sampled_counts(buf, 200_000)
+    assert chi_square_pvalue(counts, probs) > SIGNIFICANCE
+    # and the test has power: the same counts are rejected against uniform probabilities
+    assert chi_square_pvalue(counts, np.full(n, 1 / n)) < SIGNIFICANCE
+
+
+def test_newest_transition_is_sampled_at_its_share():
+    """The OpenAI baselines off-by-one never sampled the newest slot; here it gets its exact share."""
+    n = 100
+    buf = PrioritizedReplayBuffer(1000, OBS, ACT, alpha=0.6, seed=3)
+    fill(buf, n)
+    counts = sampled_counts(buf, 200_000)
+    assert counts[n - 1] > 0
+    assert chi_square_pvalue(counts, np.full(n, 1 / n)) > SIGNIFICANCE
+
+
+def test_alpha_zero_is_uniform():
+    n = 50
+    buf = PrioritizedReplayBuffer(n, OBS, ACT, alpha=0.0, seed=5)
+    fill(buf, n)
+    buf.update_priorities(np.arange(n), np.linspace(0, 100, n))
+    np.testing.assert_array_equal(buf.priorities(), np.ones(n))
+    counts = sampled_counts(buf, 100_000)
+    assert chi_square_pvalue(counts, np.full(n, 1 / n)) > SIGNIFICANCE
+
+
+def test_stratified_one_sample_per_segment():
+    """With equal priorities and batch == len, stratification draws every slot exactly once."""
+    buf = PrioritizedReplayBuffer(64, OBS, ACT, seed=0)
+    fill(buf, 64)
+    assert sorted(buf.sample(64).indices.tolist()) == list(range(64))
+
+
+@settings(max_examples=40, deadline=None)
+@given(st.lists(st.floats(-50, 50, allow_nan=False), min_size=2, max_size=40),
+       st.floats(0.0, 1.0), st.floats(0.0, 1.0))
+def test_is_weights_match_formula(td, alpha, beta):
+    n = len(td)
+    buf = PrioritizedReplayBuffer(2 * n, OBS, ACT, alpha=alpha, eps=1e-6, seed=0)
+    fill(buf, n)
+    buf.update_priorities(np.arange(n), np.array(td))
+    batch = buf.sample(32, beta=beta)
+    stored = (np.abs(np.array(td)) + 1e-6) ** alpha
+    probs = stored / stored.sum()
+    w_all = (n * probs) ** -beta
+    expected = w_all[batch.indices] / w_all.max()  # normalised by the buffer-wide maximum
+    np.testing.assert_allclose(batch.weights, expected, rtol=1e-5)
+    assert np.all(batch.weights <= 1.0 + 1e-6)
+
+
+def test_beta_zero_gives_unit_weights():
+    buf = PrioritizedReplayBuffer(20, OBS, ACT, seed=0)
+    fill(buf, 20)
+    buf.update_priorities(np.arange(20), np.arange(20) * 3.0)
+    assert np.all(buf.sample(64, beta=0.0).weights == 1.0)
+    assert not np.all(buf.sample(64, beta=1.0).weights == 1.0)
+
+
+@pytest.mark.parametrize("cls", [ReplayBuffer, PrioritizedReplayBuffer])
+def test_seed_reproducibility(cls):
+    def run(seed):
+        buf = cls(50, OBS, ACT, seed=seed)
+        fill(buf, 50)
+        out = []
+        for _ in range(5):
+            b = buf.sample(16, beta=0.5)
+            buf.update_priorities(b.indices, b.reward - 20)
+            out.append(b.indices)
+        return np.concatenate(out)
+
+    np.testing.assert_array_equal(run(1), run(1))
+    assert not np.array_equal(run(1), run(2))
+
+
+def test_global_numpy_rng_is_untouched():
+    state = np.random.get_state()[1].copy()
+    buf = PrioritizedReplayBuffer(10, OBS, ACT, seed=0)
+    fill(buf, 10)
+    buf.sample(8)
+    np.testing.assert_array_equal(np.random.get_state()[1], state)
+
+
+@pytest.mark.parametrize("cls", [ReplayBuffer, PrioritizedReplayBuffer])
+def test_state_dict_round_trip_continues_identically(cls):
+    a = cls(30, OBS, ACT, seed=4)
+    fill(a, 40)
+    a.update_priorities([1, 2, 3], [4.0, 0.1, 2.0])
+    b = cls(30, OBS, ACT, seed=99)
+    b.load_state_dict(a.state_dict())
+    for _ in range(3):
+        x, y = a.sample(8, beta=0.7), b.sample(8, beta=0.7)
+        np.testing.assert_array_equal(x.indices, y.indices)
+        np.testing.assert_array_equal(x.weights, y.weights)
+        a.update_priorities(x.indices, x.reward)
+        b.update_priorities(y.indices, y.reward)
+        fill(a, 1)
+        fill(b, 1)
+
+
+# -- bad input ------------------------------------------------------------------------------------
+@pytest.mark.parametrize("kwargs, match", [
+    (dict(capacity=0), "capacity"), (dict(capacity=-1), "capacity"), (dict(capacity=2.0), "capacity"),
+    (dict(obs_dim=0), "obs_dim"), (dict(act_dim=0), "act_dim"),
+    (dict(alpha=-0.1), "alpha"), (dict(alpha=float("nan")), "alpha"),
+    (dict(eps=0.0), "eps"), (dict(eps=-1e-6), "eps"),
+])
+def test_bad_constructor_arguments(kwargs, match):
+    args = dict(capacity=10, obs_dim=OBS, act_dim=ACT) | kwargs
+    with pytest.raises(ValueError, match=match):
+        PrioritizedReplayBuffer(**args)
+
+
+def snapshot(buf):
+    state = buf.state_dict()
+    state["rng"] = str(state["rng"])
+    return state
+
+
+def assert_same_state(a, b):
+    assert a.keys() == b.keys()
+    for k in a:
+        if isinstance(a[k], np.ndarray):
+            np.testing.assert_array_equal(a[k], b[k])
+        else:
+            assert a[k] == b[k], k
+
+
+@pytest.mark.parametrize("cls", [ReplayBuffer, PrioritizedReplayBuffer])
+def test_bad_calls_raise_and_leave_state_intact(cls):
+    empty = cls(5, OBS, ACT, seed=0)
+    with pytest.raises(ValueError, match="empty"):
+        empty.sample(4)
+    buf = cls(5, OBS, ACT, seed=0)
+    fill(buf, 3)
+    before = snapshot(buf)
+    bad_calls = [
+        (lambda: buf.sample(0), ValueError, "batch_size"),
+        (lambda: buf.sample(-2), ValueError, "batch_size"),
+        (lambda: buf.sample(2.5), ValueError, "batch_size"),
+        (lambda: buf.sample(4, beta=-0.1), ValueError, "beta"),
+        (lambda: buf.sample(4, beta=1.5), ValueError, "beta"),
+        (lambda: buf.sample(4, beta="high"), TypeError, "beta"),
+        (lambda: buf.update_priorities([0, 1], [np.nan, 1.0]), ValueError, "finite"),
+        (lambda: buf.update_priorities([0, 1], [np.inf, 1.0]), ValueError, "finite"),
+        (lambda: buf.update_priorities([0, 3], [1.0, 1.0]), IndexError, "indices"),
+        (lambda: buf.update_priorities([-1], [1.0]), IndexError, "indices"),
+        (lambda: buf.update_priorities([0.5], [1.0]), TypeError, "indices"),
+        (lambda: buf.update_priorities([0, 1], [1.0]), ValueError, "td_errors"),
+        (lambda: buf.add(np.zeros(OBS + 1), np.zeros(ACT), 0.0, np.zeros(OBS), False), ValueError, "obs"),
+        (lambda: buf.add(np.zeros(OBS), np.zeros(ACT + 1), 0.0, np.zeros(OBS), False), ValueError,
+         "action"),
+        (lambda: buf.add(np.zeros(OBS), np.zeros(ACT), 0.0, np.zeros(2), False), ValueError, "next_obs"),
+        (lambda: buf.add(np.zeros(OBS), np.zeros(ACT), np.nan, np.zeros(OBS), False), ValueError,
+         "reward"),
+    ]
+    for call, error, match in bad_calls:
+        with pytest.raises(error, match=match):
+            call()
+        assert_same_state(before, snapshot(buf))
