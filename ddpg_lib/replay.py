@@ -176,7 +176,7 @@ class ReplayBuffer:
         td = np.asarray(td_errors, dtype=np.float64).reshape(-1)
         if td.shape != idx.shape:
             raise ValueError(f"td_errors must have one entry per index ({idx.size}), got {td.size}")
-        status = _check_indices_and_errors(idx, td, self._size)
+        status = _first_bad_priority_arg(idx, td, self._size)
         if status == 1:
             raise IndexError(f"indices must lie in [0, len(buffer)) = [0, {self._size})")
         if status == 2:
@@ -185,10 +185,10 @@ class ReplayBuffer:
 
 
 @jit
-def _check_indices_and_errors(idx: np.ndarray, td: np.ndarray, size: int) -> int:
-    """0 if every index is in ``[0, size)`` and every TD error finite; 1 for a bad index; 2 for a bad error."""
+def _first_bad_priority_arg(idx: np.ndarray, td: np.ndarray, n_filled: int) -> int:
+    """0 if all is well; 1 at the first index outside ``[0, n_filled)``; 2 at the first non-finite error."""
     for k in range(idx.shape[0]):
-        if idx[k] < 0 or idx[k] >= size:
+        if idx[k] < 0 or idx[k] >= n_filled:
             return 1
         if not np.isfinite(td[k]):
             return 2
@@ -198,19 +198,15 @@ def _check_indices_and_errors(idx: np.ndarray, td: np.ndarray, size: int) -> int
 @jit
 def _store_priorities_kernel(sums: np.ndarray, mins: np.ndarray, size: int, idx: np.ndarray,
                              td: np.ndarray, alpha: float, eps: float) -> float:
-    """Store ``(|delta| + eps)**alpha`` at ``idx`` (last duplicate wins); return the largest ``|delta| + eps``."""
+    """Store ``p**alpha`` with ``p = |delta| + eps`` at ``idx`` (last duplicate wins); return max ``p``."""
     n = idx.shape[0]
-    order = np.argsort(idx, kind="mergesort")  # stable: equal slots keep their order
-    leaves = np.empty(n, dtype=np.int64)
     values = np.empty(n, dtype=np.float64)
     largest = 0.0
     for k in range(n):
-        j = order[k]
-        p = abs(td[j]) + eps
+        p = abs(td[k]) + eps
         largest = max(largest, p)
-        leaves[k] = idx[j]
         values[k] = p ** alpha
-    _update_kernel(sums, mins, size, leaves, values)
+    _update_kernel(sums, mins, size, idx, values)
     return largest
 
 

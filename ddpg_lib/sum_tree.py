@@ -34,11 +34,8 @@ from ddpg_lib._jit import jit
 @jit
 def _update_kernel(sums: np.ndarray, mins: np.ndarray, size: int, leaves: np.ndarray,
                    values: np.ndarray) -> None:
-    """Write ``values`` into ``leaves`` (last write wins), then refresh every ancestor once.
-
-    ``leaves`` must be sorted with the original order kept among equal entries (a stable argsort
-    does that), so that the last of several writes to one leaf is the one that stays.
-    """
+    """Write ``values`` into ``leaves`` in order (so the last write to a leaf wins), then recompute
+    every ancestor of the touched leaves exactly once, one level at a time up to the root."""
     n = leaves.shape[0]
     nodes = np.empty(n, dtype=np.int64)
     for k in range(n):
@@ -46,13 +43,14 @@ def _update_kernel(sums: np.ndarray, mins: np.ndarray, size: int, leaves: np.nda
         sums[node] = values[k]
         mins[node] = values[k] if values[k] > 0.0 else np.inf
         nodes[k] = node
-    # Walk up one level at a time. The node list stays sorted when halved, so equal parents are
-    # neighbours and each is recomputed once per level.
-    while nodes[0] > 1:
+    # All leaves sit at the same depth, so ``nodes`` always holds one level. A parent is marked
+    # (its sum set to NaN) when first queued, so siblings and duplicates queue it only once.
+    while n > 0 and nodes[0] > 1:
         m = 0
         for k in range(n):
             parent = nodes[k] // 2
-            if m == 0 or nodes[m - 1] != parent:
+            if not np.isnan(sums[parent]):
+                sums[parent] = np.nan
                 nodes[m] = parent
                 m += 1
         n = m
@@ -132,10 +130,7 @@ class SumTree:
             raise ValueError(f"values must have the shape of indices {idx.shape}, got {vals.shape}")
         if not np.all(np.isfinite(vals)) or np.any(vals < 0):
             raise ValueError("values must be finite and >= 0")
-        if idx.size == 0:
-            return
-        order = np.argsort(idx, kind="stable")
-        _update_kernel(self._sums, self._mins, self._size, idx[order], vals[order])
+        _update_kernel(self._sums, self._mins, self._size, idx, vals)
 
     def find(self, prefix_sums: ArrayLike) -> np.ndarray:
         """For each ``s`` in ``[0, total]``, the leaf ``i`` with ``sum(leaves[:i]) <= s < sum(leaves[:i+1])``.
