@@ -3,9 +3,17 @@
 See the README for the tour and ``notebooks/`` for the lessons that introduce each piece.
 """
 
+from ddpg_lib.agent import DDPG
+from ddpg_lib.config import TrainConfig
+from ddpg_lib.envs import make_env
+from ddpg_lib.evaluate import evaluate
+from ddpg_lib.networks import Actor, Critic
 from ddpg_lib.replay import Batch, PrioritizedReplayBuffer, ReplayBuffer
+from ddpg_lib.results import RunResult
 from ddpg_lib.sum_tree import SumTree
+from ddpg_lib.train import train
 
 __version__ = "0.1.0"
 
-__all__ = ["Batch", "PrioritizedReplayBuffer", "ReplayBuffer", "SumTree", "__version__"]
+__all__ = ["DDPG", "Actor", "Batch", "Critic", "PrioritizedReplayBuffer", "ReplayBuffer", "RunResult",
+           "SumTree", "TrainConfig", "__version__", "evaluate", "make_env", "train"]

@@ -1,0 +1,182 @@
+"""DDPG: the agent, its update step and its exploration (Lillicrap et al., 2016, Algorithm 1).
+
+Introduced in ``notebooks/02_ddpg_pendulum``; the importance-sampling weights in
+``notebooks/03_adding_per``. One call of :meth:`DDPG.update` does, in this order:
+
+1. Bellman target   y_i = r_i + gamma * (1 - terminated_i) * Q'(s'_i, mu'(s'_i))
+2. critic step on   L_Q = mean_i  w_i * (y_i - Q(s_i, a_i))^2        (w_i = 1 for uniform replay)
+3. actor step on    L_mu = -mean_i Q(s_i, mu(s_i))                    (the deterministic policy gradient)
+4. soft updates     theta' <- tau * theta + (1 - tau) * theta'        (both target networks)
+
+and returns delta_i = y_i - Q(s_i, a_i) from step 2, the TD errors that set the new priorities.
+Only ``terminated`` masks the bootstrap: a time-limit truncation is not a terminal state.
+
+Inside the agent, actions are in the actor's units, [-1, 1]; ``act`` returns environment units and
+``update`` maps stored environment actions back, so the critic always sees [-1, 1].
+"""
+
+from __future__ import annotations
+
+from typing import Any
+
+import numpy as np
+import torch
+from numpy.typing import ArrayLike
+
+from ddpg_lib.config import TrainConfig
+from ddpg_lib.networks import Actor, Critic
+from ddpg_lib.noise import GaussianNoise, OrnsteinUhlenbeckNoise
+from ddpg_lib.replay import Batch
+
+
+def resolve_device(device: str) -> torch.device:
+    """``auto`` picks CUDA when it is available and the CPU otherwise."""
+    if device == "auto":
+        return torch.device("cuda" if torch.cuda.is_available() else "cpu")
+    if device == "cuda" and not torch.cuda.is_available():
+        raise ValueError("device='cuda' was requested but CUDA is not available; use 'auto' or 'cpu'")
+    return torch.device(device)
+
+
+class DDPG:
+    """Actor, critic, their target copies, two Adam optimisers and the exploration noise.
+
+    Args:
+        obs_dim, act_dim: sizes of the observation and action vectors.
+        action_low, action_high: the environment's action bounds (arrays of ``act_dim``).
+        config: hyperparameters (``gamma``, ``tau``, learning rates, noise, ...); defaults if omitted.
+        seed: seeds the exploration noise and random warm-up actions (``config.seed`` if omitted).
+            Network initialisation uses torch's global RNG: seed it with ``torch.manual_seed`` first.
+    """
+
+    def __init__(self, obs_dim: int, act_dim: int, action_low: ArrayLike, action_high: ArrayLike,
+                 config: TrainConfig | None = None, seed: int | None = None) -> None:
+        self.config = config = config if config is not None else TrainConfig()
+        self.device = resolve_device(config.device)
+        # Tiny gradients underflow to denormal floats after a few thousand updates, which makes the
+        # CPU about 3x slower; flushing them to zero changes nothing that matters for learning.
+        torch.set_flush_denormal(True)
+        self.obs_dim, self.act_dim = obs_dim, act_dim
+        self.action_low = np.asarray(action_low, dtype=np.float32).reshape(act_dim)
+        self.action_high = np.asarray(action_high, dtype=np.float32).reshape(act_dim)
+        if not np.all(np.isfinite(self.action_low) & np.isfinite(self.action_high)) or \
+                np.any(self.action_high <= self.action_low):
+            raise ValueError("action_low and action_high must be finite with action_low < action_high")
+        self._center = (self.action_high + self.action_low) / 2
+        self._half_range = (self.action_high - self.action_low) / 2
+        self._unit_bounds = bool(np.all(self._center == 0) and np.all(self._half_range == 1))
+
+        bn = config.batch_norm
+        self.actor = Actor(obs_dim, act_dim, bn).to(self.device)
+        self.critic = Critic(obs_dim, act_dim, bn).to(self.device)
+        self.actor_target = Actor(obs_dim, act_dim, bn).to(self.device)
+        self.critic_target = Critic(obs_dim, act_dim, bn).to(self.device)
+        self.actor_target.load_state_dict(self.actor.state_dict())
+        self.critic_target.load_state_dict(self.critic.state_dict())
+        for net in (self.actor_target, self.critic_target):
+            net.requires_grad_(False)
+            net.eval()
+        fused = self.device.type in ("cpu", "cuda")
+        self.actor_opt = torch.optim.Adam(self.actor.parameters(), lr=config.actor_lr, fused=fused)
+        self.critic_opt = torch.optim.Adam(self.critic.parameters(), lr=config.critic_lr,
+                                           weight_decay=config.critic_weight_decay, fused=fused)
+        self._actor_params = list(self.actor.parameters())
+        self._online = self._actor_params + list(self.critic.parameters())
+        self._targets = list(self.actor_target.parameters()) + list(self.critic_target.parameters())
+        # Batch-norm running statistics follow the online networks too (copied, not averaged).
+        self._online_buffers = list(self.actor.buffers()) + list(self.critic.buffers())
+        self._target_buffers = list(self.actor_target.buffers()) + list(self.critic_target.buffers())
+
+        self.rng = np.random.default_rng(config.seed if seed is None else seed)
+        if config.noise == "gaussian":
+            self.noise: GaussianNoise | OrnsteinUhlenbeckNoise = GaussianNoise(
+                act_dim, config.noise_std, self.rng)
+        else:
+            self.noise = OrnsteinUhlenbeckNoise(act_dim, config.ou_theta, config.ou_sigma, self.rng)
+
+    # -- acting ------------------------------------------------------------------------------------
+    def act(self, obs: ArrayLike, explore: bool = True) -> np.ndarray:
+        """mu(s) in environment units, plus exploration noise when ``explore``, clipped to the bounds."""
+        obs_t = torch.as_tensor(np.asarray(obs, dtype=np.float32).reshape(1, self.obs_dim),
+                                device=self.device)
+        if self.config.batch_norm:
+            self.actor.eval()
+        with torch.no_grad():
+            unit = self.actor(obs_t)[0].cpu().numpy()
+        if self.config.batch_norm:
+            self.actor.train()
+        action = self._center + self._half_range * unit
+        if explore:
+            action = action + self._half_range * self.noise()
+        return np.clip(action, self.action_low, self.action_high).astype(np.float32)
+
+    def random_action(self) -> np.ndarray:
+        """Uniform in the action box (for warm-up steps), from the agent's own RNG."""
+        return self.rng.uniform(self.action_low, self.action_high).astype(np.float32)
+
+    # -- learning ----------------------------------------------------------------------------------
+    def update(self, batch: Batch) -> np.ndarray:
+        """One critic step, one actor step, one soft target update; returns delta = y - Q(s, a)."""
+        obs, action, reward, next_obs, done, weights = self._to_tensors(batch)
+        cfg = self.config
+
+        # 1. Bellman target from the target networks; terminated transitions do not bootstrap.
+        with torch.no_grad():
+            next_q = self.critic_target(next_obs, self.actor_target(next_obs))
+            y = reward + cfg.gamma * (1.0 - done) * next_q
+
+        # 2. Critic: importance-weighted squared TD error.
+        q = self.critic(obs, action)
+        td_error = y - q
+        critic_loss = (weights * td_error.pow(2)).mean()
+        self.critic_opt.zero_grad(set_to_none=True)
+        critic_loss.backward()
+        self.critic_opt.step()
+
+        # 3. Actor: follow dQ/da through the (just updated) critic. Asking autograd for the actor's
+        #    gradients only skips the critic's weight gradients, which this step does not use.
+        actor_loss = -self.critic(obs, self.actor(obs)).mean()
+        grads = torch.autograd.grad(actor_loss, self._actor_params)
+        for param, grad in zip(self._actor_params, grads):
+            param.grad = grad
+        self.actor_opt.step()
+
+        # 4. Soft target updates: theta' <- theta' + tau * (theta - theta').
+        with torch.no_grad():
+            torch._foreach_lerp_(self._targets, self._online, cfg.tau)
+            for target_buf, buf in zip(self._target_buffers, self._online_buffers):
+                target_buf.copy_(buf)
+
+        self.last_losses = (critic_loss.detach(), actor_loss.detach(), q.detach())
+        return td_error.detach().squeeze(1).cpu().numpy()
+
+    def _to_tensors(self, batch: Batch) -> tuple[torch.Tensor, ...]:
+        def t(x: np.ndarray) -> torch.Tensor:
+            return torch.as_tensor(x, device=self.device)
+
+        action = batch.action
+        if not self._unit_bounds:
+            action = (action - self._center) / self._half_range
+        return (t(batch.obs), t(action), t(batch.reward).unsqueeze(1), t(batch.next_obs),
+                t(batch.done).unsqueeze(1), t(batch.weights).unsqueeze(1))
+
+    # -- persistence -------------------------------------------------------------------------------
+    def state_dict(self) -> dict[str, Any]:
+        return {
+            "actor": self.actor.state_dict(), "critic": self.critic.state_dict(),
+            "actor_target": self.actor_target.state_dict(), "critic_target": self.critic_target.state_dict(),
+            "actor_opt": self.actor_opt.state_dict(), "critic_opt": self.critic_opt.state_dict(),
+            "rng": self.rng.bit_generator.state,
+            "noise_state": getattr(self.noise, "state", None),
+        }
+
+    def load_state_dict(self, state: dict[str, Any]) -> None:
+        self.actor.load_state_dict(state["actor"])
+        self.critic.load_state_dict(state["critic"])
+        self.actor_target.load_state_dict(state["actor_target"])
+        self.critic_target.load_state_dict(state["critic_target"])
+        self.actor_opt.load_state_dict(state["actor_opt"])
+        self.critic_opt.load_state_dict(state["critic_opt"])
+        self.rng.bit_generator.state = state["rng"]
+        if state.get("noise_state") is not None:
+            self.noise.state = np.asarray(state["noise_state"])

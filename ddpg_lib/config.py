@@ -1,0 +1,148 @@
+"""The training configuration. Every default is the report's protocol (see the README's table).
+
+Introduced in ``notebooks/02_ddpg_pendulum``. ``TrainConfig()`` alone is the pendulum run of the
+report; the CLI (``python -m ddpg_lib train --help``) exposes every field as a flag of the same name.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+from dataclasses import dataclass
+from typing import Any
+
+ALGOS = ("ddpg", "ddpg_per")
+NOISES = ("gaussian", "ou")
+DEVICES = ("auto", "cpu", "cuda")
+
+
+@dataclass
+class TrainConfig:
+    """One training run. Field docstrings double as the CLI's ``--help``."""
+
+    env_id: str = "InvertedPendulumBulletEnv-v0"
+    """Environment id: a PyBullet id (``HopperBulletEnv-v0``, ...) or a MuJoCo one (``Hopper-v5``, ...)."""
+    algo: str = "ddpg"
+    """``ddpg`` (uniform replay) or ``ddpg_per`` (proportional prioritized replay)."""
+    seed: int = 0
+    """Seeds network initialisation, exploration noise, environment resets and replay sampling."""
+    total_steps: int = 100_000
+    """Environment steps of training."""
+    eval_every: int = 2_000
+    """Evaluate the noiseless policy every this many environment steps (and at the end)."""
+    eval_episodes: int = 10
+    """Episodes per evaluation, on a separate, separately seeded environment."""
+    batch_size: int = 64
+    """Minibatch size of every update."""
+    buffer_size: int = 1_000_000
+    """Replay capacity (FIFO overwrite when full)."""
+    gamma: float = 0.99
+    """Discount factor."""
+    tau: float = 0.001
+    """Soft target update rate: theta' <- tau * theta + (1 - tau) * theta'."""
+    actor_lr: float = 1e-4
+    """Adam learning rate of the actor."""
+    critic_lr: float = 1e-3
+    """Adam learning rate of the critic."""
+    critic_weight_decay: float = 1e-2
+    """L2 weight decay of the critic (added to the gradient, as in the DDPG paper)."""
+    noise: str = "gaussian"
+    """Exploration noise: ``gaussian`` (the report's N(0, noise_std)) or ``ou`` (Ornstein-Uhlenbeck)."""
+    noise_std: float = 0.1
+    """Standard deviation of the Gaussian exploration noise, in action units."""
+    ou_theta: float = 0.15
+    """Mean-reversion rate of the Ornstein-Uhlenbeck noise."""
+    ou_sigma: float = 0.2
+    """Scale of the Ornstein-Uhlenbeck noise, in action units."""
+    alpha: float = 0.6
+    """PER prioritisation exponent (stored priority (|delta| + eps)^alpha)."""
+    eps: float = 1e-6
+    """PER: added to |delta| so that no transition has zero priority."""
+    beta_schedule: str = "constant:0"
+    """PER importance-sampling exponent over the run: ``constant:B`` or ``linear:B0:B1``."""
+    learning_starts: int = 64
+    """Updates begin once the buffer holds this many transitions (default: one batch)."""
+    warmup_steps: int = 10_000
+    """Act uniformly at random, without updates, for the first this many steps (not stated by the
+    report; chosen by the committed Hopper ablation, see the README)."""
+    batch_norm: bool = False
+    """Batch normalisation as in the DDPG paper's low-dimensional setup (not in the report)."""
+    device: str = "auto"
+    """``auto`` (CUDA when available, else CPU), ``cpu`` or ``cuda``."""
+    torch_threads: int = 1
+    """Threads PyTorch may use; 1 lets independent runs share the cores one process each."""
+    log_every: int = 1_000
+    """Aggregate losses, TD errors and the step rate over intervals of this many steps."""
+    checkpoint_every: int = 10_000
+    """Write a resumable checkpoint every this many steps (0: only on interruption)."""
+
+    def __post_init__(self) -> None:
+        from ddpg_lib.envs import check_env_id
+        from ddpg_lib.schedules import parse_schedule
+
+        check_env_id(self.env_id)
+        _choice("algo", self.algo, ALGOS)
+        _choice("noise", self.noise, NOISES)
+        _choice("device", self.device, DEVICES)
+        for name in ("seed", "learning_starts", "warmup_steps", "checkpoint_every"):
+            _int_at_least(name, getattr(self, name), 0)
+        for name in ("total_steps", "eval_every", "eval_episodes", "batch_size", "buffer_size",
+                     "torch_threads", "log_every"):
+            _int_at_least(name, getattr(self, name), 1)
+        _number_in("gamma", self.gamma, 0.0, 1.0)
+        _number_in("tau", self.tau, 0.0, 1.0, low_open=True)
+        for name in ("actor_lr", "critic_lr", "eps"):
+            _number_in(name, getattr(self, name), 0.0, float("inf"), low_open=True)
+        for name in ("critic_weight_decay", "noise_std", "ou_theta", "ou_sigma", "alpha"):
+            _number_in(name, getattr(self, name), 0.0, float("inf"))
+        if not isinstance(self.batch_norm, bool):
+            raise TypeError(f"batch_norm must be True or False, got {self.batch_norm!r}")
+        parse_schedule(self.beta_schedule)
+
+    def to_dict(self) -> dict[str, Any]:
+        return dataclasses.asdict(self)
+
+    @classmethod
+    def from_dict(cls, data: dict[str, Any]) -> TrainConfig:
+        """Build from a dict, rejecting unknown keys (a typo must not silently fall back to a default)."""
+        names = {f.name for f in dataclasses.fields(cls)}
+        unknown = sorted(set(data) - names)
+        if unknown:
+            raise ValueError(f"unknown TrainConfig fields {unknown}; allowed: {sorted(names)}")
+        return cls(**data)
+
+    def replace(self, **changes: Any) -> TrainConfig:
+        return dataclasses.replace(self, **changes)
+
+
+def field_docs() -> dict[str, str]:
+    """The docstring under each field, read from the source (used for the CLI's ``--help``)."""
+    import ast
+    import inspect
+    import textwrap
+
+    tree = ast.parse(textwrap.dedent(inspect.getsource(TrainConfig)))
+    docs: dict[str, str] = {}
+    body = tree.body[0].body  # type: ignore[attr-defined]
+    for node, nxt in zip(body, body[1:]):
+        if isinstance(node, ast.AnnAssign) and isinstance(nxt, ast.Expr) and isinstance(nxt.value, ast.Constant):
+            docs[node.target.id] = str(nxt.value.value)  # type: ignore[union-attr]
+    return docs
+
+
+def _choice(name: str, value: Any, allowed: tuple[str, ...]) -> None:
+    if value not in allowed:
+        raise ValueError(f"{name} must be one of {list(allowed)}, got {value!r}")
+
+
+def _int_at_least(name: str, value: Any, low: int) -> None:
+    if isinstance(value, bool) or not isinstance(value, int) or value < low:
+        raise ValueError(f"{name} must be an integer >= {low}, got {value!r}")
+
+
+def _number_in(name: str, value: Any, low: float, high: float, low_open: bool = False) -> None:
+    if isinstance(value, bool) or not isinstance(value, (int, float)):
+        raise TypeError(f"{name} must be a number, got {value!r}")
+    too_low = value <= low if low_open else value < low
+    if too_low or value > high or value != value:
+        bracket = "(" if low_open else "["
+        raise ValueError(f"{name} must lie in {bracket}{low}, {high}], got {value!r}")

@@ -1,0 +1,85 @@
+"""Environments: the report's PyBullet tasks and their MuJoCo counterparts, behind one ``make_env``.
+
+PyBullet ids come from ``pybullet_envs_gymnasium`` (registered on first use). ``pybullet`` 3.2.7
+ships wheels only up to Python 3.11; on newer Pythons ``pip`` builds it from source, which takes
+several minutes. The MuJoCo ids (``InvertedPendulum-v5``, ``Hopper-v5``, ...) install from wheels on
+every Python and are a first-class alternative; note that PyBullet's locomotion tasks are harder
+variants (from Roboschool) and their returns are not comparable with MuJoCo's.
+
+Every episode cap is 1000 steps. ``terminated`` marks a true terminal state (the hopper fell);
+``truncated`` marks the time limit, which must still bootstrap.
+"""
+
+from __future__ import annotations
+
+import gymnasium as gym
+
+PYBULLET_IDS = (
+    "InvertedPendulumBulletEnv-v0",
+    "InvertedPendulumSwingupBulletEnv-v0",
+    "InvertedDoublePendulumBulletEnv-v0",
+    "HopperBulletEnv-v0",
+    "Walker2DBulletEnv-v0",
+    "HalfCheetahBulletEnv-v0",
+    "AntBulletEnv-v0",
+    "HumanoidBulletEnv-v0",
+    "ReacherBulletEnv-v0",
+)
+MUJOCO_IDS = (
+    "InvertedPendulum-v5",
+    "InvertedDoublePendulum-v5",
+    "Hopper-v5",
+    "Walker2d-v5",
+    "HalfCheetah-v5",
+    "Ant-v5",
+    "Humanoid-v5",
+    "Swimmer-v5",
+    "Reacher-v5",
+    "Pusher-v5",
+)
+SUPPORTED_IDS = PYBULLET_IDS + MUJOCO_IDS
+# The report's tasks and the MuJoCo task standing in for each where PyBullet is unavailable.
+MUJOCO_EQUIVALENT = {"InvertedPendulumBulletEnv-v0": "InvertedPendulum-v5", "HopperBulletEnv-v0": "Hopper-v5"}
+
+
+def check_env_id(env_id: str) -> None:
+    """Raise ``ValueError`` listing the supported ids if ``env_id`` is not one of them."""
+    if env_id not in SUPPORTED_IDS:
+        raise ValueError(f"unknown env_id {env_id!r}; supported: PyBullet {list(PYBULLET_IDS)}, "
+                         f"MuJoCo {list(MUJOCO_IDS)}")
+
+
+def _register_pybullet(env_id: str) -> None:
+    try:
+        import pybullet_envs_gymnasium  # noqa: F401  (registers the *BulletEnv-v0 ids)
+    except ImportError as err:
+        alternative = MUJOCO_EQUIVALENT.get(env_id, "the MuJoCo ids")
+        raise ImportError(
+            f"{env_id} needs pybullet and pybullet_envs_gymnasium (pip install pybullet "
+            f"pybullet_envs_gymnasium; on Python > 3.11 pybullet builds from source, several minutes). "
+            f"Or use {alternative}, which installs from wheels on every Python.") from err
+
+
+def make_env(env_id: str, seed: int | None = None, render_mode: str | None = None) -> gym.Env:
+    """Create ``env_id`` with its 1000-step time limit; with ``seed``, seed its reset and action space.
+
+    ``seed`` resets the environment once (``env.reset(seed=seed)``) so that the next
+    ``env.reset()`` continues a seeded stream, and seeds ``env.action_space``. The training loop
+    passes an explicit seed to every reset instead, which makes each episode reproducible alone.
+    """
+    check_env_id(env_id)
+    if env_id in PYBULLET_IDS:
+        _register_pybullet(env_id)
+    env = gym.make(env_id, render_mode=render_mode)
+    if seed is not None:
+        env.reset(seed=seed)
+        env.action_space.seed(seed)
+    return env
+
+
+def env_dims(env: gym.Env) -> tuple[int, int]:
+    """(obs_dim, act_dim) of a flat Box-observation, Box-action environment."""
+    obs_space, act_space = env.observation_space, env.action_space
+    if not isinstance(act_space, gym.spaces.Box) or not isinstance(obs_space, gym.spaces.Box):
+        raise ValueError("DDPG needs Box observation and action spaces")
+    return int(obs_space.shape[0]), int(act_space.shape[0])

@@ -1,0 +1,174 @@
+"""One self-describing JSON file per run: its config, versions, machine, curves and timings.
+
+Files are small (a few tens of KB: training statistics are per-interval aggregates, not per-step
+logs) and written atomically (temporary file, then rename), so a reader never sees half a file.
+"""
+
+from __future__ import annotations
+
+import json
+import os
+import platform
+import tempfile
+from dataclasses import dataclass, field
+from datetime import datetime, timezone
+from importlib import metadata
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+FORMAT_VERSION = 1
+TRACKED_PACKAGES = ("ddpg-lib", "numpy", "torch", "gymnasium", "pybullet", "pybullet_envs_gymnasium",
+                    "mujoco", "numba")
+# Per-interval training statistics, one entry per ``log_every`` steps.
+LOG_KEYS = ("step", "critic_loss", "actor_loss", "mean_abs_td", "mean_q", "beta", "steps_per_second",
+            "episodes", "episode_return_mean", "episode_return_min", "episode_return_max",
+            "episode_length_mean")
+
+
+def package_versions() -> dict[str, str | None]:
+    import sys
+
+    versions: dict[str, str | None] = {"python": sys.version.split()[0]}
+    for name in TRACKED_PACKAGES:
+        try:
+            versions[name] = metadata.version(name)
+        except metadata.PackageNotFoundError:
+            versions[name] = None
+    versions["ddpg_lib_commit"] = _git_commit()
+    return versions
+
+
+def _git_commit() -> str | None:
+    """The checkout's commit (with ``+dirty`` for uncommitted changes), or None outside a git checkout."""
+    import subprocess
+
+    here = Path(__file__).resolve().parent
+    try:
+        commit = subprocess.run(["git", "rev-parse", "HEAD"], cwd=here, capture_output=True, text=True,
+                                timeout=5, check=True).stdout.strip()
+        dirty = subprocess.run(["git", "status", "--porcelain", "--untracked-files=no", "--", "."],
+                               cwd=here, capture_output=True, text=True, timeout=5).stdout.strip()
+    except (OSError, subprocess.SubprocessError):
+        return None
+    return commit + ("+dirty" if dirty else "")
+
+
+def machine_info() -> dict[str, Any]:
+    import torch
+
+    return {"platform": platform.platform(), "processor": platform.processor() or platform.machine(),
+            "cpu_count": os.cpu_count(), "torch_threads": torch.get_num_threads(),
+            "cuda": torch.cuda.get_device_name(0) if torch.cuda.is_available() else None}
+
+
+@dataclass
+class RunResult:
+    """Everything one training run produced. ``eval_returns[k]`` holds all episode returns of the
+    evaluation at ``eval_steps[k]``; ``best`` is the report's Table 1 number for this run."""
+
+    config: dict[str, Any]
+    eval_steps: list[int] = field(default_factory=list)
+    eval_returns: np.ndarray = field(default_factory=lambda: np.zeros((0, 0)))
+    log: dict[str, list[float]] = field(default_factory=lambda: {k: [] for k in LOG_KEYS})
+    wall_time: float = 0.0
+    eval_time: float = 0.0
+    status: str = "partial"
+    versions: dict[str, Any] = field(default_factory=package_versions)
+    machine: dict[str, Any] = field(default_factory=machine_info)
+    created: str = field(default_factory=lambda: datetime.now(timezone.utc).isoformat(timespec="seconds"))
+
+    @property
+    def seed(self) -> int:
+        return int(self.config["seed"])
+
+    @property
+    def eval_means(self) -> np.ndarray:
+        """Mean return of each evaluation."""
+        return self.eval_returns.mean(axis=1) if len(self.eval_steps) else np.zeros(0)
+
+    @property
+    def best(self) -> float:
+        """Maximum over evaluations of the mean evaluation return (the report's headline metric)."""
+        return float(self.eval_means.max()) if len(self.eval_steps) else float("nan")
+
+    @property
+    def final(self) -> float:
+        """Mean return of the last evaluation (unbiased, unlike the max over evaluations)."""
+        return float(self.eval_means[-1]) if len(self.eval_steps) else float("nan")
+
+    def first_step_reaching(self, threshold: float) -> int | None:
+        """The first evaluation step whose mean return is at least ``threshold``, or None."""
+        hits = np.flatnonzero(self.eval_means >= threshold)
+        return int(self.eval_steps[hits[0]]) if hits.size else None
+
+    def add_evaluation(self, step: int, returns: np.ndarray) -> None:
+        row = np.asarray(returns, dtype=np.float64)[None, :]
+        self.eval_returns = row if self.eval_returns.size == 0 else np.vstack([self.eval_returns, row])
+        self.eval_steps.append(int(step))
+
+    # -- files ---------------------------------------------------------------------------------------
+    def to_dict(self) -> dict[str, Any]:
+        return {"format_version": FORMAT_VERSION, "status": self.status, "created": self.created,
+                "config": self.config, "best": self.best, "final": self.final,
+                "eval_steps": self.eval_steps,
+                "eval_returns": np.round(self.eval_returns, 4).tolist(),
+                "log": {k: [_round(v) for v in vals] for k, vals in self.log.items()},
+                "wall_time": round(self.wall_time, 2), "eval_time": round(self.eval_time, 2),
+                "versions": self.versions, "machine": self.machine}
+
+    @classmethod
+    def from_dict(cls, data: dict[str, Any]) -> RunResult:
+        returns = np.asarray(data["eval_returns"], dtype=np.float64)
+        if returns.size == 0:
+            returns = np.zeros((0, 0))
+        return cls(config=data["config"], eval_steps=[int(s) for s in data["eval_steps"]],
+                   eval_returns=returns, log={k: list(v) for k, v in data["log"].items()},
+                   wall_time=float(data["wall_time"]), eval_time=float(data.get("eval_time", 0.0)),
+                   status=data["status"], versions=data["versions"], machine=data["machine"],
+                   created=data["created"])
+
+    def save(self, path: str | os.PathLike) -> Path:
+        """Write the run to ``path`` atomically (a temporary file in the same folder, then a rename)."""
+        path = Path(path)
+        path.parent.mkdir(parents=True, exist_ok=True)
+        atomic_write_text(path, json.dumps(self.to_dict(), indent=1, allow_nan=True) + "\n")
+        return path
+
+    @classmethod
+    def load(cls, path: str | os.PathLike) -> RunResult:
+        with open(path) as f:
+            data = json.load(f)
+        if data.get("format_version") != FORMAT_VERSION:
+            raise ValueError(f"{path}: unsupported run file format {data.get('format_version')!r}")
+        return cls.from_dict(data)
+
+    def summary(self) -> str:
+        c = self.config
+        first = self.first_step_reaching(1000.0) if "Pendulum" in c["env_id"] else None
+        lines = [f"{c['env_id']}  algo={c['algo']}  beta={c['beta_schedule']}  seed={c['seed']}  "
+                 f"status={self.status}",
+                 f"evaluations: {len(self.eval_steps)} (every {c['eval_every']} steps x "
+                 f"{c['eval_episodes']} episodes)",
+                 f"best mean return: {self.best:.1f}   final: {self.final:.1f}",
+                 f"wall time: {self.wall_time / 60:.1f} min"]
+        if first is not None:
+            lines.append(f"first reached 1000 at step {first}")
+        return "\n".join(lines)
+
+
+def _round(value: float) -> float:
+    return float(f"{value:.6g}") if value == value else value
+
+
+def atomic_write_text(path: Path, text: str) -> None:
+    fd, tmp = tempfile.mkstemp(dir=path.parent, prefix=f".{path.name}.", suffix=".tmp")
+    try:
+        with os.fdopen(fd, "w") as f:
+            f.write(text)
+        os.replace(tmp, path)
+    except BaseException:
+        if os.path.exists(tmp):
+            os.unlink(tmp)
+        raise

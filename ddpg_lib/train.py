@@ -1,0 +1,248 @@
+"""The training loop: one environment step and one update per step, with the report's evaluations.
+
+Introduced in ``notebooks/02_ddpg_pendulum``. Per step ``t`` (0-based):
+
+1. act: uniformly at random while ``t < warmup_steps``, else ``mu(s) + noise``, clipped;
+2. store ``(s, a, r, s', terminated)``; only ``terminated`` will mask the bootstrap;
+3. after the warm-up, once the buffer holds ``learning_starts`` transitions: sample a batch (PER with
+   ``beta = schedule(t)``), ``delta = agent.update(batch)``, ``update_priorities(indices, delta)``;
+4. every ``eval_every`` steps, and at the end: ``eval_episodes`` noiseless episodes on a separate env.
+
+Checkpoints (every ``checkpoint_every`` steps and on Ctrl-C) hold the networks, optimisers, replay
+buffer with priorities, every RNG state and the actions of the unfinished episode. Every episode's
+reset is seeded, so a resumed run rebuilds the environment by replaying those actions and continues
+exactly as if it had never stopped.
+"""
+
+from __future__ import annotations
+
+import os
+import time
+from pathlib import Path
+from typing import Any, Callable
+
+import numpy as np
+import torch
+
+from ddpg_lib.agent import DDPG
+from ddpg_lib.config import TrainConfig
+from ddpg_lib.envs import env_dims, make_env
+from ddpg_lib.evaluate import episode_seed, evaluate
+from ddpg_lib.replay import PrioritizedReplayBuffer, ReplayBuffer
+from ddpg_lib.results import LOG_KEYS, RunResult
+from ddpg_lib.schedules import parse_schedule
+
+TRAIN_STREAM = 0
+
+
+def run_name(config: TrainConfig) -> str:
+    """File stem for a run: ``<env>__<algo>[__beta-<schedule>]__seed<k>``."""
+    parts = [config.env_id, config.algo]
+    if config.algo == "ddpg_per":
+        parts.append("beta-" + config.beta_schedule.replace(":", "_"))
+    parts.append(f"seed{config.seed}")
+    return "__".join(parts)
+
+
+def checkpoint_path_for(run_path: str | os.PathLike) -> Path:
+    """Checkpoints live beside their run file: ``run.json`` -> ``run.ckpt`` (git-ignored)."""
+    return Path(run_path).with_suffix(".ckpt")
+
+
+class _Interval:
+    """Running sums over one logging interval."""
+
+    def __init__(self) -> None:
+        self.updates = 0
+        self.critic_loss = self.actor_loss = self.abs_td = self.q = 0.0
+        self.returns: list[float] = []
+        self.lengths: list[int] = []
+        self.seconds = 0.0
+        self.steps = 0
+
+    def flush(self, step: int, beta: float, log: dict[str, list[float]]) -> None:
+        n = max(self.updates, 1)
+        nan = float("nan")
+        rets = np.asarray(self.returns)
+        row = {"step": step, "critic_loss": self.critic_loss / n if self.updates else nan,
+               "actor_loss": self.actor_loss / n if self.updates else nan,
+               "mean_abs_td": self.abs_td / n if self.updates else nan,
+               "mean_q": self.q / n if self.updates else nan, "beta": beta,
+               "steps_per_second": self.steps / self.seconds if self.seconds > 0 else nan,
+               "episodes": len(rets),
+               "episode_return_mean": float(rets.mean()) if rets.size else nan,
+               "episode_return_min": float(rets.min()) if rets.size else nan,
+               "episode_return_max": float(rets.max()) if rets.size else nan,
+               "episode_length_mean": float(np.mean(self.lengths)) if rets.size else nan}
+        for key in LOG_KEYS:
+            log[key].append(float(row[key]))
+        self.__init__()
+
+
+def make_buffer(config: TrainConfig, obs_dim: int, act_dim: int) -> ReplayBuffer:
+    if config.algo == "ddpg_per":
+        return PrioritizedReplayBuffer(config.buffer_size, obs_dim, act_dim, alpha=config.alpha,
+                                       eps=config.eps, seed=config.seed)
+    return ReplayBuffer(config.buffer_size, obs_dim, act_dim, seed=config.seed)
+
+
+def train(config: TrainConfig, run_path: str | os.PathLike | None = None,
+          resume: bool | str | os.PathLike = False, progress: bool = True,
+          checkpoint_path: str | os.PathLike | None = None,
+          callback: Callable[[int], None] | None = None) -> RunResult:
+    """Train one run and return its :class:`RunResult`.
+
+    Args:
+        config: the run's settings; the defaults are the report's protocol.
+        run_path: where to write the run file at the end (JSON). Checkpoints then go beside it.
+        resume: ``True`` to continue from the checkpoint beside ``run_path`` (or ``checkpoint_path``)
+            if there is one, or a checkpoint's path. Without a checkpoint the run starts afresh.
+        progress: show a tqdm progress bar (notebook-aware).
+        checkpoint_path: where checkpoints go (default: beside ``run_path``; none if both are None).
+        callback: called as ``callback(step)`` after every environment step (``step`` counts from 1).
+
+    On Ctrl-C (``KeyboardInterrupt``) a checkpoint is written, if there is a place for it, and the
+    interrupt is raised again.
+    """
+    if not isinstance(config, TrainConfig):
+        raise TypeError(f"config must be a TrainConfig, got {type(config).__name__}")
+    if checkpoint_path is None and run_path is not None:
+        checkpoint_path = checkpoint_path_for(run_path)
+    if resume not in (False, True):
+        checkpoint_path = Path(resume)  # type: ignore[arg-type]
+        if not checkpoint_path.exists():
+            raise FileNotFoundError(f"resume: no checkpoint at {checkpoint_path}")
+    torch.set_num_threads(config.torch_threads)
+    torch.manual_seed(config.seed)
+
+    env = make_env(config.env_id, seed=config.seed)
+    eval_env = make_env(config.env_id)
+    obs_dim, act_dim = env_dims(env)
+    agent = DDPG(obs_dim, act_dim, env.action_space.low, env.action_space.high, config)
+    buffer = make_buffer(config, obs_dim, act_dim)
+    beta_at = parse_schedule(config.beta_schedule)
+    run = RunResult(config=config.to_dict())
+
+    step, episode, episode_actions = 0, 0, []
+    ep_return, ep_len = 0.0, 0
+    interval = _Interval()
+    obs, _ = env.reset(seed=episode_seed(config.seed, TRAIN_STREAM, episode))
+    ckpt = Path(checkpoint_path) if checkpoint_path is not None else None
+    if resume and ckpt is not None and ckpt.exists():
+        state = torch.load(ckpt, weights_only=False)
+        if state["config"] != config.to_dict():
+            raise ValueError(f"resume: the checkpoint at {ckpt} was made with a different config")
+        agent.load_state_dict(state["agent"])
+        buffer.load_state_dict(state["buffer"])
+        run = RunResult.from_dict(state["run"])
+        step, episode = state["step"], state["episode"]
+        ep_return, ep_len, episode_actions = state["ep_return"], state["ep_len"], state["episode_actions"]
+        interval.__dict__.update(state["interval"])
+        obs = _replay_episode(env, config.seed, episode, episode_actions, state["obs"])
+
+    def save_checkpoint() -> None:
+        if ckpt is None:
+            return
+        state = {"config": config.to_dict(), "step": step, "episode": episode,
+                 "ep_return": ep_return, "ep_len": ep_len, "episode_actions": list(episode_actions),
+                 "obs": np.asarray(obs), "agent": agent.state_dict(), "buffer": buffer.state_dict(),
+                 "run": run.to_dict(), "interval": dict(interval.__dict__)}
+        ckpt.parent.mkdir(parents=True, exist_ok=True)
+        tmp = ckpt.with_name(ckpt.name + ".tmp")
+        torch.save(state, tmp)
+        os.replace(tmp, ckpt)
+
+    bar = _progress_bar(config, step, progress)
+    t_start = time.perf_counter() - run.wall_time
+    t_interval = time.perf_counter()
+    beta = beta_at(step, config.total_steps)
+    try:
+        while step < config.total_steps:
+            # 1. act
+            action = agent.random_action() if step < config.warmup_steps else agent.act(obs, explore=True)
+            next_obs, reward, terminated, truncated, _ = env.step(action)
+            # 2. store: a time-limit truncation is not terminal, so it still bootstraps
+            buffer.add(obs, action, reward, next_obs, terminated)
+            episode_actions.append(action)
+            ep_return += float(reward)
+            ep_len += 1
+            # 3. learn
+            if step >= config.warmup_steps and len(buffer) >= config.learning_starts:
+                beta = beta_at(step, config.total_steps)
+                batch = buffer.sample(config.batch_size, beta=beta)
+                td_error = agent.update(batch)
+                buffer.update_priorities(batch.indices, td_error)
+                interval.updates += 1
+                critic_loss, actor_loss, q = agent.last_losses
+                interval.critic_loss += critic_loss.item()
+                interval.actor_loss += actor_loss.item()
+                interval.q += q.mean().item()
+                interval.abs_td += float(np.abs(td_error).mean())
+            step += 1
+            interval.steps += 1
+            if terminated or truncated:
+                interval.returns.append(ep_return)
+                interval.lengths.append(ep_len)
+                episode += 1
+                ep_return, ep_len, episode_actions = 0.0, 0, []
+                agent.noise.reset()
+                obs, _ = env.reset(seed=episode_seed(config.seed, TRAIN_STREAM, episode))
+            else:
+                obs = next_obs
+            if step % config.log_every == 0 or step == config.total_steps:
+                now = time.perf_counter()
+                interval.seconds += now - t_interval
+                interval.flush(step, beta, run.log)
+                t_interval = now
+            # 4. evaluate
+            if step % config.eval_every == 0 or step == config.total_steps:
+                t_eval = time.perf_counter()
+                returns = evaluate(agent, eval_env, config.eval_episodes, seed=config.seed,
+                                   first_episode=len(run.eval_steps) * config.eval_episodes)
+                run.add_evaluation(step, returns)
+                elapsed = time.perf_counter() - t_eval
+                run.eval_time += elapsed
+                t_interval += elapsed  # evaluation time does not count towards steps/s
+                bar.set_postfix(eval=f"{returns.mean():.1f}", best=f"{run.best:.1f}", refresh=False)
+            bar.update(1)
+            if callback is not None:
+                callback(step)
+            if config.checkpoint_every and step % config.checkpoint_every == 0 and step < config.total_steps:
+                run.wall_time = time.perf_counter() - t_start
+                save_checkpoint()
+    except KeyboardInterrupt:
+        run.wall_time = time.perf_counter() - t_start
+        save_checkpoint()
+        bar.close()
+        raise
+    finally:
+        env.close()
+        eval_env.close()
+    bar.close()
+    run.wall_time = time.perf_counter() - t_start
+    run.status = "complete"
+    if run_path is not None:
+        run.save(run_path)
+    if ckpt is not None and ckpt.exists():
+        ckpt.unlink()
+    return run
+
+
+def _replay_episode(env: Any, seed: int, episode: int, actions: list[np.ndarray],
+                    expected_obs: np.ndarray) -> np.ndarray:
+    """Reset to the unfinished episode's seed and replay its actions; check we got back to ``obs``."""
+    obs, _ = env.reset(seed=episode_seed(seed, TRAIN_STREAM, episode))
+    for action in actions:
+        obs, *_ = env.step(action)
+    if not np.allclose(obs, expected_obs, rtol=1e-5, atol=1e-6):
+        raise RuntimeError("resume: replaying the unfinished episode did not reproduce its state; "
+                           "the environment is not deterministic")
+    return obs
+
+
+def _progress_bar(config: TrainConfig, initial: int, enabled: bool) -> Any:
+    from tqdm.auto import tqdm
+
+    desc = f"{config.env_id} {config.algo} seed {config.seed}"
+    return tqdm(total=config.total_steps, initial=initial, desc=desc, unit="step", disable=not enabled,
+                mininterval=0.5, smoothing=0.05)
