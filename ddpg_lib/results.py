@@ -113,8 +113,8 @@ class RunResult:
         return {"format_version": FORMAT_VERSION, "status": self.status, "created": self.created,
                 "config": self.config, "best": self.best, "final": self.final,
                 "eval_steps": self.eval_steps,
-                "eval_returns": np.round(self.eval_returns, 4).tolist(),
-                "log": {k: [_round(v) for v in vals] for k, vals in self.log.items()},
+                "eval_returns": self.eval_returns.tolist(),
+                "log": {k: list(vals) for k, vals in self.log.items()},
                 "wall_time": round(self.wall_time, 2), "eval_time": round(self.eval_time, 2),
                 "versions": self.versions, "machine": self.machine}
 
@@ -156,10 +156,6 @@ class RunResult:
         if first is not None:
             lines.append(f"first reached 1000 at step {first}")
         return "\n".join(lines)
-
-
-def _round(value: float) -> float:
-    return float(f"{value:.6g}") if value == value else value
 
 
 def atomic_write_text(path: Path, text: str) -> None:

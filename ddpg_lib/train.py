@@ -27,12 +27,11 @@ import torch
 from ddpg_lib.agent import DDPG
 from ddpg_lib.config import TrainConfig
 from ddpg_lib.envs import env_dims, make_env
-from ddpg_lib.evaluate import episode_seed, evaluate
+from ddpg_lib.evaluate import SETUP_STREAM, TRAIN_STREAM, episode_seed, evaluate
 from ddpg_lib.replay import PrioritizedReplayBuffer, ReplayBuffer
 from ddpg_lib.results import LOG_KEYS, RunResult
 from ddpg_lib.schedules import parse_schedule
 
-TRAIN_STREAM = 0
 
 
 def run_name(config: TrainConfig) -> str:
@@ -115,8 +114,11 @@ def train(config: TrainConfig, run_path: str | os.PathLike | None = None,
     torch.set_num_threads(config.torch_threads)
     torch.manual_seed(config.seed)
 
+    # Both environments get one seeded reset at creation. Some tasks keep state from their first
+    # reset for good (PyBullet's locomotion robots record their initial height), so a fixed first
+    # reset makes every later episode depend on its own seed alone, in this process or a resumed one.
     env = make_env(config.env_id, seed=config.seed)
-    eval_env = make_env(config.env_id)
+    eval_env = make_env(config.env_id, seed=episode_seed(config.seed, SETUP_STREAM, 0))
     obs_dim, act_dim = env_dims(env)
     agent = DDPG(obs_dim, act_dim, env.action_space.low, env.action_space.high, config)
     buffer = make_buffer(config, obs_dim, act_dim)
