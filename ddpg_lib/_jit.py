@@ -7,7 +7,8 @@ functions run unchanged, only slower. Either way the code you read is the code t
 
 from __future__ import annotations
 
-from typing import Any, Callable
+from collections.abc import Callable
+from typing import Any
 
 try:  # pragma: no cover - exercised implicitly by whichever branch is installed
     from numba import njit as _numba_njit

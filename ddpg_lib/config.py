@@ -114,6 +114,18 @@ class TrainConfig:
         return dataclasses.replace(self, **changes)
 
 
+def quick_mode() -> bool:
+    """True when ``DDPG_LIB_QUICK`` is set to a non-empty value other than ``0``: CI's short mode."""
+    import os
+
+    return os.environ.get("DDPG_LIB_QUICK", "") not in ("", "0")
+
+
+def reduce_in_quick(full: int, quick: int) -> int:
+    """``full`` normally, ``quick`` in quick mode: use it at every budget in a notebook or script."""
+    return quick if quick_mode() else full
+
+
 def field_docs() -> dict[str, str]:
     """The docstring under each field, read from the source (used for the CLI's ``--help``)."""
     import ast

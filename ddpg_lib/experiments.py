@@ -16,6 +16,8 @@ from collections.abc import Iterable, Sequence
 from dataclasses import dataclass
 from pathlib import Path
 
+import numpy as np
+
 from ddpg_lib.config import TrainConfig
 from ddpg_lib.results import RunResult
 
@@ -138,3 +140,206 @@ def experiment_configs(name: str, seeds: Iterable[int] | None = None, **override
     if name not in EXPERIMENTS:
         raise ValueError(f"unknown experiment {name!r}; choose from {sorted(EXPERIMENTS)} or 'all'")
     return EXPERIMENTS[name].configs(DEFAULT_SEEDS if seeds is None else seeds, **overrides)
+
+
+# -- tables and figures -------------------------------------------------------------------------------
+# Table 1 of the report: max average evaluation return, mean +- std over 3 seeds.
+REPORT_TABLE1 = {PENDULUM: {"ddpg": (1000.0, 0.0), "ddpg_per": (1000.0, 0.0)},
+                 HOPPER: {"ddpg": (826.9, 88.3), "ddpg_per": (1062.4, 175.6)}}
+# Figure 1 of the report gives curves only; its text says which schedules reached 1000.
+REPORT_FIGURE1 = {"constant:0": "succeeded", "linear:0:1": "failed", "linear:0.6:1": "failed",
+                  "linear:0:0.1": "proposed, not run"}
+# Fields that set a run's length or machinery rather than what is learned; runs that differ only in
+# these (and the seed) belong to the same cell of an experiment.
+BUDGET_FIELDS = ("seed", "total_steps", "eval_every", "eval_episodes", "log_every", "checkpoint_every",
+                 "torch_threads", "device")
+ALGO_LABELS = {"ddpg": "DDPG", "ddpg_per": "DDPG + PER"}
+
+
+def cell_key(config: dict) -> tuple:
+    return tuple(sorted((k, v) for k, v in config.items() if k not in BUDGET_FIELDS))
+
+
+def short_env(env_id: str) -> str:
+    return env_id.replace("BulletEnv-v0", "").replace("-v5", " (MuJoCo)")
+
+
+def cell_label(config: TrainConfig, experiment: Experiment) -> tuple[str, str]:
+    """(panel, curve) labels of a grid cell."""
+    if experiment.name == "figure1":
+        return short_env(config.env_id), f"beta {config.beta_schedule.replace(':', ' ')}"
+    if experiment.name == "ablation":
+        defaults = TrainConfig()
+        changed = [f"{k}={getattr(config, k)}" for k in ("warmup_steps", "batch_norm")
+                   if getattr(config, k) != getattr(defaults, k)]
+        return ALGO_LABELS[config.algo], ", ".join(changed) or "defaults (10k warm-up)"
+    return short_env(config.env_id), ALGO_LABELS[config.algo]
+
+
+def load_runs(out_dir: str | os.PathLike) -> list[RunResult]:
+    """Every complete run file under ``<out_dir>/runs``."""
+    runs = []
+    for path in sorted(Path(out_dir, "runs").glob("*.json")):
+        run = RunResult.load(path)
+        if run.status == "complete":
+            runs.append(run)
+    return runs
+
+
+def group_runs(experiment: Experiment, runs: Sequence[RunResult]) -> dict[TrainConfig, list[RunResult]]:
+    """Runs of each cell (template config with seed 0) of ``experiment``, sorted by seed.
+
+    Where a cell's runs differ in length, the most common evaluation schedule is kept.
+    """
+    groups: dict[TrainConfig, list[RunResult]] = {}
+    for template in experiment.configs(seeds=[0]):
+        key = cell_key(template.to_dict())
+        members = [r for r in runs if cell_key(r.config) == key]
+        if members:
+            schedules = [tuple(r.eval_steps) for r in members]
+            common = max(set(schedules), key=schedules.count)
+            members = sorted((r for r in members if tuple(r.eval_steps) == common), key=lambda r: r.seed)
+        groups[template] = members
+    return groups
+
+
+def _fmt(mean: float, std: float) -> str:
+    return f"{mean:.1f} ± {std:.1f}"
+
+
+def _fmt_values(values: np.ndarray) -> str:
+    """Mean ± sample std (ddof=1; 0 for a single value)."""
+    return _fmt(values.mean(), values.std(ddof=1) if values.size > 1 else 0.0)
+
+
+def table_rows(experiment: Experiment, groups: dict[TrainConfig, list[RunResult]]) -> list[dict]:
+    """One row per cell, or for table1/figure2 one row per environment with both algorithms."""
+    from ddpg_lib.stats import bootstrap_diff_ci, summarize, welch_p_value
+
+    rows: list[dict] = []
+    if experiment.name in ("table1", "figure2"):
+        for env_id in experiment.envs:
+            cells = {c.algo: runs for c, runs in groups.items() if c.env_id == env_id}
+            if not all(cells.get(a) for a in ("ddpg", "ddpg_per")):
+                continue
+            row: dict = {"environment": short_env(env_id)}
+            best = {a: np.array([r.best for r in cells[a]]) for a in ("ddpg", "ddpg_per")}
+            for algo, values in best.items():
+                s = summarize(values)
+                final = np.array([r.final for r in cells[algo]])
+                row[f"{ALGO_LABELS[algo]} max"] = _fmt(s.mean, s.std)
+                row[f"{ALGO_LABELS[algo]} max 95% CI"] = f"[{s.ci_low:.1f}, {s.ci_high:.1f}]"
+                row[f"{ALGO_LABELS[algo]} final"] = _fmt_values(final)
+                report = REPORT_TABLE1.get(env_id, {}).get(algo)
+                row[f"report {ALGO_LABELS[algo]}"] = _fmt(*report) if report else "-"
+            lo, hi = bootstrap_diff_ci(best["ddpg"], best["ddpg_per"])
+            diff = best["ddpg_per"].mean() - best["ddpg"].mean()
+            row["PER − DDPG max, 95% CI"] = f"{diff:+.1f} [{lo:+.1f}, {hi:+.1f}]"
+            p = welch_p_value(best["ddpg"], best["ddpg_per"])
+            row["Welch p"] = "-" if p != p else f"{p:.3f}"
+            row["seeds"] = f"{len(cells['ddpg'])} / {len(cells['ddpg_per'])}"
+            rows.append(row)
+        return rows
+    for template, runs in groups.items():
+        if not runs:
+            continue
+        panel, curve = cell_label(template, experiment)
+        best = np.array([r.best for r in runs])
+        final = np.array([r.final for r in runs])
+        s = summarize(best)
+        row = {"task": panel, "setting": curve, "max": _fmt(s.mean, s.std),
+               "max 95% CI": f"[{s.ci_low:.1f}, {s.ci_high:.1f}]",
+               "final": _fmt_values(final),
+               "seeds": len(runs)}
+        if experiment.name == "figure1":
+            row["report"] = REPORT_FIGURE1.get(template.beta_schedule, "-")
+        rows.append(row)
+    return rows
+
+
+def markdown_table(rows: Sequence[dict]) -> str:
+    if not rows:
+        return "(no complete runs)\n"
+    cols = list(rows[0])
+    lines = ["| " + " | ".join(cols) + " |", "|" + "|".join("---" for _ in cols) + "|"]
+    lines += ["| " + " | ".join(str(r.get(c, "")) for c in cols) + " |" for r in rows]
+    return "\n".join(lines) + "\n"
+
+
+def write_outputs(name: str, out_dir: str | os.PathLike, runs: Sequence[RunResult] | None = None,
+                  verbose: bool = True) -> Path | None:
+    """Figure (PNG + SVG) and table (Markdown + CSV) of one experiment under ``<out_dir>/<name>/``."""
+    import csv
+
+    import matplotlib.pyplot as plt
+
+    from ddpg_lib.plotting import plot_groups
+
+    experiment = EXPERIMENTS[name]
+    runs = load_runs(out_dir) if runs is None else runs
+    groups = group_runs(experiment, runs)
+    if not any(groups.values()):
+        return None
+    folder = Path(out_dir) / name
+    folder.mkdir(parents=True, exist_ok=True)
+    panels: dict[str, dict[str, list[RunResult]]] = {}
+    for template, members in groups.items():
+        panel, curve = cell_label(template, experiment)
+        panels.setdefault(panel, {})[curve] = members
+    fig = plot_groups(panels, title=experiment.description)
+    for ext in ("png", "svg"):
+        fig.savefig(folder / f"figure.{ext}", dpi=110, bbox_inches="tight")
+    plt.close(fig)
+    rows = table_rows(experiment, groups)
+    note = ("max: the maximum over evaluations of the 10-episode mean return, mean ± std over seeds "
+            "(the report's metric; biased upward, since it is the max of ~50 noisy evaluations). "
+            "final: the last evaluation. CIs: 95% percentile bootstrap over seeds.\n")
+    (folder / "table.md").write_text(f"# {experiment.description}\n\n" + markdown_table(rows) + "\n" + note)
+    with open(folder / "table.csv", "w", newline="") as f:
+        if rows:
+            writer = csv.DictWriter(f, fieldnames=list(rows[0]))
+            writer.writeheader()
+            writer.writerows(rows)
+    if verbose:
+        print(f"\n{experiment.description}\n" + markdown_table(rows) + f"-> {folder}/")
+    return folder
+
+
+def reproduce(name: str, seeds: Sequence[int] | None = None, total_steps: int | None = None,
+              jobs: int | None = None, out_dir: str | os.PathLike | None = None,
+              progress: bool = True) -> list[Path]:
+    """Run experiment ``name`` (or ``all``), skipping finished runs, then write its tables and figures.
+
+    In quick mode (``DDPG_LIB_QUICK=1``) runs are 2,000 steps with one seed, in ``results_quick/``.
+    """
+    from ddpg_lib.config import quick_mode
+
+    names = list(ALL) if name == "all" else [name]
+    for n in names:
+        if n not in EXPERIMENTS:
+            raise ValueError(f"unknown experiment {n!r}; choose from {sorted(EXPERIMENTS)} or 'all'")
+    overrides: dict[str, object] = {}
+    if quick_mode():
+        overrides = dict(total_steps=2_000, eval_every=1_000, eval_episodes=1, warmup_steps=500)
+        seeds = seeds if seeds is not None else [0]
+        out_dir = out_dir if out_dir is not None else "results_quick"
+    if total_steps is not None:
+        overrides["total_steps"] = total_steps
+    out_dir = out_dir if out_dir is not None else "results"
+    configs = [c for n in names for c in experiment_configs(n, seeds, **overrides)]
+    paths = run_configs(configs, out_dir, jobs=jobs, progress=progress)
+    runs = load_runs(out_dir)
+    for n in names:
+        write_outputs(n, out_dir, runs)
+    if name in ("table1", "all"):
+        write_outputs("figure2", out_dir, runs)
+    return paths
+
+
+def report(out_dir: str | os.PathLike = "results") -> list[Path]:
+    """Rebuild every experiment's tables and figures from the run files in ``out_dir`` alone."""
+    runs = load_runs(out_dir)
+    if not runs:
+        raise ValueError(f"no complete run files under {Path(out_dir) / 'runs'}")
+    written = [write_outputs(name, out_dir, runs) for name in EXPERIMENTS]
+    return [p for p in written if p is not None]

@@ -18,8 +18,9 @@ from __future__ import annotations
 
 import os
 import time
+from collections.abc import Callable
 from pathlib import Path
-from typing import Any, Callable
+from typing import Any
 
 import numpy as np
 import torch
@@ -31,7 +32,6 @@ from ddpg_lib.evaluate import SETUP_STREAM, TRAIN_STREAM, episode_seed, evaluate
 from ddpg_lib.replay import PrioritizedReplayBuffer, ReplayBuffer
 from ddpg_lib.results import LOG_KEYS, RunResult
 from ddpg_lib.schedules import parse_schedule
-
 
 
 def run_name(config: TrainConfig) -> str:

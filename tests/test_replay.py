@@ -182,11 +182,11 @@ def test_seed_reproducibility(cls):
 
 
 def test_global_numpy_rng_is_untouched():
-    state = np.random.get_state()[1].copy()
+    state = np.random.get_state()[1].copy()  # noqa: NPY002 (the legacy global RNG on purpose)
     buf = PrioritizedReplayBuffer(10, OBS, ACT, seed=0)
     fill(buf, 10)
     buf.sample(8)
-    np.testing.assert_array_equal(np.random.get_state()[1], state)
+    np.testing.assert_array_equal(np.random.get_state()[1], state)  # noqa: NPY002
 
 
 @pytest.mark.parametrize("cls", [ReplayBuffer, PrioritizedReplayBuffer])

@@ -1,0 +1,171 @@
+"""Command line: ``python -m ddpg_lib {train,show,reproduce,report} ...``; ``--help`` on each.
+
+With ``DDPG_LIB_QUICK=1`` every command runs a shortened version (small step budgets, one seed),
+which is what CI executes.
+"""
+
+from __future__ import annotations
+
+import argparse
+import dataclasses
+import sys
+from collections.abc import Sequence
+from pathlib import Path
+
+from ddpg_lib.config import TrainConfig, field_docs, quick_mode
+
+
+class UsageError(ValueError):
+    """A bad command-line value: reported as one line, not a traceback."""
+
+
+QUICK_TRAIN = dict(total_steps=3_000, eval_every=1_000, eval_episodes=2, warmup_steps=500,
+                   log_every=500, checkpoint_every=1_000)
+
+
+def _bool(text: str) -> bool:
+    lowered = text.lower()
+    if lowered in ("1", "true", "yes", "on"):
+        return True
+    if lowered in ("0", "false", "no", "off"):
+        return False
+    raise argparse.ArgumentTypeError(f"expected true or false, got {text!r}")
+
+
+def _add_config_flags(parser: argparse.ArgumentParser) -> None:
+    docs = field_docs()
+    group = parser.add_argument_group("training config (defaults: the report's protocol)")
+    for f in dataclasses.fields(TrainConfig):
+        default = f.default
+        kind = _bool if isinstance(default, bool) else type(default)
+        group.add_argument("--" + f.name.replace("_", "-"), dest=f.name, type=kind, default=None,
+                           metavar=kind.__name__.upper() if kind is not _bool else "BOOL",
+                           help=f"{docs.get(f.name, '')} (default: {default})")
+
+
+def _config_from_args(args: argparse.Namespace) -> TrainConfig:
+    values = {f.name: getattr(args, f.name) for f in dataclasses.fields(TrainConfig)
+              if getattr(args, f.name) is not None}
+    if quick_mode():
+        values = {**QUICK_TRAIN, **values}
+    try:
+        return TrainConfig(**values)
+    except (ValueError, TypeError) as err:
+        raise UsageError(str(err)) from None
+
+
+def _parse_seeds(text: str) -> list[int]:
+    """``0,1,2`` or ``0-9`` or a mix: ``0-2,5``."""
+    seeds: list[int] = []
+    try:
+        for part in text.split(","):
+            lo, _, hi = part.partition("-")
+            seeds.extend(range(int(lo), int(hi) + 1) if hi else [int(lo)])
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"seeds must look like 0,1,2 or 0-9, got {text!r}") from None
+    if not seeds or min(seeds) < 0:
+        raise argparse.ArgumentTypeError(f"seeds must be non-negative integers, got {text!r}")
+    return sorted(set(seeds))
+
+
+def build_parser() -> argparse.ArgumentParser:
+    from ddpg_lib.experiments import EXPERIMENTS
+
+    parser = argparse.ArgumentParser(prog="python -m ddpg_lib", description=__doc__,
+                                     formatter_class=argparse.RawDescriptionHelpFormatter)
+    sub = parser.add_subparsers(dest="command", required=True)
+
+    p = sub.add_parser("train", help="train one run and write its run file",
+                       description="Train DDPG or DDPG+PER with the report's protocol; writes one JSON "
+                                   "run file (and a checkpoint beside it while running).")
+    _add_config_flags(p)
+    p.add_argument("--out", type=Path, default=Path("runs"), help="folder for the run file (default: runs)")
+    p.add_argument("--resume", action="store_true", help="continue from the checkpoint beside the run file")
+    p.add_argument("--no-progress", action="store_true", help="no progress bar")
+
+    p = sub.add_parser("show", help="summarise a run file and save its learning curve as PNG")
+    p.add_argument("run_file", type=Path)
+    p.add_argument("--png", type=Path, default=None, help="where to save the plot (default: beside the file)")
+
+    names = sorted(EXPERIMENTS) + ["all"]
+    p = sub.add_parser("reproduce", help="rerun one of the report's experiments",
+                       description="Experiments: " + "; ".join(f"{e.name}: {e.description}"
+                                                               for e in EXPERIMENTS.values())
+                       + "; all: table1 and figure1 (figure2 shares table1's runs).")
+    p.add_argument("name", choices=names)
+    p.add_argument("--seeds", type=_parse_seeds, default=None, help="e.g. 0,1,2 (default) or 0-9")
+    p.add_argument("--total-steps", type=int, default=None, help="steps per run (default: 100000)")
+    p.add_argument("--jobs", type=int, default=None, help="runs in parallel (default: number of cores)")
+    p.add_argument("--out", type=Path, default=Path("results"), help="results folder (default: results)")
+    p.add_argument("--no-progress", action="store_true")
+
+    p = sub.add_parser("report", help="rebuild tables and figures from existing run files")
+    p.add_argument("out", type=Path, nargs="?", default=Path("results"), help="results folder")
+    return parser
+
+
+def _train(args: argparse.Namespace) -> int:
+    from ddpg_lib.experiments import run_id
+    from ddpg_lib.train import checkpoint_path_for, train
+
+    config = _config_from_args(args)
+    path = args.out / f"{run_id(config)}.json"
+    try:
+        run = train(config, run_path=path, resume=args.resume, progress=not args.no_progress)
+    except KeyboardInterrupt:
+        print(f"\ninterrupted; checkpoint at {checkpoint_path_for(path)}; continue with the same "
+              f"command plus --resume", file=sys.stderr)
+        return 130
+    print(run.summary())
+    print(f"run file: {path}")
+    return 0
+
+
+def _show(args: argparse.Namespace) -> int:
+    from ddpg_lib.plotting import plot_run
+    from ddpg_lib.results import RunResult
+
+    if not args.run_file.exists():
+        raise UsageError(f"run_file: no such file {args.run_file}")
+    run = RunResult.load(args.run_file)
+    print(run.summary())
+    png = args.png or args.run_file.with_suffix(".png")
+    plot_run(run).savefig(png, dpi=110, bbox_inches="tight")
+    print(f"learning curve: {png}")
+    return 0
+
+
+def _reproduce(args: argparse.Namespace) -> int:
+    from ddpg_lib.experiments import reproduce
+
+    if args.jobs is not None and args.jobs < 1:
+        raise UsageError(f"--jobs must be >= 1, got {args.jobs}")
+    if args.total_steps is not None and args.total_steps < 1:
+        raise UsageError(f"--total-steps must be >= 1, got {args.total_steps}")
+    reproduce(args.name, seeds=args.seeds, total_steps=args.total_steps, jobs=args.jobs, out_dir=args.out,
+              progress=not args.no_progress)
+    return 0
+
+
+def _report(args: argparse.Namespace) -> int:
+    from ddpg_lib.experiments import report
+
+    if not args.out.is_dir():
+        raise UsageError(f"out: no such folder {args.out}")
+    report(args.out)
+    return 0
+
+
+def main(argv: Sequence[str] | None = None) -> int:
+    parser = build_parser()
+    args = parser.parse_args(argv)
+    handlers = {"train": _train, "show": _show, "reproduce": _reproduce, "report": _report}
+    try:
+        return handlers[args.command](args)
+    except (UsageError, ImportError) as err:
+        print(f"error: {err}", file=sys.stderr)
+        return 2
+
+
+if __name__ == "__main__":
+    sys.exit(main())

@@ -1,0 +1,74 @@
+"""The command line: help, one-line errors for bad values, a tiny train, show."""
+
+from __future__ import annotations
+
+import json
+import subprocess
+import sys
+
+import pytest
+
+from ddpg_lib.__main__ import main
+
+TINY = ["--total-steps", "120", "--eval-every", "60", "--eval-episodes", "1", "--warmup-steps", "40",
+        "--log-every", "60", "--buffer-size", "500", "--no-progress"]
+
+
+def test_help_lists_every_config_field_with_its_doc():
+    out = subprocess.run([sys.executable, "-m", "ddpg_lib", "train", "--help"], capture_output=True,
+                         text=True, check=True).stdout
+    for flag in ("--env-id", "--algo", "--noise-std", "--beta-schedule", "--warmup-steps", "--batch-norm",
+                 "--checkpoint-every", "--resume", "--out"):
+        assert flag in out
+    assert "Soft target update rate" in out
+    top = subprocess.run([sys.executable, "-m", "ddpg_lib", "--help"], capture_output=True, text=True,
+                         check=True).stdout
+    for command in ("train", "show", "reproduce", "report"):
+        assert command in top
+
+
+@pytest.mark.parametrize("args, words", [
+    (["train", "--env-id", "Nope-v0"], ["env_id", "supported"]),
+    (["train", "--total-steps", "-5"], ["total_steps", ">= 1"]),
+    (["train", "--beta-schedule", "linear:0"], ["beta_schedule", "linear:B0:B1"]),
+    (["train", "--algo", "td3"], ["algo", "ddpg_per"]),
+    (["show", "missing.json"], ["run_file", "missing.json"]),
+    (["reproduce", "table1", "--jobs", "0"], ["--jobs"]),
+])
+def test_bad_values_give_a_one_line_error(capsys, args, words):
+    assert main(args) == 2
+    err = capsys.readouterr().err.strip()
+    assert err.startswith("error:") and "\n" not in err and "Traceback" not in err
+    for word in words:
+        assert word in err
+
+
+def test_unparseable_values_are_argparse_errors(capsys):
+    with pytest.raises(SystemExit) as exit_info:
+        main(["train", "--total-steps", "ten"])
+    assert exit_info.value.code == 2
+    assert "invalid int value" in capsys.readouterr().err
+    with pytest.raises(SystemExit):
+        main(["reproduce", "table9"])
+
+
+def test_train_then_show(tmp_path, capsys):
+    assert main(["train", "--env-id", "HopperBulletEnv-v0", "--algo", "ddpg_per", "--out", str(tmp_path), *TINY]) == 0
+    files = list(tmp_path.glob("*.json"))
+    assert [f.name for f in files] == ["HopperBulletEnv-v0__ddpg_per__beta-constant_0__total_steps-120__eval_every-60"
+                                       "__eval_episodes-1__buffer_size-500__warmup_steps-40__log_every-60__seed0.json"]
+    data = json.loads(files[0].read_text())
+    assert data["status"] == "complete" and data["config"]["total_steps"] == 120
+    assert main(["show", str(files[0])]) == 0
+    out = capsys.readouterr().out
+    assert "best mean return" in out
+    png = files[0].with_suffix(".png")
+    assert png.exists() and png.read_bytes()[:4] == b"\x89PNG"
+
+
+def test_quick_mode_shortens_the_default_run(tmp_path, monkeypatch):
+    monkeypatch.setenv("DDPG_LIB_QUICK", "1")
+    assert main(["train", "--env-id", "InvertedPendulum-v5", "--total-steps", "200", "--out", str(tmp_path),
+                 "--no-progress"]) == 0
+    data = json.loads(next(tmp_path.glob("*.json")).read_text())
+    assert data["config"]["eval_episodes"] == 2 and data["config"]["total_steps"] == 200

@@ -1,0 +1,151 @@
+"""The training loop end to end: smoke runs, run files, determinism, exact resume, time limits."""
+
+from __future__ import annotations
+
+import importlib
+import shutil
+
+import gymnasium as gym
+import numpy as np
+import pytest
+
+from ddpg_lib import RunResult, TrainConfig, train
+
+train_module = importlib.import_module("ddpg_lib.train")
+
+
+def tiny(**kw) -> TrainConfig:
+    base = dict(total_steps=240, eval_every=120, eval_episodes=1, warmup_steps=80, log_every=60,
+                buffer_size=500, checkpoint_every=0)
+    return TrainConfig(**{**base, **kw})
+
+
+def assert_same_run(a: RunResult, b: RunResult) -> None:
+    assert a.eval_steps == b.eval_steps
+    np.testing.assert_array_equal(a.eval_returns, b.eval_returns)
+    for key in ("critic_loss", "actor_loss", "mean_abs_td", "mean_q", "episode_return_mean", "beta"):
+        np.testing.assert_array_equal(np.asarray(a.log[key]), np.asarray(b.log[key]), err_msg=key)
+
+
+@pytest.mark.parametrize("env_id", ["InvertedPendulumBulletEnv-v0", "HopperBulletEnv-v0", "InvertedPendulum-v5"])
+@pytest.mark.parametrize("algo", ["ddpg", "ddpg_per"])
+def test_smoke_training_writes_a_complete_run_file(tmp_path, env_id, algo):
+    config = tiny(env_id=env_id, algo=algo, beta_schedule="linear:0:1")
+    path = tmp_path / "run.json"
+    run = train(config, run_path=path, progress=False)
+    assert run.status == "complete" and run.eval_steps == [120, 240]
+    assert run.eval_returns.shape == (2, 1) and np.all(np.isfinite(run.eval_returns))
+    assert run.log["step"] == [60, 120, 180, 240]
+    assert np.isnan(run.log["critic_loss"][0])  # warm-up: no updates yet
+    assert np.all(np.isfinite(run.log["critic_loss"][2:]))
+    assert run.log["beta"][-1] == pytest.approx(239 / 240)
+    assert sum(run.log["episodes"]) >= 1
+    loaded = RunResult.load(path)
+    assert loaded.config == config.to_dict() and loaded.best == run.best
+    assert_same_run(loaded, run)
+    assert path.stat().st_size < 200_000
+    assert loaded.versions["torch"] and loaded.machine["cpu_count"]
+    assert not path.with_suffix(".ckpt").exists()  # removed once the run is complete
+
+
+def test_full_protocol_run_file_stays_small(tmp_path):
+    """A 100k-step run has 50 x 10 evaluation returns and 100 log rows: well under 200 KB."""
+    run = RunResult(config=TrainConfig().to_dict())
+    for k in range(50):
+        run.add_evaluation(2000 * (k + 1), np.random.default_rng(k).random(10) * 1000)
+    for key in run.log:
+        run.log[key] = list(np.random.default_rng(0).random(100))
+    assert run.save(tmp_path / "r.json").stat().st_size < 200_000
+
+
+def test_same_seed_same_run_and_other_seed_differs():
+    a = train(tiny(env_id="HopperBulletEnv-v0", algo="ddpg_per"), progress=False)
+    b = train(tiny(env_id="HopperBulletEnv-v0", algo="ddpg_per"), progress=False)
+    c = train(tiny(env_id="HopperBulletEnv-v0", algo="ddpg_per", seed=1), progress=False)
+    assert_same_run(a, b)
+    assert not np.array_equal(a.log["critic_loss"][2:], c.log["critic_loss"][2:])
+
+
+@pytest.mark.parametrize("algo, stop_at", [("ddpg", 131), ("ddpg_per", 197)])
+def test_interrupted_and_resumed_equals_uninterrupted(tmp_path, algo, stop_at):
+    config = tiny(env_id="HopperBulletEnv-v0", algo=algo, beta_schedule="linear:0:1", noise="ou")
+    reference = train(config, progress=False)
+    path = tmp_path / "run.json"
+
+    def interrupt(step):
+        if step == stop_at:
+            raise KeyboardInterrupt
+
+    with pytest.raises(KeyboardInterrupt):
+        train(config, run_path=path, progress=False, callback=interrupt)
+    assert path.with_suffix(".ckpt").exists() and not path.exists()
+    resumed = train(config, run_path=path, resume=True, progress=False)
+    assert_same_run(reference, resumed)
+    assert RunResult.load(path).status == "complete"
+
+
+def test_resume_from_a_periodic_checkpoint(tmp_path):
+    config = tiny(env_id="InvertedPendulumBulletEnv-v0", algo="ddpg_per", checkpoint_every=100)
+    path = tmp_path / "run.json"
+    saved = tmp_path / "at100.ckpt"
+
+    def keep_checkpoint(step):
+        if step == 101:
+            shutil.copy(path.with_suffix(".ckpt"), saved)
+
+    reference = train(config, run_path=path, progress=False, callback=keep_checkpoint)
+    resumed = train(config, resume=saved, progress=False)
+    assert_same_run(reference, resumed)
+
+
+def test_resume_checks(tmp_path):
+    with pytest.raises(FileNotFoundError, match="no checkpoint"):
+        train(tiny(), resume=tmp_path / "missing.ckpt", progress=False)
+    path = tmp_path / "run.json"
+
+    def interrupt(step):
+        if step == 50:
+            raise KeyboardInterrupt
+
+    with pytest.raises(KeyboardInterrupt):
+        train(tiny(), run_path=path, progress=False, callback=interrupt)
+    with pytest.raises(ValueError, match="different config"):
+        train(tiny(seed=5), run_path=path, resume=True, progress=False)
+    with pytest.raises(TypeError, match="TrainConfig"):
+        train({"env_id": "Hopper-v5"})
+
+
+class AlternatingEnd(gym.Env):
+    """Even episodes terminate after 2 steps; odd ones run into a 3-step time limit (truncated)."""
+
+    observation_space = gym.spaces.Box(-10, 10, (2,), np.float32)
+    action_space = gym.spaces.Box(-1, 1, (1,), np.float32)
+
+    def __init__(self, log):
+        self.log, self.episode, self.t = log, -1, 0
+
+    def reset(self, seed=None, options=None):
+        super().reset(seed=seed)
+        self.episode += 1
+        self.t = 0
+        return np.zeros(2, np.float32), {}
+
+    def step(self, action):
+        self.t += 1
+        terminated = self.episode % 2 == 0 and self.t == 2
+        self.log.append(terminated)
+        return np.full(2, self.t, np.float32), 1.0, terminated, False, {}
+
+
+def test_only_terminated_is_stored_as_done_truncation_bootstraps(monkeypatch):
+    flags, buffers = [], []
+    monkeypatch.setattr(train_module, "make_env",
+                        lambda env_id, seed=None: gym.wrappers.TimeLimit(AlternatingEnd(flags), 3))
+    real_make_buffer = train_module.make_buffer
+    monkeypatch.setattr(train_module, "make_buffer", lambda *a: buffers.append(real_make_buffer(*a)) or buffers[-1])
+    config = tiny(total_steps=40, eval_every=40, warmup_steps=10, learning_starts=5)
+    train(config, progress=False)
+    buf = buffers[0]
+    train_flags = flags[:40]  # evaluation steps on the second env come after
+    np.testing.assert_array_equal(buf.done[:40], np.asarray(train_flags, np.float32))
+    assert 0 < buf.done[:40].sum() < 40  # both kinds of episode end occurred
