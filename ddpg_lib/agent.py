@@ -78,8 +78,14 @@ class DDPG:
             net.eval()
         fused = self.device.type in ("cpu", "cuda")
         self.actor_opt = torch.optim.Adam(self.actor.parameters(), lr=config.actor_lr, fused=fused)
-        self.critic_opt = torch.optim.Adam(self.critic.parameters(), lr=config.critic_lr,
-                                           weight_decay=config.critic_weight_decay, fused=fused)
+        # L2 weight decay on the critic's weight matrices only: decaying the output bias as well would
+        # pull every Q value towards 0 (with Q near 1 / (1 - gamma) = 100 that is a persistent TD error
+        # of about -0.5 per step, and Q settles far too low).
+        weights = [p for p in self.critic.parameters() if p.ndim >= 2]
+        others = [p for p in self.critic.parameters() if p.ndim < 2]
+        self.critic_opt = torch.optim.Adam(
+            [{"params": weights, "weight_decay": config.critic_weight_decay},
+             {"params": others, "weight_decay": 0.0}], lr=config.critic_lr, fused=fused)
         self._actor_params = list(self.actor.parameters())
         self._online = self._actor_params + list(self.critic.parameters())
         self._targets = list(self.actor_target.parameters()) + list(self.critic_target.parameters())

@@ -44,7 +44,8 @@ class TrainConfig:
     critic_lr: float = 1e-3
     """Adam learning rate of the critic."""
     critic_weight_decay: float = 1e-2
-    """L2 weight decay of the critic (added to the gradient, as in the DDPG paper)."""
+    """L2 weight decay of the critic's weight matrices (added to the gradient, as in the DDPG paper;
+    biases are not decayed, see the README)."""
     noise: str = "gaussian"
     """Exploration noise: ``gaussian`` (the report's N(0, noise_std)) or ``ou`` (Ornstein-Uhlenbeck)."""
     noise_std: float = 0.1

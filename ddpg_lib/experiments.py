@@ -186,12 +186,15 @@ def load_runs(out_dir: str | os.PathLike) -> list[RunResult]:
     return runs
 
 
-def group_runs(experiment: Experiment, runs: Sequence[RunResult]) -> dict[TrainConfig, list[RunResult]]:
+Groups = list[tuple[TrainConfig, list[RunResult]]]
+
+
+def group_runs(experiment: Experiment, runs: Sequence[RunResult]) -> Groups:
     """Runs of each cell (template config with seed 0) of ``experiment``, sorted by seed.
 
     Where a cell's runs differ in length, the most common evaluation schedule is kept.
     """
-    groups: dict[TrainConfig, list[RunResult]] = {}
+    groups: Groups = []
     for template in experiment.configs(seeds=[0]):
         key = cell_key(template.to_dict())
         members = [r for r in runs if cell_key(r.config) == key]
@@ -199,7 +202,7 @@ def group_runs(experiment: Experiment, runs: Sequence[RunResult]) -> dict[TrainC
             schedules = [tuple(r.eval_steps) for r in members]
             common = max(set(schedules), key=schedules.count)
             members = sorted((r for r in members if tuple(r.eval_steps) == common), key=lambda r: r.seed)
-        groups[template] = members
+        groups.append((template, members))
     return groups
 
 
@@ -212,14 +215,14 @@ def _fmt_values(values: np.ndarray) -> str:
     return _fmt(values.mean(), values.std(ddof=1) if values.size > 1 else 0.0)
 
 
-def table_rows(experiment: Experiment, groups: dict[TrainConfig, list[RunResult]]) -> list[dict]:
+def table_rows(experiment: Experiment, groups: Groups) -> list[dict]:
     """One row per cell, or for table1/figure2 one row per environment with both algorithms."""
     from ddpg_lib.stats import bootstrap_diff_ci, summarize, welch_p_value
 
     rows: list[dict] = []
     if experiment.name in ("table1", "figure2"):
         for env_id in experiment.envs:
-            cells = {c.algo: runs for c, runs in groups.items() if c.env_id == env_id}
+            cells = {c.algo: runs for c, runs in groups if c.env_id == env_id}
             if not all(cells.get(a) for a in ("ddpg", "ddpg_per")):
                 continue
             row: dict = {"environment": short_env(env_id)}
@@ -240,7 +243,7 @@ def table_rows(experiment: Experiment, groups: dict[TrainConfig, list[RunResult]
             row["seeds"] = f"{len(cells['ddpg'])} / {len(cells['ddpg_per'])}"
             rows.append(row)
         return rows
-    for template, runs in groups.items():
+    for template, runs in groups:
         if not runs:
             continue
         panel, curve = cell_label(template, experiment)
@@ -278,12 +281,12 @@ def write_outputs(name: str, out_dir: str | os.PathLike, runs: Sequence[RunResul
     experiment = EXPERIMENTS[name]
     runs = load_runs(out_dir) if runs is None else runs
     groups = group_runs(experiment, runs)
-    if not any(groups.values()):
+    if not any(members for _, members in groups):
         return None
     folder = Path(out_dir) / name
     folder.mkdir(parents=True, exist_ok=True)
     panels: dict[str, dict[str, list[RunResult]]] = {}
-    for template, members in groups.items():
+    for template, members in groups:
         panel, curve = cell_label(template, experiment)
         panels.setdefault(panel, {})[curve] = members
     fig = plot_groups(panels, title=experiment.description)

@@ -84,9 +84,15 @@ def test_initialisation_ranges():
 
 def test_optimisers_follow_protocol():
     agent = make_agent()
-    a, c = agent.actor_opt.param_groups[0], agent.critic_opt.param_groups[0]
+    a = agent.actor_opt.param_groups[0]
     assert a["lr"] == 1e-4 and a["weight_decay"] == 0
-    assert c["lr"] == 1e-3 and c["weight_decay"] == 1e-2
+    decayed, plain = agent.critic_opt.param_groups
+    assert decayed["lr"] == plain["lr"] == 1e-3
+    assert decayed["weight_decay"] == 1e-2 and plain["weight_decay"] == 0.0
+    # L2 on every weight matrix of the critic, none on its biases
+    critic_weights = {id(p) for p in agent.critic.parameters() if p.ndim == 2}
+    assert {id(p) for p in decayed["params"]} == critic_weights and len(critic_weights) == 4
+    assert all(p.ndim == 1 for p in plain["params"])
     # targets start as exact copies
     for online, target in ((agent.actor, agent.actor_target), (agent.critic, agent.critic_target)):
         for p, q in zip(online.parameters(), target.parameters()):

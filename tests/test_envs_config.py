@@ -35,7 +35,7 @@ def test_seeding_covers_reset_and_action_space(env_id):
         env.close()
         return obs, sample
 
-    (o1, a1), (o2, a2), (o3, a3) = first(3), first(3), first(4)
+    (o1, a1), (o2, a2), (_, a3) = first(3), first(3), first(4)
     np.testing.assert_array_equal(o1, o2)
     np.testing.assert_array_equal(a1, a2)
     assert not np.array_equal(a1, a3)

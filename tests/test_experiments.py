@@ -1,0 +1,162 @@
+"""Experiment grids, skip-existing and resume, report tables against hand computation, bootstrap CIs."""
+
+from __future__ import annotations
+
+import csv
+import importlib
+
+import numpy as np
+import pytest
+from scipy import stats
+
+from ddpg_lib import RunResult, TrainConfig, train
+from ddpg_lib.__main__ import main
+from ddpg_lib.experiments import (
+    EXPERIMENTS,
+    HOPPER,
+    PENDULUM,
+    experiment_configs,
+    is_done,
+    report,
+    run_configs,
+    run_id,
+    run_path,
+)
+from ddpg_lib.stats import bootstrap_diff_ci, bootstrap_mean_ci, welch_p_value
+
+experiments_module = importlib.import_module("ddpg_lib.experiments")
+
+
+def test_grids_match_the_report():
+    t1 = experiment_configs("table1")
+    assert len(t1) == 12 and len({run_id(c) for c in t1}) == 12
+    assert {(c.env_id, c.algo, c.beta_schedule) for c in t1} == {
+        (e, a, "constant:0") for e in (PENDULUM, HOPPER) for a in ("ddpg", "ddpg_per")}
+    assert {c.seed for c in t1} == {0, 1, 2} and all(c.total_steps == 100_000 for c in t1)
+    f1 = experiment_configs("figure1")
+    assert len(f1) == 12 and {c.beta_schedule for c in f1} == {"constant:0", "linear:0:1", "linear:0.6:1",
+                                                              "linear:0:0.1"}
+    assert all(c.env_id == PENDULUM and c.algo == "ddpg_per" for c in f1)
+    # figure1's constant-0 runs are table1's pendulum DDPG+PER runs: same file, run once
+    shared = {run_id(c) for c in f1} & {run_id(c) for c in t1}
+    assert shared == {f"{PENDULUM}__ddpg_per__beta-constant_0__seed{s}" for s in range(3)}
+    ablation = experiment_configs("ablation")
+    assert len(ablation) == 18 and {c.env_id for c in ablation} == {HOPPER}
+    assert {(c.warmup_steps, c.batch_norm) for c in ablation} == {(0, False), (10_000, False), (10_000, True)}
+    assert len(experiment_configs("table1", seeds=range(10))) == 40
+    assert run_id(TrainConfig()) == f"{PENDULUM}__ddpg__seed0"
+    with pytest.raises(ValueError, match="unknown experiment"):
+        experiment_configs("table2")
+
+
+def tiny_configs():
+    return experiment_configs("figure1", seeds=[0], total_steps=150, eval_every=75, eval_episodes=1,
+                              warmup_steps=50, buffer_size=300, log_every=75)[:2]
+
+
+def test_skip_existing_and_resume_interrupted(tmp_path, monkeypatch):
+    configs = tiny_configs()
+    reference = train(configs[1], progress=False)
+
+    def interrupt(step):
+        if step == 100:
+            raise KeyboardInterrupt
+
+    with pytest.raises(KeyboardInterrupt):  # leaves a checkpoint for the second run
+        train(configs[1], run_path=run_path(configs[1], tmp_path), progress=False, callback=interrupt)
+    run_configs(configs[:1], tmp_path, jobs=1, progress=False)
+    first_mtime = run_path(configs[0], tmp_path).stat().st_mtime_ns
+    paths = run_configs(configs, tmp_path, jobs=1, progress=False)  # runs only the interrupted one
+    assert all(p.exists() for p in paths) and all(is_done(c, tmp_path) for c in configs)
+    assert run_path(configs[0], tmp_path).stat().st_mtime_ns == first_mtime
+    resumed = RunResult.load(paths[1])
+    np.testing.assert_array_equal(resumed.eval_returns, reference.eval_returns)
+    np.testing.assert_array_equal(resumed.log["critic_loss"], reference.log["critic_loss"])
+
+    def no_training(*args, **kwargs):
+        raise AssertionError("a finished run was trained again")
+
+    monkeypatch.setattr(experiments_module, "_run_one", no_training)
+    run_configs(configs, tmp_path, jobs=2, progress=False)
+
+
+def fake_run(config: TrainConfig, means: list[float]) -> RunResult:
+    """A complete run whose evaluation means are ``means`` (episodes spread +-1 around each)."""
+    run = RunResult(config=config.to_dict(), status="complete")
+    for k, m in enumerate(means):
+        run.add_evaluation(2000 * (k + 1), np.array([m - 1.0, m, m + 1.0]))
+    return run
+
+
+def test_report_table_numbers_match_a_hand_computation(tmp_path, capsys):
+    best = {"ddpg": [800.0, 900.0, 1000.0], "ddpg_per": [1000.0, 1100.0, 1300.0]}
+    for algo, values in best.items():
+        for seed, b in enumerate(values):
+            for env_id in (HOPPER, PENDULUM):
+                config = TrainConfig(env_id=env_id, algo=algo, seed=seed)
+                fake_run(config, [b / 4, b, b / 2]).save(run_path(config, tmp_path))
+    written = report(tmp_path)
+    # the ablation's default cell is the same Hopper runs, so it is written too
+    assert {p.name for p in written} == {"table1", "figure2", "figure1", "ablation"}
+    for name in ("table1", "figure2"):
+        for f in ("figure.png", "figure.svg", "table.md", "table.csv"):
+            assert (tmp_path / name / f).stat().st_size > 0
+    rows = list(csv.DictReader(open(tmp_path / "table1" / "table.csv")))
+    hopper = next(r for r in rows if r["environment"] == "Hopper")
+    assert hopper["DDPG max"] == "900.0 ± 100.0"  # mean, sample std (ddof=1)
+    per_std = np.std(best["ddpg_per"], ddof=1)
+    assert hopper["DDPG + PER max"] == f"{np.mean(best['ddpg_per']):.1f} ± {per_std:.1f}"
+    assert hopper["DDPG final"] == "450.0 ± 50.0"  # the last evaluation is b / 2
+    assert hopper["report DDPG"] == "826.9 ± 88.3" and hopper["report DDPG + PER"] == "1062.4 ± 175.6"
+    assert hopper["PER − DDPG max, 95% CI"].startswith("+233.3 [")
+    p = stats.ttest_ind(best["ddpg"], best["ddpg_per"], equal_var=False).pvalue
+    assert hopper["Welch p"] == f"{p:.3f}"
+    assert hopper["seeds"] == "3 / 3"
+    assert "Hopper" in capsys.readouterr().out
+    # figure1 finds only the constant-0 cell (the DDPG+PER pendulum runs)
+    f1 = list(csv.DictReader(open(tmp_path / "figure1" / "table.csv")))
+    assert [r["setting"] for r in f1] == ["beta constant 0"] and f1[0]["report"] == "succeeded"
+    # the CLI does the same
+    assert main(["report", str(tmp_path)]) == 0
+
+
+def test_bootstrap_ci_shape_and_coverage():
+    rng = np.random.default_rng(0)
+    x = rng.normal(5.0, 2.0, 50)
+    lo, hi = bootstrap_mean_ci(x)
+    assert lo < x.mean() < hi
+    lo10, hi10 = bootstrap_mean_ci(x[:10])
+    assert hi10 - lo10 > hi - lo  # fewer seeds, wider interval
+    # Coverage: over 300 synthetic data sets of n = 20 from N(5, 2^2), the 95% interval should hold
+    # the true mean about 95% of the time; the percentile bootstrap runs a little low at small n, so
+    # accept [0.89, 0.99] (a binomial 99.9% band around 0.94 is about +-0.045).
+    hits = 0
+    for k in range(300):
+        sample = rng.normal(5.0, 2.0, 20)
+        lo, hi = bootstrap_mean_ci(sample, n_resamples=2000, seed=k)
+        hits += lo <= 5.0 <= hi
+    assert 0.89 <= hits / 300 <= 0.99
+    # difference of means: centred on the true difference 3, excludes 0 for well-separated groups
+    a, b = rng.normal(0, 1, 40), rng.normal(3, 1, 40)
+    lo, hi = bootstrap_diff_ci(a, b)
+    assert 0 < lo < 3 < hi
+    assert welch_p_value(a, b) < 1e-6 and np.isnan(welch_p_value([1.0], [2.0]))
+    with pytest.raises(ValueError, match="level"):
+        bootstrap_mean_ci(x, level=1.5)
+
+
+def test_quick_reproduce_end_to_end(tmp_path, monkeypatch, capsys):
+    monkeypatch.setenv("DDPG_LIB_QUICK", "1")
+    assert main(["reproduce", "figure1", "--total-steps", "300", "--jobs", "2", "--out", str(tmp_path),
+                 "--no-progress"]) == 0
+    runs = sorted((tmp_path / "runs").glob("*.json"))
+    assert len(runs) == 4
+    assert all(RunResult.load(p).config["total_steps"] == 300 for p in runs)
+    rows = list(csv.DictReader(open(tmp_path / "figure1" / "table.csv")))
+    assert [r["setting"] for r in rows] == ["beta constant 0", "beta linear 0 1", "beta linear 0.6 1",
+                                            "beta linear 0 0.1"]
+    assert (tmp_path / "figure1" / "figure.png").exists()
+    assert "beta linear 0 0.1" in capsys.readouterr().out
+    assert set(EXPERIMENTS) == {"table1", "figure2", "figure1", "ablation"}
+    with pytest.raises(ValueError, match="no complete run files"):
+        report(tmp_path / "empty")
