@@ -53,9 +53,6 @@ class DDPG:
                  config: TrainConfig | None = None, seed: int | None = None) -> None:
         self.config = config = config if config is not None else TrainConfig()
         self.device = resolve_device(config.device)
-        # Tiny gradients underflow to denormal floats after a few thousand updates, which makes the
-        # CPU about 3x slower; flushing them to zero changes nothing that matters for learning.
-        torch.set_flush_denormal(True)
         self.obs_dim, self.act_dim = obs_dim, act_dim
         self.action_low = np.asarray(action_low, dtype=np.float32).reshape(act_dim)
         self.action_high = np.asarray(action_high, dtype=np.float32).reshape(act_dim)
@@ -123,6 +120,16 @@ class DDPG:
     # -- learning ----------------------------------------------------------------------------------
     def update(self, batch: Batch) -> np.ndarray:
         """One critic step, one actor step, one soft target update; returns delta = y - Q(s, a)."""
+        # Tiny values underflow to denormal floats after a few thousand updates, which makes the CPU
+        # about 3x slower. Flushing them to zero changes nothing that matters for learning; the flag is
+        # process-wide, so it is set for this call only.
+        torch.set_flush_denormal(True)
+        try:
+            return self._update(batch)
+        finally:
+            torch.set_flush_denormal(False)
+
+    def _update(self, batch: Batch) -> np.ndarray:
         obs, action, reward, next_obs, done, weights = self._to_tensors(batch)
         cfg = self.config
 

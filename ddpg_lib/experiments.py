@@ -314,6 +314,8 @@ def reproduce(name: str, seeds: Sequence[int] | None = None, total_steps: int | 
     """Run experiment ``name`` (or ``all``), skipping finished runs, then write its tables and figures.
 
     In quick mode (``DDPG_LIB_QUICK=1``) runs are 2,000 steps with one seed, in ``results_quick/``.
+    Only budget fields change there (``BUDGET_FIELDS``), so the warm-up of 10,000 random steps fills
+    every quick run: it checks the machinery, not learning.
     """
     from ddpg_lib.config import quick_mode
 
@@ -323,7 +325,7 @@ def reproduce(name: str, seeds: Sequence[int] | None = None, total_steps: int | 
             raise ValueError(f"unknown experiment {n!r}; choose from {sorted(EXPERIMENTS)} or 'all'")
     overrides: dict[str, object] = {}
     if quick_mode():
-        overrides = dict(total_steps=2_000, eval_every=1_000, eval_episodes=1, warmup_steps=500)
+        overrides = dict(total_steps=2_000, eval_every=1_000, eval_episodes=1)
         seeds = seeds if seeds is not None else [0]
         out_dir = out_dir if out_dir is not None else "results_quick"
     if total_steps is not None:

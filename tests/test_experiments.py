@@ -136,10 +136,12 @@ def test_bootstrap_ci_shape_and_coverage():
         lo, hi = bootstrap_mean_ci(sample, n_resamples=2000, seed=k)
         hits += lo <= 5.0 <= hi
     assert 0.89 <= hits / 300 <= 0.99
-    # difference of means: centred on the true difference 3, excludes 0 for well-separated groups
+    # difference of means: brackets the observed difference; excludes 0 for well-separated groups and
+    # has about the normal-theory width 2 * 1.96 * sqrt(1/40 + 1/40) = 0.88
     a, b = rng.normal(0, 1, 40), rng.normal(3, 1, 40)
     lo, hi = bootstrap_diff_ci(a, b)
-    assert 0 < lo < 3 < hi
+    assert 0 < lo < b.mean() - a.mean() < hi
+    assert 0.7 < hi - lo < 1.05
     assert welch_p_value(a, b) < 1e-6 and np.isnan(welch_p_value([1.0], [2.0]))
     with pytest.raises(ValueError, match="level"):
         bootstrap_mean_ci(x, level=1.5)
