@@ -29,6 +29,7 @@ from ddpg_lib.agent import DDPG
 from ddpg_lib.config import TrainConfig
 from ddpg_lib.envs import env_dims, make_env
 from ddpg_lib.evaluate import SETUP_STREAM, TRAIN_STREAM, episode_seed, evaluate
+from ddpg_lib.policy import actor_path_for, save_actor
 from ddpg_lib.replay import PrioritizedReplayBuffer, ReplayBuffer
 from ddpg_lib.results import LOG_KEYS, RunResult
 from ddpg_lib.schedules import parse_schedule
@@ -93,7 +94,8 @@ def train(config: TrainConfig, run_path: str | os.PathLike | None = None,
 
     Args:
         config: the run's settings; the defaults are the report's protocol.
-        run_path: where to write the run file at the end (JSON). Checkpoints then go beside it.
+        run_path: where to write the run file at the end (JSON). Checkpoints go beside it, and so
+            does the actor of the best evaluation so far (``<run>.best_actor.pt``).
         resume: ``True`` to continue from the checkpoint beside ``run_path`` (or ``checkpoint_path``)
             if there is one, or a checkpoint's path. Without a checkpoint the run starts afresh.
         progress: show a tqdm progress bar (notebook-aware).
@@ -154,6 +156,7 @@ def train(config: TrainConfig, run_path: str | os.PathLike | None = None,
         torch.save(state, tmp)
         os.replace(tmp, ckpt)
 
+    best_actor = actor_path_for(run_path) if run_path is not None else None
     bar = _progress_bar(config, step, progress)
     t_start = time.perf_counter() - run.wall_time
     t_interval = time.perf_counter()
@@ -202,6 +205,8 @@ def train(config: TrainConfig, run_path: str | os.PathLike | None = None,
                 returns = evaluate(agent, eval_env, config.eval_episodes, seed=config.seed,
                                    first_episode=len(run.eval_steps) * config.eval_episodes)
                 run.add_evaluation(step, returns)
+                if best_actor is not None and returns.mean() >= run.best:
+                    save_actor(agent, best_actor, env_id=config.env_id, step=step, eval_mean=float(returns.mean()))
                 elapsed = time.perf_counter() - t_eval
                 run.eval_time += elapsed
                 t_interval += elapsed  # evaluation time does not count towards steps/s

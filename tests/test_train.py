@@ -149,3 +149,21 @@ def test_only_terminated_is_stored_as_done_truncation_bootstraps(monkeypatch):
     train_flags = flags[:40]  # evaluation steps on the second env come after
     np.testing.assert_array_equal(buf.done[:40], np.asarray(train_flags, np.float32))
     assert 0 < buf.done[:40].sum() < 40  # both kinds of episode end occurred
+
+
+def test_best_actor_is_saved_and_reproduces_its_evaluation(tmp_path):
+    from ddpg_lib import evaluate, make_env
+    from ddpg_lib.evaluate import SETUP_STREAM, episode_seed
+    from ddpg_lib.policy import actor_path_for, load_policy
+
+    config = tiny(env_id="InvertedPendulum-v5", eval_every=60, eval_episodes=2)
+    path = tmp_path / "run.json"
+    run = train(config, run_path=path, progress=False)
+    policy = load_policy(actor_path_for(path))
+    k = int(np.flatnonzero(run.eval_means == run.best)[-1])  # the latest of the best evaluations
+    assert policy.info["step"] == run.eval_steps[k] and policy.info["eval_mean"] == run.best
+    env = make_env(config.env_id, seed=episode_seed(config.seed, SETUP_STREAM, 0))
+    again = evaluate(policy, env, config.eval_episodes, seed=config.seed, first_episode=k * config.eval_episodes)
+    np.testing.assert_allclose(again, run.eval_returns[k])
+    with pytest.raises(ValueError, match="exploration"):
+        policy.act(np.zeros(4), explore=True)
