@@ -196,7 +196,7 @@ def _first_bad_priority_arg(idx: np.ndarray, td: np.ndarray, n_filled: int) -> i
 
 
 @jit
-def _store_priorities_kernel(sums: np.ndarray, mins: np.ndarray, size: int, idx: np.ndarray,
+def _store_priorities_kernel(tree: np.ndarray, size: int, idx: np.ndarray,
                              td: np.ndarray, alpha: float, eps: float) -> float:
     """Store ``p**alpha`` with ``p = |delta| + eps`` at ``idx`` (last duplicate wins); return max ``p``."""
     n = idx.shape[0]
@@ -206,12 +206,12 @@ def _store_priorities_kernel(sums: np.ndarray, mins: np.ndarray, size: int, idx:
         p = abs(td[k]) + eps
         largest = max(largest, p)
         values[k] = p ** alpha
-    _update_kernel(sums, mins, size, idx, values)
+    _update_kernel(tree, size, idx, values)
     return largest
 
 
 @jit
-def _stratified_sample_kernel(sums: np.ndarray, mins: np.ndarray, size: int, uniforms: np.ndarray,
+def _stratified_sample_kernel(tree: np.ndarray, size: int, uniforms: np.ndarray,
                               beta: float) -> tuple[np.ndarray, np.ndarray]:
     """Stratified proportional sampling and the IS weights, in one pass.
 
@@ -219,16 +219,16 @@ def _stratified_sample_kernel(sums: np.ndarray, mins: np.ndarray, size: int, uni
     ``(k + u_k) * total / B`` with ``u_k ~ U[0, 1)``. The weight is ``(min_priority / p_i)**beta``.
     """
     batch_size = uniforms.shape[0]
-    total = sums[1]
+    total = tree[1, 0]
     segment = total / batch_size
     prefix = np.empty(batch_size, dtype=np.float64)
     for k in range(batch_size):
         prefix[k] = min((k + uniforms[k]) * segment, total)
-    idx = _find_kernel(sums, size, prefix)
+    idx = _find_kernel(tree, size, prefix)
     weights = np.empty(batch_size, dtype=np.float32)
-    smallest = mins[1]
+    smallest = tree[1, 1]
     for k in range(batch_size):
-        weights[k] = (smallest / sums[idx[k] + size]) ** beta
+        weights[k] = (smallest / tree[idx[k] + size, 0]) ** beta
     return idx, weights
 
 
@@ -263,15 +263,14 @@ class PrioritizedReplayBuffer(ReplayBuffer):
         slot = super().add(obs, action, reward, next_obs, terminated)
         self._slot[0] = slot
         self._value[0] = self.max_priority ** self.alpha
-        _update_kernel(self.tree._sums, self.tree._mins, self.tree._size, self._slot, self._value)
+        _update_kernel(self.tree._tree, self.tree._size, self._slot, self._value)
         return slot
 
     def sample(self, batch_size: int, beta: float = 0.4) -> Batch:
         """Stratified proportional sample of ``batch_size`` transitions with IS weights for ``beta``."""
         batch_size = self._check_sample_args(batch_size, beta)
         uniforms = self.rng.random(batch_size)
-        idx, weights = _stratified_sample_kernel(self.tree._sums, self.tree._mins, self.tree._size,
-                                                 uniforms, float(beta))
+        idx, weights = _stratified_sample_kernel(self.tree._tree, self.tree._size, uniforms, float(beta))
         return self._gather(idx, weights)
 
     def update_priorities(self, indices: ArrayLike, td_errors: ArrayLike) -> None:
@@ -279,8 +278,7 @@ class PrioritizedReplayBuffer(ReplayBuffer):
         idx, td = self._check_priority_args(indices, td_errors)
         if idx.size == 0:
             return
-        largest = _store_priorities_kernel(self.tree._sums, self.tree._mins, self.tree._size, idx, td,
-                                           self.alpha, self.eps)
+        largest = _store_priorities_kernel(self.tree._tree, self.tree._size, idx, td, self.alpha, self.eps)
         self.max_priority = max(self.max_priority, largest)
 
     def priorities(self) -> np.ndarray:

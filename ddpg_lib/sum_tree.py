@@ -1,9 +1,10 @@
 """A batched sum tree (with a min tree beside it) for proportional prioritized replay.
 
-Introduced in ``notebooks/01_sum_tree``. The tree is an implicit binary heap in one float64 array:
-node 1 is the root, node ``i`` has children ``2i`` and ``2i + 1``, and the ``capacity`` leaves sit at
-``size .. size + capacity - 1`` where ``size`` is the smallest power of two ``>= capacity``; the
-padding leaves stay at zero, so any capacity works. Every interval in this module is half-open.
+Introduced in ``notebooks/01_sum_tree``. The tree is an implicit binary heap in one float64 array
+holding a sum and a min per node: node 1 is the root, node ``i`` has children ``2i`` and
+``2i + 1``, and the ``capacity`` leaves sit at ``size .. size + capacity - 1`` where ``size`` is
+the smallest power of two ``>= capacity``; the padding leaves stay at zero, so any capacity works.
+Every interval in this module is half-open.
 
 Schaul et al. (2015), Sec. 3.3 / Appendix B.2.1: sampling transition ``i`` with probability
 ``p_i / sum_k p_k`` is the same as drawing ``s ~ U[0, total)`` and finding the leaf ``i`` with
@@ -32,16 +33,19 @@ from ddpg_lib._jit import jit
 
 
 @jit
-def _update_kernel(sums: np.ndarray, mins: np.ndarray, size: int, leaves: np.ndarray,
-                   values: np.ndarray) -> None:
+def _update_kernel(tree: np.ndarray, size: int, leaves: np.ndarray, values: np.ndarray) -> None:
     """Write ``values`` into ``leaves`` in order (so the last write to a leaf wins), then recompute
-    every ancestor of the touched leaves exactly once, one level at a time up to the root."""
+    every ancestor of the touched leaves exactly once, one level at a time up to the root.
+
+    ``tree[node, 0]`` is the node's sum and ``tree[node, 1]`` its min (kept side by side, so one
+    cache line brings both).
+    """
     n = leaves.shape[0]
     nodes = np.empty(n, dtype=np.int64)
     for k in range(n):
         node = leaves[k] + size
-        sums[node] = values[k]
-        mins[node] = values[k] if values[k] > 0.0 else np.inf
+        tree[node, 0] = values[k]
+        tree[node, 1] = values[k] if values[k] > 0.0 else np.inf
         nodes[k] = node
     # All leaves sit at the same depth, so ``nodes`` always holds one level. A parent is marked
     # (its sum set to NaN) when first queued, so siblings and duplicates queue it only once.
@@ -49,19 +53,19 @@ def _update_kernel(sums: np.ndarray, mins: np.ndarray, size: int, leaves: np.nda
         m = 0
         for k in range(n):
             parent = nodes[k] // 2
-            if not np.isnan(sums[parent]):
-                sums[parent] = np.nan
+            if not np.isnan(tree[parent, 0]):
+                tree[parent, 0] = np.nan
                 nodes[m] = parent
                 m += 1
         n = m
         for k in range(n):
             node = nodes[k]
-            sums[node] = sums[2 * node] + sums[2 * node + 1]
-            mins[node] = min(mins[2 * node], mins[2 * node + 1])
+            tree[node, 0] = tree[2 * node, 0] + tree[2 * node + 1, 0]
+            tree[node, 1] = min(tree[2 * node, 1], tree[2 * node + 1, 1])
 
 
 @jit
-def _find_kernel(sums: np.ndarray, size: int, prefix_sums: np.ndarray) -> np.ndarray:
+def _find_kernel(tree: np.ndarray, size: int, prefix_sums: np.ndarray) -> np.ndarray:
     """Descend from the root once per prefix sum; return leaf indices (0-based)."""
     out = np.empty(prefix_sums.shape[0], dtype=np.int64)
     for k in range(prefix_sums.shape[0]):
@@ -69,10 +73,10 @@ def _find_kernel(sums: np.ndarray, size: int, prefix_sums: np.ndarray) -> np.nda
         node = 1
         while node < size:
             left = 2 * node
-            if s < sums[left] or sums[left + 1] <= 0.0:
+            if s < tree[left, 0] or tree[left + 1, 0] <= 0.0:
                 node = left
             else:
-                s -= sums[left]
+                s -= tree[left, 0]
                 node = left + 1
         out[k] = node - size
     return out
@@ -94,8 +98,8 @@ class SumTree:
             raise ValueError(f"capacity must be an integer >= 1, got {capacity!r}")
         self.capacity = int(capacity)
         self._size = 1 << (self.capacity - 1).bit_length()  # smallest power of two >= capacity
-        self._sums = np.zeros(2 * self._size, dtype=np.float64)
-        self._mins = np.full(2 * self._size, np.inf, dtype=np.float64)
+        self._tree = np.zeros((2 * self._size, 2), dtype=np.float64)  # [:, 0] sums, [:, 1] mins
+        self._tree[:, 1] = np.inf
 
     def __len__(self) -> int:
         return self.capacity
@@ -103,21 +107,21 @@ class SumTree:
     @property
     def total(self) -> float:
         """Sum of all leaves."""
-        return float(self._sums[1])
+        return float(self._tree[1, 0])
 
     @property
     def min(self) -> float:
         """Smallest positive leaf, or ``inf`` if every leaf is zero."""
-        return float(self._mins[1])
+        return float(self._tree[1, 1])
 
     def __getitem__(self, indices: ArrayLike) -> np.ndarray | float:
         idx = self._check_indices(indices)
-        values = self._sums[idx + self._size]
+        values = self._tree[idx + self._size, 0]
         return float(values) if np.ndim(indices) == 0 else values
 
     def leaves(self) -> np.ndarray:
         """A copy of all ``capacity`` leaf values."""
-        return self._sums[self._size:self._size + self.capacity].copy()
+        return self._tree[self._size:self._size + self.capacity, 0].copy()
 
     def update(self, indices: ArrayLike, values: ArrayLike) -> None:
         """Set ``leaves[indices] = values``; for a repeated index the last value wins.
@@ -130,7 +134,7 @@ class SumTree:
             raise ValueError(f"values must have the shape of indices {idx.shape}, got {vals.shape}")
         if not np.all(np.isfinite(vals)) or np.any(vals < 0):
             raise ValueError("values must be finite and >= 0")
-        _update_kernel(self._sums, self._mins, self._size, idx, vals)
+        _update_kernel(self._tree, self._size, idx, vals)
 
     def find(self, prefix_sums: ArrayLike) -> np.ndarray:
         """For each ``s`` in ``[0, total]``, the leaf ``i`` with ``sum(leaves[:i]) <= s < sum(leaves[:i+1])``.
@@ -146,7 +150,7 @@ class SumTree:
             raise ValueError("find on a tree whose leaves are all zero")
         if not np.all(np.isfinite(s)) or np.any(s < 0.0) or np.any(s > total):
             raise ValueError(f"prefix_sums must lie in [0, total] = [0, {total}]")
-        return _find_kernel(self._sums, self._size, s)
+        return _find_kernel(self._tree, self._size, s)
 
     def _check_indices(self, indices: ArrayLike) -> np.ndarray:
         idx = np.asarray(indices)

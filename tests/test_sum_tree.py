@@ -70,16 +70,13 @@ def test_interpreted_kernels_equal_compiled(ops):
     compiled, interpreted = SumTree(capacity), SumTree(capacity)
     for idx, vals in batches:
         idx, vals = np.array(idx, dtype=np.int64), np.array(vals, dtype=np.float64)
-        order = np.argsort(idx, kind="stable")
-        _update_kernel(compiled._sums, compiled._mins, compiled._size, idx[order], vals[order])
-        _update_kernel.py_func(interpreted._sums, interpreted._mins, interpreted._size, idx[order],
-                               vals[order])
-    np.testing.assert_array_equal(compiled._sums, interpreted._sums)
-    np.testing.assert_array_equal(compiled._mins, interpreted._mins)
+        _update_kernel(compiled._tree, compiled._size, idx, vals)
+        _update_kernel.py_func(interpreted._tree, interpreted._size, idx, vals)
+    np.testing.assert_array_equal(compiled._tree, interpreted._tree)
     if compiled.total > 0:
         s = np.linspace(0, compiled.total, 17)
-        np.testing.assert_array_equal(_find_kernel(compiled._sums, compiled._size, s),
-                                      _find_kernel.py_func(compiled._sums, compiled._size, s))
+        np.testing.assert_array_equal(_find_kernel(compiled._tree, compiled._size, s),
+                                      _find_kernel.py_func(compiled._tree, compiled._size, s))
 
 
 def test_large_tree_2_pow_20():
@@ -109,7 +106,7 @@ def test_duplicates_last_wins_and_ancestors_consistent():
     # every internal node equals the sum of its children
     size = tree._size
     for node in range(1, size):
-        assert tree._sums[node] == tree._sums[2 * node] + tree._sums[2 * node + 1]
+        assert tree._tree[node, 0] == tree._tree[2 * node, 0] + tree._tree[2 * node + 1, 0]
 
 
 def test_drift_after_millions_of_updates():
@@ -171,7 +168,7 @@ def test_bad_capacity(capacity):
 def test_bad_input_leaves_tree_unchanged():
     tree = SumTree(4)
     tree.update([0, 1], [1.0, 2.0])
-    before = tree._sums.copy()
+    before = tree._tree.copy()
     with pytest.raises(IndexError):
         tree.update([0, 4], [5.0, 5.0])
     with pytest.raises(IndexError):
@@ -190,6 +187,6 @@ def test_bad_input_leaves_tree_unchanged():
         tree.find([3.5])
     with pytest.raises(ValueError, match="prefix_sums"):
         tree.find([np.nan])
-    np.testing.assert_array_equal(tree._sums, before)
+    np.testing.assert_array_equal(tree._tree, before)
     with pytest.raises(ValueError, match="all zero"):
         SumTree(3).find([0.0])
