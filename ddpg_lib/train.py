@@ -89,7 +89,7 @@ def make_buffer(config: TrainConfig, obs_dim: int, act_dim: int) -> ReplayBuffer
 def train(config: TrainConfig, run_path: str | os.PathLike | None = None,
           resume: bool | str | os.PathLike = False, progress: bool = True,
           checkpoint_path: str | os.PathLike | None = None,
-          callback: Callable[[int], None] | None = None) -> RunResult:
+          callback: Callable[[int, DDPG, ReplayBuffer], None] | None = None) -> RunResult:
     """Train one run and return its :class:`RunResult`.
 
     Args:
@@ -100,7 +100,8 @@ def train(config: TrainConfig, run_path: str | os.PathLike | None = None,
             if there is one, or a checkpoint's path. Without a checkpoint the run starts afresh.
         progress: show a tqdm progress bar (notebook-aware).
         checkpoint_path: where checkpoints go (default: beside ``run_path``; none if both are None).
-        callback: called as ``callback(step)`` after every environment step (``step`` counts from 1).
+        callback: called as ``callback(step, agent, buffer)`` after every environment step (``step``
+            counts from 1), e.g. to look at the stored priorities during training.
 
     On Ctrl-C (``KeyboardInterrupt``) a checkpoint is written, if there is a place for it, and the
     interrupt is raised again.
@@ -213,7 +214,7 @@ def train(config: TrainConfig, run_path: str | os.PathLike | None = None,
                 bar.set_postfix(eval=f"{returns.mean():.1f}", best=f"{run.best:.1f}", refresh=False)
             bar.update(1)
             if callback is not None:
-                callback(step)
+                callback(step, agent, buffer)
             if config.checkpoint_every and step % config.checkpoint_every == 0 and step < config.total_steps:
                 run.wall_time = time.perf_counter() - t_start
                 save_checkpoint()

@@ -58,7 +58,7 @@ def test_skip_existing_and_resume_interrupted(tmp_path, monkeypatch):
     configs = tiny_configs()
     reference = train(configs[1], progress=False)
 
-    def interrupt(step):
+    def interrupt(step, *_):
         if step == 100:
             raise KeyboardInterrupt
 

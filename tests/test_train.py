@@ -72,7 +72,7 @@ def test_interrupted_and_resumed_equals_uninterrupted(tmp_path, algo, stop_at):
     reference = train(config, progress=False)
     path = tmp_path / "run.json"
 
-    def interrupt(step):
+    def interrupt(step, *_):
         if step == stop_at:
             raise KeyboardInterrupt
 
@@ -89,7 +89,7 @@ def test_resume_from_a_periodic_checkpoint(tmp_path):
     path = tmp_path / "run.json"
     saved = tmp_path / "at100.ckpt"
 
-    def keep_checkpoint(step):
+    def keep_checkpoint(step, *_):
         if step == 101:
             shutil.copy(path.with_suffix(".ckpt"), saved)
 
@@ -103,7 +103,7 @@ def test_resume_checks(tmp_path):
         train(tiny(), resume=tmp_path / "missing.ckpt", progress=False)
     path = tmp_path / "run.json"
 
-    def interrupt(step):
+    def interrupt(step, *_):
         if step == 50:
             raise KeyboardInterrupt
 

@@ -1,0 +1,126 @@
+"""Sliders whose plot updates in place, in JupyterLab, classic Jupyter and Colab, with a static fallback.
+
+Used in ``notebooks/01_sum_tree`` (alpha and beta) and ``notebooks/04_beta_schedules``.
+
+Each widget draws with matplotlib into a PNG and puts the bytes into an ``ipywidgets.Image``, so a
+slider move replaces one picture: no figure stacks up (as ``interact`` has done in Colab) and no
+``Output`` widget can stay blank. The widget is displayed together with a plain PNG of the default
+values in the same output, so a viewer that cannot run widgets (GitHub, nbviewer, a CI run) shows
+that picture instead.
+"""
+
+from __future__ import annotations
+
+import base64
+import io
+from collections.abc import Callable
+from typing import Any
+
+import matplotlib.pyplot as plt
+import numpy as np
+from numpy.typing import ArrayLike
+
+from ddpg_lib.schedules import parse_schedule
+
+
+def figure_png(draw: Callable[..., None], figsize: tuple[float, float] = (7.0, 3.4), **values: Any) -> bytes:
+    """Call ``draw(fig, **values)`` on a fresh figure and return it as PNG bytes."""
+    fig = plt.figure(figsize=figsize)
+    try:
+        draw(fig, **values)
+        buf = io.BytesIO()
+        fig.savefig(buf, format="png", dpi=90, bbox_inches="tight")
+        return buf.getvalue()
+    finally:
+        plt.close(fig)
+
+
+class SliderPlot:
+    """Float sliders plus one picture redrawn from them. ``sliders``: name -> (min, max, step, default)."""
+
+    def __init__(self, draw: Callable[..., None], sliders: dict[str, tuple[float, float, float, float]],
+                 figsize: tuple[float, float] = (7.0, 3.4)) -> None:
+        import ipywidgets as widgets
+
+        self.draw, self.figsize = draw, figsize
+        self.sliders = {name: widgets.FloatSlider(value=d, min=lo, max=hi, step=st, description=name,
+                                                  continuous_update=False, readout_format=".2f")
+                        for name, (lo, hi, st, d) in sliders.items()}
+        self.image = widgets.Image(format="png", value=self.render())
+        for slider in self.sliders.values():
+            slider.observe(lambda _change: self.refresh(), names="value")
+        self.widget = widgets.VBox([widgets.HBox(list(self.sliders.values())), self.image])
+
+    def values(self) -> dict[str, float]:
+        return {name: float(s.value) for name, s in self.sliders.items()}
+
+    def render(self) -> bytes:
+        return figure_png(self.draw, self.figsize, **self.values())
+
+    def refresh(self) -> None:
+        self.image.value = self.render()
+
+    def _repr_mimebundle_(self, **kwargs: Any) -> dict[str, Any]:
+        bundle = dict(self.widget._repr_mimebundle_(**kwargs) or {})
+        bundle["image/png"] = base64.b64encode(self.image.value).decode()
+        bundle["text/plain"] = "(interactive plot: sliders " + ", ".join(self.sliders) + ")"
+        return bundle
+
+
+def sampling_probabilities(td_errors: ArrayLike, alpha: float, eps: float = 1e-6) -> np.ndarray:
+    """P(i) = p_i^alpha / sum_k p_k^alpha with p_i = |delta_i| + eps (Schaul et al., Eq. 1)."""
+    p = (np.abs(np.asarray(td_errors, dtype=np.float64)) + eps) ** alpha
+    return p / p.sum()
+
+
+def is_weights(probs: ArrayLike, beta: float) -> np.ndarray:
+    """w_i = (N P(i))^-beta / max_j (N P(j))^-beta (Schaul et al., Sec. 3.4)."""
+    probs = np.asarray(probs, dtype=np.float64)
+    w = (probs.size * probs) ** -beta
+    return w / w.max()
+
+
+def alpha_widget(td_errors: ArrayLike) -> SliderPlot:
+    """How alpha flattens (0: uniform) or sharpens (1: proportional) the sampling distribution."""
+    td = np.sort(np.abs(np.asarray(td_errors, dtype=np.float64)))[::-1]
+
+    def draw(fig: plt.Figure, alpha: float) -> None:
+        ax = fig.subplots()
+        probs = sampling_probabilities(td, alpha)
+        ax.bar(np.arange(td.size), probs, color="tab:blue")
+        ax.axhline(1 / td.size, color="k", ls="--", lw=1, label="uniform 1/N")
+        ax.set(xlabel="transition, sorted by |δ|", ylabel="P(i)", title=f"sampling probabilities, α = {alpha:.2f}")
+        ax.legend()
+
+    return SliderPlot(draw, {"alpha": (0.0, 1.0, 0.05, 0.6)})
+
+
+def beta_widget(td_errors: ArrayLike, alpha: float = 0.6) -> SliderPlot:
+    """How beta sets the importance-sampling weights that undo the bias of prioritised sampling."""
+    td = np.sort(np.abs(np.asarray(td_errors, dtype=np.float64)))[::-1]
+    probs = sampling_probabilities(td, alpha)
+
+    def draw(fig: plt.Figure, beta: float) -> None:
+        ax = fig.subplots()
+        ax.bar(np.arange(td.size), is_weights(probs, beta), color="tab:orange")
+        ax.set(xlabel="transition, sorted by |δ|", ylabel="w_i", ylim=(0, 1.05),
+               title=f"IS weights, α = {alpha:.2f}, β = {beta:.2f}  (β = 0: all ones)")
+
+    return SliderPlot(draw, {"beta": (0.0, 1.0, 0.05, 0.4)})
+
+
+def schedule_widget(total_steps: int = 100_000) -> SliderPlot:
+    """Draw linear beta schedules over a run, beside the report's Figure 1 schedules."""
+    def draw(fig: plt.Figure, beta_start: float, beta_end: float) -> None:
+        ax = fig.subplots()
+        steps = np.linspace(0, total_steps, 201)
+        for spec in ("constant:0", "linear:0:1", "linear:0.6:1", "linear:0:0.1"):
+            schedule = parse_schedule(spec)
+            ax.plot(steps, [schedule(t, total_steps) for t in steps], lw=1, alpha=0.6, label=spec)
+        mine = parse_schedule(f"linear:{beta_start}:{beta_end}")
+        ax.plot(steps, [mine(t, total_steps) for t in steps], lw=3, color="k",
+                label=f"yours: linear:{beta_start:.2f}:{beta_end:.2f}")
+        ax.set(xlabel="environment step", ylabel="β", ylim=(-0.02, 1.02), title="β schedules over one run")
+        ax.legend(fontsize=8, loc="center right")
+
+    return SliderPlot(draw, {"beta_start": (0.0, 1.0, 0.05, 0.0), "beta_end": (0.0, 1.0, 0.05, 0.1)})
