@@ -176,6 +176,16 @@ def cell_label(config: TrainConfig, experiment: Experiment) -> tuple[str, str]:
     return short_env(config.env_id), ALGO_LABELS[config.algo]
 
 
+def find_results_dir(start: str | os.PathLike = ".") -> Path:
+    """The nearest ``results/`` folder with run files, looking in ``start`` and its parents
+    (notebooks run from ``notebooks/``, scripts from the repository root)."""
+    here = Path(start).resolve()
+    for folder in (here, *here.parents):
+        if (folder / "results" / "runs").is_dir():
+            return folder / "results"
+    raise FileNotFoundError(f"no results/runs folder in {here} or its parents")
+
+
 def load_runs(out_dir: str | os.PathLike) -> list[RunResult]:
     """Every complete run file under ``<out_dir>/runs``."""
     runs = []

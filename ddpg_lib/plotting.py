@@ -52,7 +52,8 @@ def plot_groups(panels: Mapping[str, Mapping[str, Sequence[RunResult]]], title: 
             ax.fill_between(steps, mean - std, mean + std, color=line.get_color(), alpha=0.2)
         ax.set(title=panel, xlabel="environment steps", ylabel="average evaluation return")
         ax.grid(alpha=0.3)
-        ax.legend(loc="best", fontsize=8)
+        if ax.get_legend_handles_labels()[0]:
+            ax.legend(loc="best", fontsize=8)
     if title:
         fig.suptitle(title)
     fig.tight_layout()

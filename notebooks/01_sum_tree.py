@@ -1,0 +1,272 @@
+# ---
+# jupyter:
+#   jupytext:
+#     formats: ipynb,py:percent
+#     text_representation:
+#       extension: .py
+#       format_name: percent
+#   kernelspec:
+#     display_name: Python 3
+#     language: python
+#     name: python3
+# ---
+
+# %% [markdown]
+# # 1. The sum tree from scratch
+#
+# **Goal.** Prioritized experience replay samples transition $i$ with probability
+# $P(i) = p_i^\alpha / \sum_k p_k^\alpha$. Doing that fast, a million times per run, is a data-structure
+# problem. By the end of this lesson you will
+#
+# - see why uniform sampling is easy and proportional sampling is not;
+# - build a small sum tree in plain Python, step by step, and draw it;
+# - check its sampling frequencies against the exact probabilities;
+# - measure naive $O(N)$ sampling against the tree's $O(\log N)$;
+# - compute importance-sampling weights, and feel $\alpha$ and $\beta$ with two sliders.
+
+# %% [markdown]
+# **Setup.** Locally, `pip install -r requirements.txt` from the repository root is all you need. In
+# Colab this cell clones the repository and installs it. `pybullet` has wheels only up to Python 3.11;
+# on a newer Python it builds from source (about 5 minutes) — set `USE_MUJOCO = True` to skip it and
+# use the MuJoCo tasks, which install in seconds. This lesson needs neither.
+
+# %%
+import os
+import subprocess
+import sys
+
+USE_MUJOCO = False
+REPO = "https://github.com/ddpg-per/ddpg-per"  # change this if you work from a fork
+if "google.colab" in sys.modules and not os.path.exists("ddpg-per"):
+    subprocess.run(["git", "clone", "--depth", "1", REPO, "ddpg-per"], check=True)
+    reqs = open("ddpg-per/requirements.txt").read().splitlines()
+    if USE_MUJOCO:
+        reqs = [r for r in reqs if not r.startswith("pybullet")]
+    elif sys.version_info >= (3, 12):
+        print("Building pybullet from source for this Python: about 5 minutes...")
+    reqs = [r for r in reqs if r and not r.startswith(("#", "-e"))]
+    subprocess.run([sys.executable, "-m", "pip", "install", "-q", *reqs, "-e", "ddpg-per"], check=True)
+    sys.path.insert(0, "ddpg-per")
+QUICK = os.environ.get("DDPG_LIB_QUICK", "") not in ("", "0")  # CI's short mode
+
+# %%
+import inspect
+import time
+
+import matplotlib.pyplot as plt
+import numpy as np
+
+from ddpg_lib import PrioritizedReplayBuffer, SumTree
+from ddpg_lib.config import reduce_in_quick
+from ddpg_lib.widgets import alpha_widget, beta_widget, is_weights, sampling_probabilities
+
+rng = np.random.default_rng(0)
+
+# %% [markdown]
+# ## Uniform is easy, proportional is not
+#
+# Uniform sampling from $N$ stored transitions is one random integer: $O(1)$. Proportional sampling
+# the obvious way builds the running sum of all priorities and searches it — $O(N)$ work per batch,
+# and the priorities change after every update, so the running sum is rebuilt every time.
+
+# %%
+priorities = rng.exponential(1.0, size=8)
+
+
+def naive_sample(priorities, n, rng):
+    cumsum = np.cumsum(priorities)                    # O(N) every call
+    return np.searchsorted(cumsum, rng.random(n) * cumsum[-1], side="right")
+
+
+print("priorities:", priorities.round(2))
+print("sampled:   ", naive_sample(priorities, 10, rng))
+
+# %% [markdown]
+# ## A sum tree, step by step
+#
+# Put the $N$ priorities at the leaves of a binary tree and store in every internal node the sum of
+# its two children; the root holds the total. In an array, node $i$ has children $2i$ and $2i+1$ and
+# the root is node 1.
+#
+# - **update** a leaf: write it, then walk up to the root recomputing each parent: $O(\log N)$.
+# - **find** the leaf for a prefix sum $s \in [0, \text{total})$: from the root, go left if
+#   $s < \text{left sum}$, else subtract the left sum and go right: $O(\log N)$.
+#
+# Drawing $s$ uniformly in $[0, \text{total})$ and finding its leaf samples leaf $i$ with probability
+# $p_i / \sum_k p_k$, exactly.
+
+# %%
+class TinySumTree:
+    """A sum tree in plain Python, for a power-of-two number of leaves."""
+
+    def __init__(self, capacity):
+        self.capacity = capacity
+        self.nodes = [0.0] * (2 * capacity)          # nodes[1] is the root; leaves at capacity..
+
+    def update(self, i, value):
+        node = i + self.capacity
+        self.nodes[node] = value
+        while node > 1:                               # walk up, recomputing each parent
+            node //= 2
+            self.nodes[node] = self.nodes[2 * node] + self.nodes[2 * node + 1]
+
+    def find(self, s):
+        node = 1
+        while node < self.capacity:                   # descend one level at a time
+            left = 2 * node
+            if s < self.nodes[left]:
+                node = left
+            else:
+                s -= self.nodes[left]
+                node = left + 1
+        return node - self.capacity
+
+
+tiny = TinySumTree(8)
+for i, p in enumerate(priorities):
+    tiny.update(i, p)
+print(f"root = {tiny.nodes[1]:.3f}, sum of leaves = {priorities.sum():.3f}")
+
+
+# %%
+def draw_tree(nodes, capacity, ax):
+    depth = int(np.log2(capacity))
+    for node in range(1, 2 * capacity):
+        level = int(np.log2(node))
+        x = (node - 2**level + 0.5) / 2**level
+        y = depth - level
+        ax.text(x, y, f"{nodes[node]:.2f}", ha="center", va="center",
+                bbox=dict(boxstyle="round", fc="lightyellow" if node >= capacity else "lightblue"))
+        if node > 1:
+            parent = node // 2
+            px = (parent - 2 ** (level - 1) + 0.5) / 2 ** (level - 1)
+            ax.plot([x, px], [y + 0.15, y + 0.85], color="gray", lw=1)
+    ax.set_ylim(-0.4, depth + 0.4)
+    ax.set_axis_off()
+    ax.set_title("a sum tree: leaves (yellow) are priorities, every parent is the sum of its children")
+
+
+fig, ax = plt.subplots(figsize=(10, 3.5))
+draw_tree(tiny.nodes, tiny.capacity, ax)
+
+# %% [markdown]
+# Sampling frequencies against the exact probabilities $p_i / \sum_k p_k$:
+
+# %%
+n_draws = reduce_in_quick(200_000, 20_000)
+draws = [tiny.find(s) for s in rng.random(n_draws) * tiny.nodes[1]]
+freq = np.bincount(draws, minlength=8) / n_draws
+exact = priorities / priorities.sum()
+
+fig, ax = plt.subplots(figsize=(7, 3))
+ax.bar(np.arange(8) - 0.2, exact, width=0.4, label="exact p_i / Σp")
+ax.bar(np.arange(8) + 0.2, freq, width=0.4, label=f"sampled ({n_draws:,} draws)")
+ax.set(xlabel="leaf", ylabel="probability")
+ax.legend()
+print("largest gap:", np.abs(freq - exact).max().round(4))
+
+# %% [markdown]
+# ## `ddpg_lib.SumTree`: the same loops, batched and compiled
+#
+# The library's tree does exactly this, with four additions: any capacity (padding leaves stay 0),
+# batched `find` / `update` over arrays, a min tree beside the sums (for the IS weights below), and
+# two guards against floating-point drift — parents are recomputed from their children (never
+# adjusted by deltas), and the descent only goes right into positive mass, so it never returns an
+# empty leaf. The kernels are compiled with numba when it is installed; without it, the very same
+# Python runs. Here is the descent:
+
+# %%
+from ddpg_lib.sum_tree import _find_kernel
+
+print(inspect.getsource(_find_kernel.py_func))
+
+# %%
+tree = SumTree(8)
+tree.update(np.arange(8), priorities)
+print("total:", round(tree.total, 3), " min:", round(tree.min, 3))
+print("batched find:", tree.find(rng.random(10) * tree.total))
+
+# %% [markdown]
+# ## Naive $O(N)$ against the tree's $O(\log N)$
+#
+# Time to draw a batch of 64 as the buffer grows (the naive way rebuilds the running sum each time,
+# as it must when priorities change after every update).
+
+# %%
+sizes = [10**3, 10**4, 10**5, 10**6] if not QUICK else [10**3, 10**4, 10**5]
+naive_us, tree_us = [], []
+for n in sizes:
+    p = rng.exponential(1.0, size=n)
+    t = SumTree(n)
+    t.update(np.arange(n), p)
+    reps = 50
+    start = time.perf_counter()
+    for _ in range(reps):
+        naive_sample(p, 64, rng)
+    naive_us.append((time.perf_counter() - start) / reps * 1e6)
+    start = time.perf_counter()
+    for _ in range(reps * 10):
+        t.find(rng.random(64) * t.total)
+    tree_us.append((time.perf_counter() - start) / (reps * 10) * 1e6)
+
+fig, ax = plt.subplots(figsize=(6, 3.5))
+ax.loglog(sizes, naive_us, "o-", label="naive: cumsum + searchsorted")
+ax.loglog(sizes, tree_us, "o-", label="SumTree.find")
+ax.set(xlabel="transitions stored N", ylabel="µs per batch of 64", title="sampling cost")
+ax.legend()
+for n, a, b in zip(sizes, naive_us, tree_us):
+    print(f"N = {n:>9,}: naive {a:9.1f} µs   tree {b:6.1f} µs   ratio {a / b:7.1f}x")
+
+# %% [markdown]
+# ## Importance-sampling weights
+#
+# Prioritised sampling changes the distribution the critic learns from. Schaul et al. correct it with
+#
+# $$w_i = \frac{(N \cdot P(i))^{-\beta}}{\max_j (N \cdot P(j))^{-\beta}},$$
+#
+# where the maximum runs over the whole buffer — it belongs to the transition with the smallest
+# priority, which is what the min tree is for. $\beta = 0$ gives all ones (no correction), $\beta = 1$
+# the full correction. The critic loss becomes $\frac{1}{B}\sum_i w_i (y_i - Q(s_i, a_i))^2$.
+
+# %%
+buf = PrioritizedReplayBuffer(100, obs_dim=2, act_dim=1, alpha=0.6, seed=0)
+for k in range(100):
+    buf.add([k, 0], [0.0], 0.0, [k + 1, 0], False)
+td = rng.standard_normal(100) * 2
+buf.update_priorities(np.arange(100), td)
+batch = buf.sample(8, beta=0.4)
+formula = is_weights(sampling_probabilities(td, 0.6), 0.4)[batch.indices]
+print("buffer weights :", batch.weights.round(4))
+print("formula        :", formula.round(4))
+
+# %% [markdown]
+# ## Move α and β
+#
+# α shapes the sampling distribution over a set of TD errors: 0 is uniform, 1 is proportional to
+# $|\delta|$. β sets how much of the resulting bias the weights undo. (In a static viewer you see the
+# default values; in Jupyter or Colab the picture redraws as you drag.)
+
+# %%
+td_errors = rng.exponential(1.0, size=40)
+alpha_widget(td_errors)
+
+# %%
+beta_widget(td_errors, alpha=0.6)
+
+# %% [markdown]
+# ## Summary
+#
+# - Proportional sampling needs the running sum of priorities; a sum tree keeps it in $O(\log N)$
+#   per update and answers each draw in $O(\log N)$.
+# - Recomputing parents from children (never adding deltas) keeps the root exact; descending right
+#   only into positive mass never returns an empty slot.
+# - IS weights use the buffer-wide maximum, i.e. the smallest stored priority.
+#
+# ## Exercises
+#
+# 1. Give `TinySumTree` a capacity that is not a power of two. What breaks, and how does padding fix it?
+# 2. Replace the recompute-from-children in `update` by adding the change `new - old` to every
+#    ancestor. Run a million random updates with values spanning $10^{-6}$ to $10^{6}$: how far does
+#    the root drift from `sum(leaves)`?
+# 3. The OpenAI baselines buffer never sampled its newest transition. Write a test that would have
+#    caught it (hint: `tests/test_replay.py` has one).

@@ -1,0 +1,175 @@
+# ---
+# jupyter:
+#   jupytext:
+#     formats: ipynb,py:percent
+#     text_representation:
+#       extension: .py
+#       format_name: percent
+#   kernelspec:
+#     display_name: Python 3
+#     language: python
+#     name: python3
+# ---
+
+# %% [markdown]
+# # 2. DDPG on the inverted pendulum
+#
+# **Goal.** Train Deep Deterministic Policy Gradient (Lillicrap et al., 2016) on
+# `InvertedPendulumBulletEnv-v0` with the report's protocol, and understand every line of its
+# update. You will see
+#
+# - the actor $\mu(s)$ and the critic $Q(s, a)$, and why each has a slowly moving target copy;
+# - the Bellman target, and why a time-limit truncation still bootstraps;
+# - exploration noise, the soft target update, the learning curve;
+# - the trained policy balancing the pole.
+
+# %% [markdown]
+# **Setup** (as in every lesson): in Colab this clones and installs the repository; `USE_MUJOCO = True`
+# uses `InvertedPendulum-v5` instead of PyBullet (no source build on Python > 3.11).
+
+# %%
+import os
+import subprocess
+import sys
+
+USE_MUJOCO = False
+REPO = "https://github.com/ddpg-per/ddpg-per"  # change this if you work from a fork
+if "google.colab" in sys.modules and not os.path.exists("ddpg-per"):
+    subprocess.run(["git", "clone", "--depth", "1", REPO, "ddpg-per"], check=True)
+    reqs = open("ddpg-per/requirements.txt").read().splitlines()
+    if USE_MUJOCO:
+        reqs = [r for r in reqs if not r.startswith("pybullet")]
+    elif sys.version_info >= (3, 12):
+        print("Building pybullet from source for this Python: about 5 minutes...")
+    reqs = [r for r in reqs if r and not r.startswith(("#", "-e"))]
+    subprocess.run([sys.executable, "-m", "pip", "install", "-q", *reqs, "-e", "ddpg-per"], check=True)
+    sys.path.insert(0, "ddpg-per")
+    os.environ["MUJOCO_GL"] = "egl"
+QUICK = os.environ.get("DDPG_LIB_QUICK", "") not in ("", "0")  # CI's short mode
+
+# %%
+import inspect
+from pathlib import Path
+
+from IPython.display import Image, display
+
+from ddpg_lib import DDPG, Actor, Critic, TrainConfig, train
+from ddpg_lib.config import reduce_in_quick
+from ddpg_lib.experiments import EXPERIMENTS, find_results_dir, group_runs, load_runs
+from ddpg_lib.plotting import plot_groups, plot_run
+from ddpg_lib.policy import actor_path_for, load_policy
+from ddpg_lib.render import frames_to_gif, is_blank, rollout_frames
+
+PENDULUM = "InvertedPendulum-v5" if USE_MUJOCO else "InvertedPendulumBulletEnv-v0"
+
+# %% [markdown]
+# ## Actor and critic
+#
+# The actor is a deterministic policy $\mu(s)$: obs → 400 ReLU → 300 ReLU → act, with a tanh so that
+# actions lie in $[-1, 1]$ (the agent rescales them to the action bounds). The critic $Q(s, a)$ sees the
+# observation first; the action joins at the second layer: obs → 400 ReLU, concatenate $a$, → 300 ReLU
+# → 1. Last layers start in $U(-3\cdot10^{-3}, 3\cdot10^{-3})$, so initial actions and values are near 0.
+
+# %%
+print(Actor(5, 1))
+print(Critic(5, 1))
+
+# %% [markdown]
+# ## One update, four steps
+#
+# For a minibatch $(s_i, a_i, r_i, s'_i, d_i)$ with $d_i = 1$ only for a true terminal state:
+#
+# 1. **Bellman target** from the target networks: $y_i = r_i + \gamma (1 - d_i)\, Q'(s'_i, \mu'(s'_i))$
+# 2. **Critic step** on $L_Q = \frac{1}{B}\sum_i w_i \left(y_i - Q(s_i, a_i)\right)^2$ ($w_i = 1$ for uniform replay)
+# 3. **Actor step** on $L_\mu = -\frac{1}{B}\sum_i Q(s_i, \mu(s_i))$: the deterministic policy gradient
+#    $\nabla_\theta J \approx \frac{1}{B}\sum_i \nabla_a Q(s_i, a)|_{a=\mu(s_i)} \nabla_\theta \mu(s_i)$
+# 4. **Soft target updates** $\theta' \leftarrow \tau\theta + (1-\tau)\theta'$ with $\tau = 0.001$: the
+#    targets trail the learned networks by about $1/\tau = 1000$ updates, which keeps $y_i$ from
+#    chasing itself.
+#
+# The update returns $\delta_i = y_i - Q(s_i, a_i)$: lesson 3 turns these into priorities. Here is the
+# code — the same four steps, in the same order:
+
+# %%
+print(inspect.getsource(DDPG._update))
+
+# %% [markdown]
+# **Why truncation still bootstraps.** Episodes stop after 1000 steps. That is a limit of the
+# experiment, not of the world: the pole would keep balancing. So the loop stores
+# `terminated` (the pole fell) as $d_i$, never `truncated`:
+
+# %%
+source = inspect.getsource(train)
+print("\n".join(line for line in source.splitlines() if "buffer.add" in line or "truncation" in line))
+
+# %% [markdown]
+# **Exploration.** DDPG's policy is deterministic, so exploration comes from noise added to the
+# action: the report uses uncorrelated $\mathcal{N}(0, 0.1)$ per step (`--noise ou` gives the
+# original paper's Ornstein–Uhlenbeck process). The first 10,000 steps act uniformly at random
+# (see the README's ablation for why).
+#
+# ## Train
+#
+# The report's protocol, for 30,000 steps here (the committed full runs below go to 100,000):
+# about 2–3 minutes on one CPU core.
+
+# %%
+config = TrainConfig(env_id=PENDULUM, algo="ddpg", seed=0,
+                     total_steps=reduce_in_quick(30_000, 1_500), eval_every=reduce_in_quick(2_000, 500),
+                     eval_episodes=reduce_in_quick(10, 2), warmup_steps=reduce_in_quick(10_000, 500))
+run_file = Path("runs") / "lesson2_pendulum_ddpg.json"
+run = train(config, run_path=run_file)
+print(run.summary())
+
+# %%
+plot_run(run);
+
+# %% [markdown]
+# ## Watch the policy
+#
+# The run kept the actor of its best evaluation beside its run file. One noiseless episode of it,
+# rendered headless by PyBullet (every 8th frame):
+
+# %%
+policy = load_policy(actor_path_for(run_file))
+frames, episode_return = rollout_frames(policy, PENDULUM, seed=1, max_steps=reduce_in_quick(1000, 40), every=8)
+assert frames and not any(is_blank(f) for f in frames), "rendering gave blank frames"
+print(f"best evaluation at step {policy.info['step']}; this episode: {len(frames)} frames, return {episode_return:.0f}")
+display(Image(data=frames_to_gif(frames, fps=12), format="gif"))
+
+# %% [markdown]
+# ## The full protocol: the committed runs
+#
+# `python -m ddpg_lib reproduce table1` ran DDPG for 100,000 steps on seeds 0, 1, 2; the run files
+# are in `results/runs/`. Set `RERUN = True` to train them again here (about 7 minutes each).
+
+# %%
+RERUN = False
+if RERUN:
+    from ddpg_lib.experiments import reproduce
+    reproduce("table1")
+runs = load_runs(find_results_dir())
+groups = group_runs(EXPERIMENTS["table1"], runs)
+pendulum = {f"{c.algo}": members for c, members in groups if c.env_id == "InvertedPendulumBulletEnv-v0"}
+for r in pendulum.get("ddpg", []):
+    print(f"seed {r.seed}: best {r.best:.0f}, first reached 1000 at step {r.first_step_reaching(1000)}, "
+          f"final {r.final:.0f}")
+if pendulum.get("ddpg"):
+    plot_groups({"InvertedPendulum, committed 100k-step runs": {"DDPG": pendulum["ddpg"]}});
+
+# %% [markdown]
+# ## Summary
+#
+# - DDPG learns $Q$ by regression on a Bellman target built from slowly moving target networks, and
+#   improves $\mu$ by following $\nabla_a Q$.
+# - Only true terminal states stop bootstrapping; time limits do not.
+# - The pendulum reaches the perfect 1000 within a few tens of thousands of steps, but the curve is
+#   unstable: single evaluations swing by hundreds, which is why the report's metric (the max over
+#   evaluations) flatters every method.
+#
+# ## Exercises
+#
+# 1. Set `tau=0.05` (or `1.0`, no target network at all). What happens to the learning curve?
+# 2. Mask the bootstrap with `terminated or truncated` instead (edit a copy of the loop). On the
+#    pendulum, which transitions change, and why does it matter more for long balancing episodes?
+# 3. Train with `noise="ou"` and compare the curves over two seeds each.

@@ -1,0 +1,177 @@
+# ---
+# jupyter:
+#   jupytext:
+#     formats: ipynb,py:percent
+#     text_representation:
+#       extension: .py
+#       format_name: percent
+#   kernelspec:
+#     display_name: Python 3
+#     language: python
+#     name: python3
+# ---
+
+# %% [markdown]
+# # 3. Adding prioritized replay
+#
+# **Goal.** Replace DDPG's uniform replay by proportional prioritized replay (Schaul et al., 2015)
+# and see what it does. You will
+#
+# - turn TD errors into priorities, $p_i = |\delta_i| + \epsilon$, stored as $p_i^\alpha$;
+# - see where the importance-sampling weights enter the critic loss;
+# - watch how the stored priorities are distributed during training, and which transitions carry
+#   the most;
+# - compare DDPG and DDPG + PER on the pendulum over the committed full runs.
+
+# %% [markdown]
+# **Setup** (as in every lesson): in Colab this clones and installs the repository; `USE_MUJOCO = True`
+# uses `InvertedPendulum-v5` instead of PyBullet.
+
+# %%
+import os
+import subprocess
+import sys
+
+USE_MUJOCO = False
+REPO = "https://github.com/ddpg-per/ddpg-per"  # change this if you work from a fork
+if "google.colab" in sys.modules and not os.path.exists("ddpg-per"):
+    subprocess.run(["git", "clone", "--depth", "1", REPO, "ddpg-per"], check=True)
+    reqs = open("ddpg-per/requirements.txt").read().splitlines()
+    if USE_MUJOCO:
+        reqs = [r for r in reqs if not r.startswith("pybullet")]
+    elif sys.version_info >= (3, 12):
+        print("Building pybullet from source for this Python: about 5 minutes...")
+    reqs = [r for r in reqs if r and not r.startswith(("#", "-e"))]
+    subprocess.run([sys.executable, "-m", "pip", "install", "-q", *reqs, "-e", "ddpg-per"], check=True)
+    sys.path.insert(0, "ddpg-per")
+QUICK = os.environ.get("DDPG_LIB_QUICK", "") not in ("", "0")  # CI's short mode
+
+# %%
+import inspect
+
+import matplotlib.pyplot as plt
+import numpy as np
+
+from ddpg_lib import PrioritizedReplayBuffer, TrainConfig, train
+from ddpg_lib.config import reduce_in_quick
+from ddpg_lib.experiments import EXPERIMENTS, find_results_dir, group_runs, load_runs, markdown_table, table_rows
+from ddpg_lib.plotting import plot_groups
+
+PENDULUM = "InvertedPendulum-v5" if USE_MUJOCO else "InvertedPendulumBulletEnv-v0"
+
+# %% [markdown]
+# ## Priorities from TD errors
+#
+# After each update the critic's TD errors $\delta_i = y_i - Q(s_i, a_i)$ become the new priorities of
+# the sampled transitions: $p_i = |\delta_i| + \epsilon$ with $\epsilon = 10^{-6}$, so none is ever 0,
+# stored as $p_i^\alpha$ with $\alpha = 0.6$. A new transition enters at the largest priority seen so far,
+# so it is replayed at least once soon. Sampling is stratified: the total mass is cut into 64 equal
+# segments and one prefix sum is drawn in each.
+
+# %%
+print(inspect.getsource(PrioritizedReplayBuffer.update_priorities))
+
+# %% [markdown]
+# The weights enter the critic loss $L_Q = \frac{1}{B}\sum_i w_i (y_i - Q(s_i, a_i))^2$ — one line of the
+# update:
+
+# %%
+from ddpg_lib import DDPG
+
+print("\n".join(line for line in inspect.getsource(DDPG._update).splitlines() if "weights" in line))
+
+# %% [markdown]
+# The report's runs use $\beta = 0$: all weights are one, so PER changes *which* transitions the critic
+# sees but does not correct the resulting bias. Lesson 4 looks at annealing $\beta$.
+#
+# ## Priorities during training
+#
+# A DDPG + PER run on the pendulum, with a callback that takes a snapshot of the stored priorities
+# at a few steps. About 2–3 minutes.
+
+# %%
+total = reduce_in_quick(30_000, 1_500)
+snapshot_steps = [total // 6, total // 2, total]
+snapshots = {}
+
+
+def snapshot(step, agent, buffer):
+    if step in snapshot_steps:
+        n = len(buffer)
+        snapshots[step] = dict(priority=buffer.priorities().copy(), done=buffer.done[:n].copy(),
+                               obs=buffer.obs[:n].copy(), reward=buffer.reward[:n].copy())
+
+
+config = TrainConfig(env_id=PENDULUM, algo="ddpg_per", seed=0, total_steps=total,
+                     eval_every=reduce_in_quick(2_000, 500), eval_episodes=reduce_in_quick(10, 2),
+                     warmup_steps=reduce_in_quick(10_000, 500))
+run = train(config, callback=snapshot)
+print(run.summary())
+
+# %%
+fig, axes = plt.subplots(1, len(snapshots), figsize=(13, 3.2), sharey=True)
+for ax, (step, snap) in zip(np.atleast_1d(axes), snapshots.items()):
+    p = snap["priority"]
+    ax.hist(np.log10(p), bins=60, color="tab:purple")
+    top = np.sort(p)[::-1]
+    share = top[: max(1, p.size // 100)].sum() / p.sum()
+    ax.set(title=f"step {step:,}: top 1% hold {share:.0%} of the mass", xlabel="log10 stored priority p^α")
+np.atleast_1d(axes)[0].set_ylabel("transitions")
+fig.tight_layout()
+
+# %% [markdown]
+# **Which transitions carry the most?** Compare the transitions in the top 1% of priority with the
+# whole buffer: how often they are terminal (the pole fell), and how far the pole leans
+# ($|\sin\theta|$, the 4th observation of the PyBullet pendulum).
+
+# %%
+snap = snapshots[max(snapshots)]
+p = snap["priority"]
+top = p >= np.quantile(p, 0.99)
+lean = np.abs(snap["obs"][:, 3]) if snap["obs"].shape[1] >= 4 else np.abs(snap["obs"][:, 1])
+print(f"{'':24s}{'top 1%':>10s}{'all':>10s}")
+print(f"{'terminal fraction':24s}{snap['done'][top].mean():10.3f}{snap['done'].mean():10.3f}")
+print(f"{'mean |lean|':24s}{lean[top].mean():10.3f}{lean.mean():10.3f}")
+print(f"{'newest 10% of buffer':24s}{(np.flatnonzero(top) >= 0.9 * p.size).mean():10.3f}{0.1:10.3f}")
+
+# %% [markdown]
+# Terminal transitions have no bootstrap: their target is the reward alone, which the critic's
+# smooth estimate of $\gamma Q'$ elsewhere gets badly wrong, so their errors — and priorities — stay
+# high. Prioritised replay shows the critic its worst-fit transitions over and over.
+#
+# ## DDPG against DDPG + PER: the committed runs
+#
+# Both algorithms, seeds 0–2, 100,000 steps (from `python -m ddpg_lib reproduce table1`; set
+# `RERUN = True` to run them again, about 7 minutes each).
+
+# %%
+RERUN = False
+if RERUN:
+    from ddpg_lib.experiments import reproduce
+    reproduce("table1")
+groups = group_runs(EXPERIMENTS["table1"], load_runs(find_results_dir()))
+pendulum = {("DDPG + PER (β=0)" if c.algo == "ddpg_per" else "DDPG"): members
+            for c, members in groups if c.env_id == "InvertedPendulumBulletEnv-v0" and members}
+for label, members in pendulum.items():
+    print(label, [(r.seed, round(r.best), r.first_step_reaching(1000)) for r in members])
+if pendulum:
+    plot_groups({"InvertedPendulum, 100k steps": pendulum});
+
+# %%
+print(markdown_table([r for r in table_rows(EXPERIMENTS["table1"], groups) if r["environment"] == "InvertedPendulum"]))
+
+# %% [markdown]
+# ## Summary
+#
+# - PER replays transitions in proportion to $(|\delta| + \epsilon)^\alpha$; new ones enter at the
+#   maximum priority.
+# - The priority mass concentrates on few transitions, many of them terminal.
+# - On the pendulum both algorithms reach 1000; the curves say more about DDPG's instability than
+#   about replay.
+#
+# ## Exercises
+#
+# 1. Rerun the snapshot run with `alpha=0.0`: the buffer still stores priorities, but what does
+#    sampling do?
+# 2. Plot the fraction of the priority mass held by terminal transitions as training goes on.
+# 3. Set `beta_schedule="constant:1"`: which transitions get the smallest weights, and why?

@@ -1,0 +1,107 @@
+# ---
+# jupyter:
+#   jupytext:
+#     formats: ipynb,py:percent
+#     text_representation:
+#       extension: .py
+#       format_name: percent
+#   kernelspec:
+#     display_name: Python 3
+#     language: python
+#     name: python3
+# ---
+
+# %% [markdown]
+# # 4. The β schedule search
+#
+# **Goal.** The importance-sampling exponent β decides how much of prioritised replay's bias the
+# weights undo. Schaul et al. anneal it towards 1 over training, arguing that unbiased updates matter
+# most near convergence. The report's Figure 1 tried three schedules on the pendulum — constant 0,
+# linear 0 → 1 and linear 0.6 → 1 over the 100,000 steps — found that only β = 0 worked, and
+# proposed, without running it, linear 0 → 0.1 for short runs. You will
+#
+# - draw schedules over a run's length with a widget;
+# - read the committed runs of all four schedules, on three seeds instead of the report's one;
+# - judge what the evidence says about annealing β in a 100k-step budget.
+
+# %% [markdown]
+# **Setup** (as in every lesson): in Colab this clones and installs the repository.
+
+# %%
+import os
+import subprocess
+import sys
+
+USE_MUJOCO = False
+REPO = "https://github.com/ddpg-per/ddpg-per"  # change this if you work from a fork
+if "google.colab" in sys.modules and not os.path.exists("ddpg-per"):
+    subprocess.run(["git", "clone", "--depth", "1", REPO, "ddpg-per"], check=True)
+    reqs = open("ddpg-per/requirements.txt").read().splitlines()
+    if USE_MUJOCO:
+        reqs = [r for r in reqs if not r.startswith("pybullet")]
+    elif sys.version_info >= (3, 12):
+        print("Building pybullet from source for this Python: about 5 minutes...")
+    reqs = [r for r in reqs if r and not r.startswith(("#", "-e"))]
+    subprocess.run([sys.executable, "-m", "pip", "install", "-q", *reqs, "-e", "ddpg-per"], check=True)
+    sys.path.insert(0, "ddpg-per")
+QUICK = os.environ.get("DDPG_LIB_QUICK", "") not in ("", "0")  # CI's short mode
+
+# %%
+from ddpg_lib.experiments import EXPERIMENTS, find_results_dir, group_runs, load_runs, markdown_table, table_rows
+from ddpg_lib.plotting import plot_groups
+from ddpg_lib.widgets import schedule_widget
+
+# %% [markdown]
+# ## Schedules over one run
+#
+# A linear schedule is $\beta(t) = \beta_0 + (\beta_1 - \beta_0)\min(1, t / T)$ with $T$ the run's
+# length. Drag the sliders to draw your own beside the report's:
+
+# %%
+schedule_widget(total_steps=100_000)
+
+# %% [markdown]
+# ## The four schedules on the pendulum
+#
+# From the committed runs of `python -m ddpg_lib reproduce figure1` (DDPG + PER, 100,000 steps,
+# seeds 0–2; the constant-0 runs are shared with Table 1). Set `RERUN = True` to run them again
+# (12 runs, about 7 minutes each, spread over your cores).
+
+# %%
+RERUN = False
+if RERUN:
+    from ddpg_lib.experiments import reproduce
+    reproduce("figure1")
+experiment = EXPERIMENTS["figure1"]
+groups = group_runs(experiment, load_runs(find_results_dir()))
+curves = {f"β {c.beta_schedule}": members for c, members in groups if members}
+for label, members in curves.items():
+    print(f"{label:22s}", [(r.seed, round(r.best), r.first_step_reaching(1000)) for r in members])
+if curves:
+    plot_groups({"InvertedPendulum, DDPG + PER": curves});
+
+# %%
+print(markdown_table(table_rows(experiment, groups)))
+
+# %% [markdown]
+# ## What the evidence says
+#
+# Read the table with two cautions. First, with three seeds and DDPG's large swings between
+# neighbouring evaluations, a difference of a few hundred in the max is within seed noise — look at
+# the bootstrap intervals. Second, the report's conclusion rested on one seed per schedule.
+#
+# On the argument itself: annealing matters "near convergence", and in 100,000 steps DDPG is never
+# near convergence on these tasks, so the report's proposal to keep β small (0 → 0.1) is reasonable
+# on its face. With β ≤ 0.1 the weights stay close to one (drag the β slider of lesson 1 to 0.1), so
+# such a schedule behaves like β = 0 — which is what the runs should show if the argument holds.
+#
+# ## Summary
+#
+# - β only rescales the critic's loss per sample; β = 0 leaves prioritised sampling uncorrected.
+# - A schedule is a claim about when unbiasedness matters; in a short budget that moment never comes.
+#
+# ## Exercises
+#
+# 1. Run `python -m ddpg_lib reproduce figure1 --seeds 3-5` and see whether the ranking holds.
+# 2. With `beta_schedule="constant:1"`, how small do the weights of the most-replayed transitions
+#    get after 50,000 steps? (Hint: a callback sees the buffer, as in lesson 3.)
