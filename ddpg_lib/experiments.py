@@ -24,8 +24,10 @@ from ddpg_lib.results import RunResult
 PENDULUM, HOPPER = "InvertedPendulumBulletEnv-v0", "HopperBulletEnv-v0"
 DEFAULT_SEEDS = (0, 1, 2)
 FIGURE1_SCHEDULES = ("constant:0", "linear:0:1", "linear:0.6:1", "linear:0:0.1")
-# Fields that name a run in every case; any other field differing from its default becomes a tag.
+# Fields that name a run in every case; any other field differing from its default becomes a tag,
+# except those that only set how a run is executed, not what it computes.
 _NAMED = ("env_id", "algo", "beta_schedule", "seed")
+_UNNAMED = ("checkpoint_every", "torch_threads", "device")
 
 
 @dataclass(frozen=True)
@@ -75,7 +77,7 @@ def run_id(config: TrainConfig) -> str:
         parts.append("beta-" + config.beta_schedule.replace(":", "_"))
     for f in dataclasses.fields(TrainConfig):
         value = getattr(config, f.name)
-        if f.name not in _NAMED and value != getattr(defaults, f.name):
+        if f.name not in _NAMED + _UNNAMED and value != getattr(defaults, f.name):
             parts.append(f"{f.name}-{value}")
     parts.append(f"seed{config.seed}")
     return "__".join(parts)

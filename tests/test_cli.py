@@ -52,7 +52,8 @@ def test_unparseable_values_are_argparse_errors(capsys):
         main(["reproduce", "table9"])
 
 
-def test_train_then_show(tmp_path, capsys):
+def test_train_then_show(tmp_path, capsys, monkeypatch):
+    monkeypatch.delenv("DDPG_LIB_QUICK", raising=False)  # the file name lists the non-default fields
     assert main(["train", "--env-id", "HopperBulletEnv-v0", "--algo", "ddpg_per", "--out", str(tmp_path), *TINY]) == 0
     files = list(tmp_path.glob("*.json"))
     assert [f.name for f in files] == ["HopperBulletEnv-v0__ddpg_per__beta-constant_0__total_steps-120__eval_every-60"
