@@ -23,7 +23,7 @@ import numpy as np
 from numpy.typing import ArrayLike
 
 from ddpg_lib._jit import jit
-from ddpg_lib.sum_tree import SumTree, _find_kernel, _update_kernel
+from ddpg_lib.sum_tree import OutOfRangeError, SumTree, _find_kernel, _update_kernel
 
 
 @dataclass
@@ -51,6 +51,15 @@ def _check_positive_int(name: str, value: Any) -> int:
     if isinstance(value, bool) or not isinstance(value, (int, np.integer)) or value < 1:
         raise ValueError(f"{name} must be an integer >= 1, got {value!r}")
     return int(value)
+
+
+def _as_float(name: str, value: Any) -> float:
+    if isinstance(value, bool):
+        raise TypeError(f"{name} must be a number, got {value!r}")
+    try:
+        return float(value)
+    except (TypeError, ValueError):
+        raise TypeError(f"{name} must be a number, got {value!r}") from None
 
 
 def _check_beta(beta: Any) -> float:
@@ -131,14 +140,25 @@ class ReplayBuffer:
         }
 
     def load_state_dict(self, state: dict[str, Any]) -> None:
-        """Restore what :meth:`state_dict` returned (same capacity and dimensions)."""
-        if int(state["capacity"]) != self.capacity:
-            raise ValueError(f"state has capacity {state['capacity']}, buffer has {self.capacity}")
+        """Restore what :meth:`state_dict` returned (same capacity and dimensions); checked first."""
+        self._check_state(state)
         n = int(state["size"])
         for name in ("obs", "action", "reward", "next_obs", "done"):
             getattr(self, name)[:n] = state[name]
         self._size, self._next = n, int(state["next"])
         self.rng.bit_generator.state = state["rng"]
+
+    def _check_state(self, state: dict[str, Any]) -> None:
+        if int(state["capacity"]) != self.capacity:
+            raise ValueError(f"state has capacity {state['capacity']}, buffer has {self.capacity}")
+        n = int(state["size"])
+        if not 0 <= n <= self.capacity or not 0 <= int(state["next"]) < self.capacity:
+            raise ValueError(f"state has size {n} and next slot {state['next']} for capacity {self.capacity}")
+        shapes = {"obs": (n, self.obs_dim), "action": (n, self.act_dim), "reward": (n,),
+                  "next_obs": (n, self.obs_dim), "done": (n,)}
+        for name, shape in shapes.items():
+            if np.shape(state[name]) != shape:
+                raise ValueError(f"state[{name!r}] has shape {np.shape(state[name])}, expected {shape}")
 
     # -- helpers -------------------------------------------------------------------------------
     def _gather(self, idx: np.ndarray, weights: np.ndarray) -> Batch:
@@ -178,7 +198,7 @@ class ReplayBuffer:
             raise ValueError(f"td_errors must have one entry per index ({idx.size}), got {td.size}")
         status = _first_bad_priority_arg(idx, td, self._size)
         if status == 1:
-            raise IndexError(f"indices must lie in [0, len(buffer)) = [0, {self._size})")
+            raise OutOfRangeError(f"indices must lie in [0, len(buffer)) = [0, {self._size})")
         if status == 2:
             raise ValueError("td_errors must be finite (got NaN or inf)")
         return idx, td
@@ -206,6 +226,8 @@ def _store_priorities_kernel(tree: np.ndarray, size: int, idx: np.ndarray,
         p = abs(td[k]) + eps
         largest = max(largest, p)
         values[k] = p ** alpha
+        if not np.isfinite(values[k]):
+            return -1.0  # p**alpha overflowed: write nothing
     _update_kernel(tree, size, idx, values)
     return largest
 
@@ -245,7 +267,7 @@ class PrioritizedReplayBuffer(ReplayBuffer):
 
     def __init__(self, capacity: int, obs_dim: int, act_dim: int, alpha: float = 0.6,
                  eps: float = 1e-6, seed: int | None = None) -> None:
-        alpha, eps = float(alpha), float(eps)
+        alpha, eps = _as_float("alpha", alpha), _as_float("eps", eps)
         if not (np.isfinite(alpha) and alpha >= 0.0):
             raise ValueError(f"alpha must be a finite number >= 0, got {alpha}")
         if not (np.isfinite(eps) and eps > 0.0):
@@ -266,7 +288,7 @@ class PrioritizedReplayBuffer(ReplayBuffer):
         _update_kernel(self.tree._tree, self.tree._size, self._slot, self._value)
         return slot
 
-    def sample(self, batch_size: int, beta: float = 0.4) -> Batch:
+    def sample(self, batch_size: int, beta: float = 0.0) -> Batch:
         """Stratified proportional sample of ``batch_size`` transitions with IS weights for ``beta``."""
         batch_size = self._check_sample_args(batch_size, beta)
         uniforms = self.rng.random(batch_size)
@@ -279,6 +301,9 @@ class PrioritizedReplayBuffer(ReplayBuffer):
         if idx.size == 0:
             return
         largest = _store_priorities_kernel(self.tree._tree, self.tree._size, idx, td, self.alpha, self.eps)
+        if largest < 0.0:
+            raise ValueError(f"(|td_errors| + eps) ** alpha overflows float64 (alpha = {self.alpha}); "
+                             "use a smaller alpha or smaller TD errors")
         self.max_priority = max(self.max_priority, largest)
 
     def priorities(self) -> np.ndarray:
@@ -292,8 +317,12 @@ class PrioritizedReplayBuffer(ReplayBuffer):
         return state
 
     def load_state_dict(self, state: dict[str, Any]) -> None:
+        self._check_state(state)
+        if (float(state["alpha"]), float(state["eps"])) != (self.alpha, self.eps):
+            raise ValueError(f"state has alpha={state['alpha']}, eps={state['eps']}; "
+                             f"buffer has alpha={self.alpha}, eps={self.eps}")
+        tree = SumTree(self.capacity)
+        tree.update(np.arange(int(state["size"])), np.asarray(state["priorities"], dtype=np.float64))
         super().load_state_dict(state)
-        self.tree = SumTree(self.capacity)
-        n = int(state["size"])
-        self.tree.update(np.arange(n), np.asarray(state["priorities"], dtype=np.float64))
+        self.tree = tree
         self.max_priority = float(state["max_priority"])

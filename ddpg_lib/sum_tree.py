@@ -32,6 +32,10 @@ from numpy.typing import ArrayLike
 from ddpg_lib._jit import jit
 
 
+class OutOfRangeError(IndexError, ValueError):
+    """An index outside the valid range (an ``IndexError`` that is also a ``ValueError``)."""
+
+
 @jit
 def _update_kernel(tree: np.ndarray, size: int, leaves: np.ndarray, values: np.ndarray) -> None:
     """Write ``values`` into ``leaves`` in order (so the last write to a leaf wins), then recompute
@@ -160,6 +164,6 @@ class SumTree:
             raise TypeError(f"indices must be integers, got dtype {idx.dtype}")
         idx = idx.astype(np.int64, copy=False)
         if idx.size and (idx.min() < 0 or idx.max() >= self.capacity):
-            raise IndexError(f"indices must lie in [0, {self.capacity}), got range "
+            raise OutOfRangeError(f"indices must lie in [0, {self.capacity}), got range "
                              f"[{idx.min()}, {idx.max()}]")
         return idx

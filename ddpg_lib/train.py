@@ -17,6 +17,8 @@ exactly as if it had never stopped.
 from __future__ import annotations
 
 import os
+import signal
+import threading
 import time
 from collections.abc import Callable
 from pathlib import Path
@@ -103,8 +105,9 @@ def train(config: TrainConfig, run_path: str | os.PathLike | None = None,
         callback: called as ``callback(step, agent, buffer)`` after every environment step (``step``
             counts from 1), e.g. to look at the stored priorities during training.
 
-    On Ctrl-C (``KeyboardInterrupt``) a checkpoint is written, if there is a place for it, and the
-    interrupt is raised again.
+    Ctrl-C (SIGINT, or a ``KeyboardInterrupt`` from ``callback``) finishes the current step, writes a
+    checkpoint if there is a place for it, and raises ``KeyboardInterrupt``. A second Ctrl-C stops at
+    once, leaving the last checkpoint as it was.
     """
     if not isinstance(config, TrainConfig):
         raise TypeError(f"config must be a TrainConfig, got {type(config).__name__}")
@@ -134,7 +137,7 @@ def train(config: TrainConfig, run_path: str | os.PathLike | None = None,
     obs, _ = env.reset(seed=episode_seed(config.seed, TRAIN_STREAM, episode))
     ckpt = Path(checkpoint_path) if checkpoint_path is not None else None
     if resume and ckpt is not None and ckpt.exists():
-        state = torch.load(ckpt, weights_only=False)
+        state = torch.load(ckpt, weights_only=False, map_location=agent.device)
         if state["config"] != config.to_dict():
             raise ValueError(f"resume: the checkpoint at {ckpt} was made with a different config")
         agent.load_state_dict(state["agent"])
@@ -162,71 +165,74 @@ def train(config: TrainConfig, run_path: str | os.PathLike | None = None,
     t_start = time.perf_counter() - run.wall_time
     t_interval = time.perf_counter()
     beta = beta_at(step, config.total_steps)
+    stop = _DeferredInterrupt()
     try:
-        while step < config.total_steps:
-            # 1. act
-            action = agent.random_action() if step < config.warmup_steps else agent.act(obs, explore=True)
-            next_obs, reward, terminated, truncated, _ = env.step(action)
-            # 2. store: a time-limit truncation is not terminal, so it still bootstraps
-            buffer.add(obs, action, reward, next_obs, terminated)
-            episode_actions.append(action)
-            ep_return += float(reward)
-            ep_len += 1
-            # 3. learn
-            if step >= config.warmup_steps and len(buffer) >= config.learning_starts:
-                beta = beta_at(step, config.total_steps)
-                batch = buffer.sample(config.batch_size, beta=beta)
-                td_error = agent.update(batch)
-                buffer.update_priorities(batch.indices, td_error)
-                interval.updates += 1
-                critic_loss, actor_loss, q = agent.last_losses
-                interval.critic_loss += critic_loss.item()
-                interval.actor_loss += actor_loss.item()
-                interval.q += q.mean().item()
-                interval.abs_td += float(np.abs(td_error).mean())
-            step += 1
-            interval.steps += 1
-            if terminated or truncated:
-                interval.returns.append(ep_return)
-                interval.lengths.append(ep_len)
-                episode += 1
-                ep_return, ep_len, episode_actions = 0.0, 0, []
-                agent.noise.reset()
-                obs, _ = env.reset(seed=episode_seed(config.seed, TRAIN_STREAM, episode))
-            else:
-                obs = next_obs
-            if step % config.log_every == 0 or step == config.total_steps:
-                now = time.perf_counter()
-                interval.seconds += now - t_interval
-                interval.flush(step, beta, run.log)
-                t_interval = now
-            # 4. evaluate
-            if step % config.eval_every == 0 or step == config.total_steps:
-                t_eval = time.perf_counter()
-                returns = evaluate(agent, eval_env, config.eval_episodes, seed=config.seed,
-                                   first_episode=len(run.eval_steps) * config.eval_episodes)
-                run.add_evaluation(step, returns)
-                if best_actor is not None and returns.mean() >= run.best:
-                    save_actor(agent, best_actor, env_id=config.env_id, step=step, eval_mean=float(returns.mean()))
-                elapsed = time.perf_counter() - t_eval
-                run.eval_time += elapsed
-                t_interval += elapsed  # evaluation time does not count towards steps/s
-                bar.set_postfix(eval=f"{returns.mean():.1f}", best=f"{run.best:.1f}", refresh=False)
-            bar.update(1)
-            if callback is not None:
-                callback(step, agent, buffer)
-            if config.checkpoint_every and step % config.checkpoint_every == 0 and step < config.total_steps:
-                run.wall_time = time.perf_counter() - t_start
-                save_checkpoint()
-    except KeyboardInterrupt:
-        run.wall_time = time.perf_counter() - t_start
-        save_checkpoint()
-        bar.close()
-        raise
+        with stop:
+            while step < config.total_steps:
+                # 1. act
+                action = agent.random_action() if step < config.warmup_steps else agent.act(obs, explore=True)
+                next_obs, reward, terminated, truncated, _ = env.step(action)
+                # 2. store: a time-limit truncation is not terminal, so it still bootstraps
+                buffer.add(obs, action, reward, next_obs, terminated)
+                episode_actions.append(action)
+                ep_return += float(reward)
+                ep_len += 1
+                # 3. learn
+                if step >= config.warmup_steps and len(buffer) >= config.learning_starts:
+                    beta = beta_at(step, config.total_steps)
+                    batch = buffer.sample(config.batch_size, beta=beta)
+                    td_error = agent.update(batch)
+                    buffer.update_priorities(batch.indices, td_error)
+                    interval.updates += 1
+                    critic_loss, actor_loss, q = agent.last_losses
+                    interval.critic_loss += critic_loss.item()
+                    interval.actor_loss += actor_loss.item()
+                    interval.q += q.mean().item()
+                    interval.abs_td += float(np.abs(td_error).mean())
+                step += 1
+                interval.steps += 1
+                if terminated or truncated:
+                    interval.returns.append(ep_return)
+                    interval.lengths.append(ep_len)
+                    episode += 1
+                    ep_return, ep_len, episode_actions = 0.0, 0, []
+                    agent.noise.reset()
+                    obs, _ = env.reset(seed=episode_seed(config.seed, TRAIN_STREAM, episode))
+                else:
+                    obs = next_obs
+                if step % config.log_every == 0 or step == config.total_steps:
+                    now = time.perf_counter()
+                    interval.seconds += now - t_interval
+                    interval.flush(step, beta, run.log)
+                    t_interval = now
+                # 4. evaluate
+                if step % config.eval_every == 0 or step == config.total_steps:
+                    t_eval = time.perf_counter()
+                    returns = evaluate(agent, eval_env, config.eval_episodes, seed=config.seed,
+                                       first_episode=len(run.eval_steps) * config.eval_episodes)
+                    run.add_evaluation(step, returns)
+                    if best_actor is not None and returns.mean() >= run.best:
+                        save_actor(agent, best_actor, env_id=config.env_id, step=step, eval_mean=float(returns.mean()))
+                    elapsed = time.perf_counter() - t_eval
+                    run.eval_time += elapsed
+                    t_interval += elapsed  # evaluation time does not count towards steps/s
+                    bar.set_postfix(eval=f"{returns.mean():.1f}", best=f"{run.best:.1f}", refresh=False)
+                bar.update(1)
+                if callback is not None:
+                    try:
+                        callback(step, agent, buffer)
+                    except KeyboardInterrupt:
+                        stop.requested = True
+                due = config.checkpoint_every and step % config.checkpoint_every == 0
+                if (due and step < config.total_steps) or stop.requested:
+                    run.wall_time = time.perf_counter() - t_start
+                    save_checkpoint()
+                if stop.requested:
+                    raise KeyboardInterrupt
     finally:
         env.close()
         eval_env.close()
-    bar.close()
+        bar.close()
     run.wall_time = time.perf_counter() - t_start
     run.status = "complete"
     if run_path is not None:
@@ -234,6 +240,29 @@ def train(config: TrainConfig, run_path: str | os.PathLike | None = None,
     if ckpt is not None and ckpt.exists():
         ckpt.unlink()
     return run
+
+
+class _DeferredInterrupt:
+    """Turns the first Ctrl-C into a request that the loop honours at the end of the current step,
+    so that a checkpoint never captures half a step (a transition stored but not yet learned from,
+    an evaluation half done)."""
+
+    def __init__(self) -> None:
+        self.requested = False
+        self._previous: Any = None
+
+    def __enter__(self) -> _DeferredInterrupt:
+        if threading.current_thread() is threading.main_thread():
+            self._previous = signal.signal(signal.SIGINT, self._handle)
+        return self
+
+    def _handle(self, signum: int, frame: Any) -> None:
+        self.requested = True
+        signal.signal(signal.SIGINT, self._previous)  # a second Ctrl-C interrupts at once
+
+    def __exit__(self, *exc: Any) -> None:
+        if self._previous is not None:
+            signal.signal(signal.SIGINT, self._previous)
 
 
 def _replay_episode(env: Any, seed: int, episode: int, actions: list[np.ndarray],

@@ -208,7 +208,10 @@ def test_batch_norm_option_builds_and_updates():
 
 
 def test_device_auto_and_cpu():
-    assert make_agent().device.type == "cpu" or torch.cuda.is_available()
+    auto = DDPG(OBS, ACT, -np.ones(ACT), np.ones(ACT), TrainConfig(device="auto"))
+    assert auto.device.type == ("cuda" if torch.cuda.is_available() else "cpu")
+    assert next(auto.actor.parameters()).device.type == auto.device.type
+    assert make_agent().device.type == "cpu"
     if not torch.cuda.is_available():
         with pytest.raises(ValueError, match="CUDA"):
             DDPG(OBS, ACT, -np.ones(ACT), np.ones(ACT), TrainConfig(device="cuda"))

@@ -266,3 +266,49 @@ def test_bad_calls_raise_and_leave_state_intact(cls):
         with pytest.raises(error, match=match):
             call()
         assert_same_state(before, snapshot(buf))
+
+
+def test_index_errors_are_value_errors_too():
+    buf = PrioritizedReplayBuffer(4, OBS, ACT, seed=0)
+    fill(buf, 2)
+    with pytest.raises(ValueError, match="indices"):
+        buf.update_priorities([3], [1.0])
+
+
+def test_non_numeric_alpha_or_eps_named():
+    with pytest.raises(TypeError, match="alpha"):
+        PrioritizedReplayBuffer(4, OBS, ACT, alpha="x")
+    with pytest.raises(TypeError, match="eps"):
+        PrioritizedReplayBuffer(4, OBS, ACT, eps=None)
+
+
+def test_priority_overflow_is_refused_and_changes_nothing():
+    buf = PrioritizedReplayBuffer(4, OBS, ACT, alpha=200.0, seed=0)
+    fill(buf, 2)
+    before = snapshot(buf)
+    with pytest.raises(ValueError, match="overflows"):
+        buf.update_priorities([0, 1], [1e3, 1.0])
+    assert_same_state(before, snapshot(buf))
+
+
+@pytest.mark.parametrize("cls", [ReplayBuffer, PrioritizedReplayBuffer])
+def test_load_state_dict_checks_before_changing_anything(cls):
+    a = cls(6, OBS, ACT, seed=0)
+    fill(a, 4)
+    b = cls(6, OBS, ACT, seed=1)
+    fill(b, 2)
+    before = snapshot(b)
+    bad = a.state_dict()
+    bad["obs"] = bad["obs"][:, :2]
+    with pytest.raises(ValueError, match="obs"):
+        b.load_state_dict(bad)
+    with pytest.raises(ValueError, match="capacity"):
+        b.load_state_dict(cls(5, OBS, ACT).state_dict())
+    assert_same_state(before, snapshot(b))
+
+
+def test_load_state_dict_refuses_other_alpha():
+    a = PrioritizedReplayBuffer(6, OBS, ACT, alpha=0.6)
+    fill(a, 3)
+    with pytest.raises(ValueError, match="alpha"):
+        PrioritizedReplayBuffer(6, OBS, ACT, alpha=0.5).load_state_dict(a.state_dict())

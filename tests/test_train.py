@@ -167,3 +167,41 @@ def test_best_actor_is_saved_and_reproduces_its_evaluation(tmp_path):
     np.testing.assert_allclose(again, run.eval_returns[k])
     with pytest.raises(ValueError, match="exploration"):
         policy.act(np.zeros(4), explore=True)
+
+
+@pytest.mark.parametrize("where", ["update", "evaluate"])
+def test_ctrl_c_in_the_middle_of_a_step_still_resumes_exactly(tmp_path, monkeypatch, where):
+    """A real SIGINT arriving inside an update or an evaluation: the step is finished first."""
+    import os
+    import signal
+
+    config = tiny(env_id="HopperBulletEnv-v0", algo="ddpg_per", beta_schedule="linear:0:1")
+    reference = train(config, progress=False)
+    calls = {"n": 0}
+    agent_module = importlib.import_module("ddpg_lib.agent")
+    if where == "update":
+        real = agent_module.DDPG.update
+
+        def interrupted(self, batch):
+            calls["n"] += 1
+            if calls["n"] == 30:
+                os.kill(os.getpid(), signal.SIGINT)
+            return real(self, batch)
+
+        monkeypatch.setattr(agent_module.DDPG, "update", interrupted)
+    else:
+        real = train_module.evaluate
+
+        def interrupted(*args, **kwargs):
+            os.kill(os.getpid(), signal.SIGINT)
+            return real(*args, **kwargs)
+
+        monkeypatch.setattr(train_module, "evaluate", interrupted)
+    path = tmp_path / "run.json"
+    with pytest.raises(KeyboardInterrupt):
+        train(config, run_path=path, progress=False)
+    monkeypatch.undo()
+    assert path.with_suffix(".ckpt").exists()
+    resumed = train(config, run_path=path, resume=True, progress=False)
+    assert_same_run(reference, resumed)
+    assert signal.getsignal(signal.SIGINT) is signal.default_int_handler  # handler restored
