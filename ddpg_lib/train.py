@@ -37,15 +37,6 @@ from ddpg_lib.results import LOG_KEYS, RunResult
 from ddpg_lib.schedules import parse_schedule
 
 
-def run_name(config: TrainConfig) -> str:
-    """File stem for a run: ``<env>__<algo>[__beta-<schedule>]__seed<k>``."""
-    parts = [config.env_id, config.algo]
-    if config.algo == "ddpg_per":
-        parts.append("beta-" + config.beta_schedule.replace(":", "_"))
-    parts.append(f"seed{config.seed}")
-    return "__".join(parts)
-
-
 def checkpoint_path_for(run_path: str | os.PathLike) -> Path:
     """Checkpoints live beside their run file: ``run.json`` -> ``run.ckpt`` (git-ignored)."""
     return Path(run_path).with_suffix(".ckpt")

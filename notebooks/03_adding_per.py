@@ -166,8 +166,11 @@ print(markdown_table([r for r in table_rows(EXPERIMENTS["table1"], groups) if r[
 # - PER replays transitions in proportion to $(|\delta| + \epsilon)^\alpha$; new ones enter at the
 #   maximum priority.
 # - The priority mass concentrates on few transitions, many of them terminal.
-# - On the pendulum both algorithms reach 1000; the curves say more about DDPG's instability than
-#   about replay.
+# - In the committed 100k-step runs, DDPG reached 1000 on all three seeds but DDPG + PER (β = 0) on
+#   none: two seeds fell, right after the warm-up, into a policy that loses the pole within
+#   about 9 steps and never left it; the third peaked near 580. The report found 1000
+#   for both. Prioritised replay also trains the actor on the prioritised states — mostly those
+#   just before the pole falls — which is one suspect; lesson 5 and the README discuss others.
 #
 # ## Exercises
 #
