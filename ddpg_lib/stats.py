@@ -52,12 +52,16 @@ def bootstrap_diff_ci(a: ArrayLike, b: ArrayLike, level: float = 0.95, n_resampl
 
 def welch_p_value(a: ArrayLike, b: ArrayLike) -> float:
     """Two-sided p-value of Welch's t-test (unequal variances); NaN when it is undefined."""
+    import warnings
+
     from scipy import stats
 
     x, y = np.asarray(a, dtype=np.float64), np.asarray(b, dtype=np.float64)
     if x.size < 2 or y.size < 2 or (x.std() == 0 and y.std() == 0):
         return float("nan")
-    return float(stats.ttest_ind(x, y, equal_var=False).pvalue)
+    with warnings.catch_warnings():  # one group of identical values (e.g. all 1000) is fine here
+        warnings.simplefilter("ignore", RuntimeWarning)
+        return float(stats.ttest_ind(x, y, equal_var=False).pvalue)
 
 
 def summarize(values: ArrayLike, level: float = 0.95, seed: int = 0) -> Summary:

@@ -87,11 +87,12 @@ print("\n".join(line for line in inspect.getsource(DDPG._update).splitlines() if
 # ## Priorities during training
 #
 # A DDPG + PER run on the pendulum, with a callback that takes a snapshot of the stored priorities
-# at a few steps. About 2–3 minutes.
+# at a few steps after the warm-up (during it, every transition sits at the initial priority 1).
+# About 2 minutes.
 
 # %%
-total = reduce_in_quick(30_000, 1_500)
-snapshot_steps = [total // 6, total // 2, total]
+total, warmup = reduce_in_quick(30_000, 1_500), reduce_in_quick(10_000, 500)
+snapshot_steps = [warmup + 2_000 if not QUICK else warmup + 100, (warmup + total) // 2, total]  # after the warm-up
 snapshots = {}
 
 
@@ -104,7 +105,7 @@ def snapshot(step, agent, buffer):
 
 config = TrainConfig(env_id=PENDULUM, algo="ddpg_per", seed=0, total_steps=total,
                      eval_every=reduce_in_quick(2_000, 500), eval_episodes=reduce_in_quick(10, 2),
-                     warmup_steps=reduce_in_quick(10_000, 500))
+                     warmup_steps=warmup)
 run = train(config, callback=snapshot)
 print(run.summary())
 
@@ -165,7 +166,8 @@ print(markdown_table([r for r in table_rows(EXPERIMENTS["table1"], groups) if r[
 #
 # - PER replays transitions in proportion to $(|\delta| + \epsilon)^\alpha$; new ones enter at the
 #   maximum priority.
-# - The priority mass concentrates on few transitions, many of them terminal.
+# - The top 1% of transitions hold several times their share of the priority mass, and terminal
+#   transitions are heavily over-represented among them.
 # - In the committed 100k-step runs, DDPG reached 1000 on all three seeds but DDPG + PER (β = 0) on
 #   none: two seeds fell, right after the warm-up, into a policy that loses the pole within
 #   about 9 steps and never left it; the third peaked near 580. The report found 1000
