@@ -47,6 +47,9 @@ if "google.colab" in sys.modules and not os.path.exists("ddpg-per"):
     reqs = [r for r in reqs if r and not r.startswith(("#", "-e"))]
     subprocess.run([sys.executable, "-m", "pip", "install", "-q", *reqs, "-e", "ddpg-per"], check=True)
     sys.path.insert(0, "ddpg-per")
+if "google.colab" in sys.modules:
+    from google.colab import output  # ipywidgets 8 needs Colab's custom widget manager
+    output.enable_custom_widget_manager()
 QUICK = os.environ.get("DDPG_LIB_QUICK", "") not in ("", "0")  # CI's short mode
 
 # %%

@@ -162,3 +162,13 @@ def test_quick_reproduce_end_to_end(tmp_path, monkeypatch, capsys):
     assert set(EXPERIMENTS) == {"table1", "figure2", "figure1", "ablation"}
     with pytest.raises(ValueError, match="no complete run files"):
         report(tmp_path / "empty")
+
+
+def test_find_results_dir_looks_upwards(tmp_path):
+    from ddpg_lib.experiments import find_results_dir
+
+    (tmp_path / "results" / "runs").mkdir(parents=True)
+    (tmp_path / "notebooks").mkdir()
+    assert find_results_dir(tmp_path / "notebooks") == (tmp_path / "results").resolve()
+    with pytest.raises(FileNotFoundError, match="results/runs"):
+        find_results_dir("/")
