@@ -62,8 +62,8 @@ EXPERIMENTS: dict[str, Experiment] = {e.name: e for e in [
                envs=(PENDULUM, HOPPER)),
     Experiment("figure1", "Figure 1: beta schedules for DDPG+PER on the pendulum, plus 0 -> 0.1",
                envs=(PENDULUM,), algos=("ddpg_per",), schedules=FIGURE1_SCHEDULES),
-    Experiment("ablation", "What the report leaves unsaid, on Hopper: random warm-up and batch norm",
-               envs=(HOPPER,),
+    Experiment("ablation", "What the report leaves unsaid: random warm-up and batch norm",
+               envs=(PENDULUM, HOPPER),
                variants=((("warmup_steps", 0),), (), (("batch_norm", True),))),
 ]}
 ALL = ("table1", "figure1")  # figure2 uses table1's runs; the ablation is run on request
@@ -174,7 +174,7 @@ def cell_label(config: TrainConfig, experiment: Experiment) -> tuple[str, str]:
         defaults = TrainConfig()
         changed = [f"{k}={getattr(config, k)}" for k in ("warmup_steps", "batch_norm")
                    if getattr(config, k) != getattr(defaults, k)]
-        return ALGO_LABELS[config.algo], ", ".join(changed) or "defaults (10k warm-up)"
+        return f"{short_env(config.env_id)}, {ALGO_LABELS[config.algo]}", ", ".join(changed) or "defaults (10k warm-up)"
     return short_env(config.env_id), ALGO_LABELS[config.algo]
 
 

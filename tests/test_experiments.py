@@ -41,7 +41,7 @@ def test_grids_match_the_report():
     shared = {run_id(c) for c in f1} & {run_id(c) for c in t1}
     assert shared == {f"{PENDULUM}__ddpg_per__beta-constant_0__seed{s}" for s in range(3)}
     ablation = experiment_configs("ablation")
-    assert len(ablation) == 18 and {c.env_id for c in ablation} == {HOPPER}
+    assert len(ablation) == 36 and {c.env_id for c in ablation} == {PENDULUM, HOPPER}
     assert {(c.warmup_steps, c.batch_norm) for c in ablation} == {(0, False), (10_000, False), (10_000, True)}
     assert len(experiment_configs("table1", seeds=range(10))) == 40
     assert run_id(TrainConfig()) == f"{PENDULUM}__ddpg__seed0"
