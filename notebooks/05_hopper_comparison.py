@@ -143,8 +143,10 @@ else:
 #   difference and Welch's p-value are closer to one.
 # - **The max is optimistic.** Final returns are much lower than maxima for both algorithms; a
 #   claim about the maximum is a claim about the luckiest evaluation.
-# - **Unstated details decide Hopper.** Without a random warm-up the actor saturates and nothing is
-#   learned (the README's ablation), so results depend on choices the report does not state.
+# - **Unstated details decide Hopper.** Without a random warm-up, one of three DDPG seeds never
+#   learned (it stayed near 18 for all 100,000 steps), while the one DDPG + PER seed run that way
+#   reached the best Hopper score of all, near 2000 (the README's ablation). Results hinge on choices
+#   the report does not state, and on seeds.
 #
 # ## Summary and exercises
 #
