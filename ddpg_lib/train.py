@@ -243,7 +243,9 @@ class _DeferredInterrupt:
         self._previous: Any = None
 
     def __enter__(self) -> _DeferredInterrupt:
-        if threading.current_thread() is threading.main_thread():
+        # Only in the main thread, and never in a process that chose to ignore Ctrl-C (nohup).
+        if threading.current_thread() is threading.main_thread() and \
+                signal.getsignal(signal.SIGINT) is not signal.SIG_IGN:
             self._previous = signal.signal(signal.SIGINT, self._handle)
         return self
 

@@ -177,6 +177,8 @@ def test_ctrl_c_in_the_middle_of_a_step_still_resumes_exactly(tmp_path, monkeypa
 
     config = tiny(env_id="HopperBulletEnv-v0", algo="ddpg_per", beta_schedule="linear:0:1")
     reference = train(config, progress=False)
+    # A shell may start this process with Ctrl-C ignored (nohup, background jobs): make it act.
+    previous = signal.signal(signal.SIGINT, signal.default_int_handler)
     calls = {"n": 0}
     agent_module = importlib.import_module("ddpg_lib.agent")
     if where == "update":
@@ -204,4 +206,7 @@ def test_ctrl_c_in_the_middle_of_a_step_still_resumes_exactly(tmp_path, monkeypa
     assert path.with_suffix(".ckpt").exists()
     resumed = train(config, run_path=path, resume=True, progress=False)
     assert_same_run(reference, resumed)
-    assert signal.getsignal(signal.SIGINT) is signal.default_int_handler  # handler restored
+    try:
+        assert signal.getsignal(signal.SIGINT) is signal.default_int_handler  # train restored it
+    finally:
+        signal.signal(signal.SIGINT, previous)
