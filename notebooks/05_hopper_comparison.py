@@ -5,6 +5,8 @@
 #     text_representation:
 #       extension: .py
 #       format_name: percent
+#       format_version: '1.3'
+#       jupytext_version: 1.19.8
 #   kernelspec:
 #     display_name: Python 3
 #     language: python
@@ -144,9 +146,9 @@ else:
 # - **The max is optimistic.** Final returns are much lower than maxima for both algorithms; a
 #   claim about the maximum is a claim about the luckiest evaluation.
 # - **Unstated details decide Hopper.** Without a random warm-up, one of three DDPG seeds never
-#   learned (it stayed near 18 for all 100,000 steps), while the one DDPG + PER seed run that way
-#   reached the best Hopper score of all, near 2000 (the README's ablation). Results hinge on choices
-#   the report does not state, and on seeds.
+#   learned (it stayed near 18 for all 100,000 steps), while the two DDPG + PER seeds run that way
+#   reached 1975 and 886, the best Hopper runs we have (the README's ablation). Results hinge on
+#   choices the report does not state, and on seeds.
 #
 # ## Summary and exercises
 #
