@@ -111,9 +111,6 @@ class TrainConfig:
             raise ValueError(f"unknown TrainConfig fields {unknown}; allowed: {sorted(names)}")
         return cls(**data)
 
-    def replace(self, **changes: Any) -> TrainConfig:
-        return dataclasses.replace(self, **changes)
-
 
 def quick_mode() -> bool:
     """True when ``DDPG_LIB_QUICK`` is set to a non-empty value other than ``0``: CI's short mode."""

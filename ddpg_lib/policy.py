@@ -15,6 +15,7 @@ import torch
 from numpy.typing import ArrayLike
 
 from ddpg_lib.networks import Actor
+from ddpg_lib.results import atomic_torch_save
 
 
 def actor_path_for(run_path: str | os.PathLike) -> Path:
@@ -25,14 +26,10 @@ def actor_path_for(run_path: str | os.PathLike) -> Path:
 
 def save_actor(agent: Any, path: str | os.PathLike, **info: Any) -> None:
     """Write the agent's actor weights, dimensions and action bounds (atomically)."""
-    path = Path(path)
-    path.parent.mkdir(parents=True, exist_ok=True)
     state = {"actor": {k: v.detach().cpu() for k, v in agent.actor.state_dict().items()},
              "obs_dim": agent.obs_dim, "act_dim": agent.act_dim, "batch_norm": agent.config.batch_norm,
              "action_low": agent.action_low.tolist(), "action_high": agent.action_high.tolist(), **info}
-    tmp = path.with_name(path.name + ".tmp")
-    torch.save(state, tmp)
-    os.replace(tmp, path)
+    atomic_torch_save(state, Path(path))
 
 
 class Policy:

@@ -33,7 +33,7 @@ from ddpg_lib.envs import env_dims, make_env
 from ddpg_lib.evaluate import SETUP_STREAM, TRAIN_STREAM, episode_seed, evaluate
 from ddpg_lib.policy import actor_path_for, save_actor
 from ddpg_lib.replay import PrioritizedReplayBuffer, ReplayBuffer
-from ddpg_lib.results import LOG_KEYS, RunResult
+from ddpg_lib.results import LOG_KEYS, RunResult, atomic_torch_save
 from ddpg_lib.schedules import parse_schedule
 
 
@@ -146,10 +146,7 @@ def train(config: TrainConfig, run_path: str | os.PathLike | None = None,
                  "ep_return": ep_return, "ep_len": ep_len, "episode_actions": list(episode_actions),
                  "obs": np.asarray(obs), "agent": agent.state_dict(), "buffer": buffer.state_dict(),
                  "run": run.to_dict(), "interval": dict(interval.__dict__)}
-        ckpt.parent.mkdir(parents=True, exist_ok=True)
-        tmp = ckpt.with_name(ckpt.name + ".tmp")
-        torch.save(state, tmp)
-        os.replace(tmp, ckpt)
+        atomic_torch_save(state, ckpt)
 
     best_actor = actor_path_for(run_path) if run_path is not None else None
     bar = _progress_bar(config, step, progress)

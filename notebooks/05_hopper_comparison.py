@@ -53,6 +53,7 @@ QUICK = os.environ.get("DDPG_LIB_QUICK", "") not in ("", "0")  # CI's short mode
 # %%
 from IPython.display import Image, display
 
+from ddpg_lib import TrainConfig
 from ddpg_lib.config import reduce_in_quick
 from ddpg_lib.experiments import (
     EXPERIMENTS,
@@ -62,7 +63,7 @@ from ddpg_lib.experiments import (
     group_runs,
     load_runs,
     markdown_table,
-    run_id,
+    run_path,
     table_rows,
 )
 from ddpg_lib.plotting import plot_groups
@@ -119,10 +120,7 @@ for c, members in hopper_only:
 # %%
 hopper_runs = [r for c, m in hopper_only for r in m]
 best_run = max(hopper_runs, key=lambda r: r.best) if hopper_runs else None
-actor_file = None
-if best_run is not None:
-    from ddpg_lib.config import TrainConfig
-    actor_file = actor_path_for(results / "runs" / f"{run_id(TrainConfig.from_dict(best_run.config))}.json")
+actor_file = actor_path_for(run_path(TrainConfig.from_dict(best_run.config), results)) if best_run else None
 if actor_file is not None and actor_file.exists():
     policy = load_policy(actor_file)
     frames, episode_return = rollout_frames(policy, HOPPER, seed=0, max_steps=reduce_in_quick(1000, 40), every=6)
