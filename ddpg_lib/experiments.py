@@ -56,7 +56,7 @@ class Experiment:
 
 
 EXPERIMENTS: dict[str, Experiment] = {e.name: e for e in [
-    Experiment("table1", "Table 1: max average evaluation return, DDPG vs DDPG+PER (beta 0), 3 seeds",
+    Experiment("table1", "Table 1: max average evaluation return, DDPG vs DDPG+PER (beta 0)",
                envs=(PENDULUM, HOPPER)),
     Experiment("figure2", "Figure 2: learning curves of DDPG vs DDPG+PER (beta 0) on both tasks",
                envs=(PENDULUM, HOPPER)),
@@ -272,6 +272,31 @@ def table_rows(experiment: Experiment, groups: Groups) -> list[dict]:
     return rows
 
 
+def _row_key(row: dict) -> tuple:
+    return (row["environment"],) if "environment" in row else (row["task"], row["setting"])
+
+
+def with_all_seed_rows(rows: Sequence[dict], all_rows: Sequence[dict]) -> list[dict]:
+    """``rows`` (seeds 0-2), each followed by its row over every seed where that one has more runs;
+    the extra row's label says so."""
+    extra = {_row_key(r): r for r in all_rows}
+    out: list[dict] = []
+    for row in rows:
+        out.append(row)
+        more = extra.pop(_row_key(row), None)
+        if more is not None and more["seeds"] != row["seeds"]:
+            out.append(_label_all_seeds(more))
+    out += [_label_all_seeds(r) for r in extra.values()]  # cells with no run on seeds 0-2
+    return out
+
+
+def _label_all_seeds(row: dict) -> dict:
+    row = dict(row)
+    field = "environment" if "environment" in row else "setting"
+    row[field] = f"{row[field]}, all seeds"
+    return row
+
+
 def markdown_table(rows: Sequence[dict]) -> str:
     if not rows:
         return "(no complete runs)\n"
@@ -292,9 +317,14 @@ def write_outputs(name: str, out_dir: str | os.PathLike, runs: Sequence[RunResul
 
     experiment = EXPERIMENTS[name]
     runs = load_runs(out_dir) if runs is None else runs
-    groups = group_runs(experiment, runs)
-    if not any(members for _, members in groups):
+    all_groups = group_runs(experiment, runs)
+    if not any(members for _, members in all_groups):
         return None
+    # The figure and the main rows use the protocol's seeds 0-2, as the report did; cells with more
+    # seeds get a second row over all of them.
+    groups = group_runs(experiment, [r for r in runs if r.seed in DEFAULT_SEEDS])
+    if not any(members for _, members in groups):
+        groups = all_groups
     folder = Path(out_dir) / name
     folder.mkdir(parents=True, exist_ok=True)
     panels: dict[str, dict[str, list[RunResult]]] = {}
@@ -305,7 +335,7 @@ def write_outputs(name: str, out_dir: str | os.PathLike, runs: Sequence[RunResul
     for ext in ("png", "svg"):
         fig.savefig(folder / f"figure.{ext}", dpi=110, bbox_inches="tight")
     plt.close(fig)
-    rows = table_rows(experiment, groups)
+    rows = with_all_seed_rows(table_rows(experiment, groups), table_rows(experiment, all_groups))
     note = ("max: the maximum over evaluations of the 10-episode mean return, mean ± std over seeds "
             "(the report's metric; biased upward, since it is the max of ~50 noisy evaluations). "
             "final: the last evaluation. CIs: 95% percentile bootstrap over seeds.\n")

@@ -120,6 +120,26 @@ def test_report_table_numbers_match_a_hand_computation(tmp_path, capsys):
     assert main(["report", str(tmp_path)]) == 0
 
 
+def test_extra_seeds_get_their_own_row_beside_seeds_0_to_2(tmp_path):
+    """Figures and main rows stay on the protocol's seeds 0-2; a cell with more seeds gets a second
+    row over all of them (and only that cell)."""
+    best = {"ddpg": [800.0, 900.0, 1000.0, 600.0, 700.0], "ddpg_per": [1000.0, 1100.0, 1300.0]}
+    for algo, values in best.items():
+        for seed, b in enumerate(values):
+            config = TrainConfig(env_id=HOPPER, algo=algo, seed=seed)
+            fake_run(config, [b / 4, b]).save(run_path(config, tmp_path))
+    report(tmp_path)
+    rows = list(csv.DictReader(open(tmp_path / "table1" / "table.csv")))
+    assert [r["environment"] for r in rows] == ["Hopper", "Hopper, all seeds"]
+    assert rows[0]["DDPG max"] == "900.0 ± 100.0" and rows[0]["seeds"] == "3 / 3"
+    assert rows[1]["DDPG max"] == f"800.0 ± {np.std(best['ddpg'], ddof=1):.1f}" and rows[1]["seeds"] == "5 / 3"
+    assert rows[1]["DDPG + PER max"] == rows[0]["DDPG + PER max"]
+    ablation = list(csv.DictReader(open(tmp_path / "ablation" / "table.csv")))
+    assert [(r["task"], r["setting"], r["seeds"]) for r in ablation] == [
+        ("Hopper, DDPG", "defaults (10k warm-up)", "3"), ("Hopper, DDPG", "defaults (10k warm-up), all seeds", "5"),
+        ("Hopper, DDPG + PER", "defaults (10k warm-up)", "3")]
+
+
 def test_bootstrap_ci_shape_and_coverage():
     rng = np.random.default_rng(0)
     x = rng.normal(5.0, 2.0, 50)
