@@ -65,8 +65,10 @@ EXPERIMENTS: dict[str, Experiment] = {e.name: e for e in [
     Experiment("ablation", "What the report leaves unsaid: random warm-up and batch norm",
                envs=(PENDULUM, HOPPER),
                variants=((("warmup_steps", 0),), (), (("batch_norm", True),))),
+    Experiment("alpha0", "Control: DDPG+PER with alpha 0 (the same buffer, no prioritisation) on the pendulum",
+               envs=(PENDULUM,), algos=("ddpg_per",), variants=((("alpha", 0.0),),)),
 ]}
-ALL = ("table1", "figure1")  # figure2 uses table1's runs; the ablation is run on request
+ALL = ("table1", "figure1")  # figure2 uses table1's runs; the ablation and the alpha0 control on request
 
 
 def run_id(config: TrainConfig) -> str:
@@ -170,6 +172,8 @@ def cell_label(config: TrainConfig, experiment: Experiment) -> tuple[str, str]:
     """(panel, curve) labels of a grid cell."""
     if experiment.name == "figure1":
         return short_env(config.env_id), f"beta {config.beta_schedule.replace(':', ' ')}"
+    if experiment.name == "alpha0":
+        return short_env(config.env_id), f"{ALGO_LABELS[config.algo]}, alpha {config.alpha:g}"
     if experiment.name == "ablation":
         defaults = TrainConfig()
         changed = [f"{k}={getattr(config, k)}" for k in ("warmup_steps", "batch_norm")

@@ -43,6 +43,9 @@ def test_grids_match_the_report():
     ablation = experiment_configs("ablation")
     assert len(ablation) == 36 and {c.env_id for c in ablation} == {PENDULUM, HOPPER}
     assert {(c.warmup_steps, c.batch_norm) for c in ablation} == {(0, False), (10_000, False), (10_000, True)}
+    control = experiment_configs("alpha0")
+    assert [(c.env_id, c.algo, c.alpha, c.seed) for c in control] == [(PENDULUM, "ddpg_per", 0.0, s) for s in range(3)]
+    assert run_id(control[0]) == f"{PENDULUM}__ddpg_per__beta-constant_0__alpha-0.0__seed0"
     assert len(experiment_configs("table1", seeds=range(10))) == 40
     assert run_id(TrainConfig()) == f"{PENDULUM}__ddpg__seed0"
     with pytest.raises(ValueError, match="unknown experiment"):
