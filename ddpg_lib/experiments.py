@@ -1,6 +1,6 @@
 """The report's experiments as grids of configs, run resumably and in parallel.
 
-``python -m ddpg_lib reproduce table1`` (or ``figure1``, ``figure2``, ``ablation``, ``all``). Each run
+``python -m ddpg_lib reproduce table1`` (or ``figure1``, ``figure2``, ``ablation``, ``alpha0``, ``all``). Each run
 writes one file under ``<out>/runs/``, named after what sets it apart (``run_id``); a run whose
 complete file already exists is skipped, an interrupted one resumes from its checkpoint, and runs
 shared by several experiments (identical configs) are run once.
