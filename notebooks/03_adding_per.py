@@ -5,6 +5,8 @@
 #     text_representation:
 #       extension: .py
 #       format_name: percent
+#       format_version: '1.3'
+#       jupytext_version: 1.19.8
 #   kernelspec:
 #     display_name: Python 3
 #     language: python
@@ -145,17 +147,24 @@ print(f"{'newest 10% of buffer':24s}{(np.flatnonzero(top) >= 0.9 * p.size).mean(
 #
 # ## DDPG against DDPG + PER: the committed runs
 #
-# Both algorithms, seeds 0–2, 100,000 steps (from `python -m ddpg_lib reproduce table1`; set
-# `RERUN = True` to run them again, about 7 minutes each).
+# Both algorithms, seeds 0–2, 100,000 steps (from `python -m ddpg_lib reproduce table1`), and a
+# control: the same prioritised buffer with $\alpha = 0$, so every transition keeps priority 1 and
+# sampling is uniform (stratified) — everything of PER but the prioritisation
+# (`reproduce alpha0`). Set `RERUN = True` to run them again, about 7 minutes each.
 
 # %%
 RERUN = False
 if RERUN:
     from ddpg_lib.experiments import reproduce
     reproduce("table1")
-groups = group_runs(EXPERIMENTS["table1"], load_runs(find_results_dir()))
+    reproduce("alpha0")
+runs = load_runs(find_results_dir())
+groups = group_runs(EXPERIMENTS["table1"], runs)
 pendulum = {("DDPG + PER (β=0)" if c.algo == "ddpg_per" else "DDPG"): members
             for c, members in groups if c.env_id == "InvertedPendulumBulletEnv-v0" and members}
+for _, members in group_runs(EXPERIMENTS["alpha0"], runs):
+    if members:
+        pendulum["DDPG + PER machinery, α=0"] = members
 for label, members in pendulum.items():
     print(label, [(r.seed, round(r.best), r.first_step_reaching(1000)) for r in members])
 if pendulum:
@@ -174,8 +183,12 @@ print(markdown_table([r for r in table_rows(EXPERIMENTS["table1"], groups) if r[
 # - In the committed 100k-step runs, DDPG reached 1000 on all three seeds but DDPG + PER (β = 0) on
 #   none: two seeds fell, right after the warm-up, into a policy that loses the pole within
 #   about 9 steps and never left it; the third peaked near 580. The report found 1000
-#   for both. Prioritised replay also trains the actor on the prioritised states — mostly those
-#   just before the pole falls — which is one suspect; lesson 5 and the README discuss others.
+#   for both.
+# - Both algorithms saturate the actor at ±1 within a thousand updates after the warm-up; DDPG
+#   climbs out, PER mostly does not. The same buffer with $\alpha = 0$ climbs out like DDPG, so
+#   the prioritisation itself — not the sum tree or the sampling code — is what keeps the policy
+#   stuck. The README's "Why DDPG + PER fails on the pendulum here" has the checks that ruled out
+#   the other suspects.
 #
 # ## Exercises
 #
