@@ -141,11 +141,14 @@ else:
 #   evaluations, and runs differ by more than the report's gap. A difference "more than one standard
 #   deviation" apart over 3 seeds is not a significance test; the bootstrap interval of the
 #   difference and Welch's p-value are closer to one.
+# - **Ten seeds show no gap.** Over seeds 0–9 the two maxima are about equal (TEN_SEED_NUMBERS):
+#   the report's 1062 against 827 does not appear. By the final evaluation PER ends higher on
+#   more seeds, but its interval still spans zero.
 # - **The max is optimistic.** Final returns are much lower than maxima for both algorithms; a
 #   claim about the maximum is a claim about the luckiest evaluation.
 # - **Unstated details decide Hopper.** Without a random warm-up, one of three DDPG seeds never
-#   learned (it stayed near 18 for all 100,000 steps), while the two DDPG + PER seeds run that way
-#   reached 1975 and 886, the best Hopper runs we have (the README's ablation). Results hinge on
+#   learned (it stayed near 18 for all 100,000 steps), while the three DDPG + PER seeds run that
+#   way reached 1975, 886 and 921 (the README's ablation). Results hinge on
 #   choices the report does not state, and on seeds.
 #
 # ## Summary and exercises
