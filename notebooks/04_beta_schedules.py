@@ -5,6 +5,8 @@
 #     text_representation:
 #       extension: .py
 #       format_name: percent
+#       format_version: '1.3'
+#       jupytext_version: 1.19.8
 #   kernelspec:
 #     display_name: Python 3
 #     language: python
@@ -93,19 +95,18 @@ print(markdown_table(table_rows(experiment, groups)))
 # evaluations, a difference of a few hundred in the max is within seed noise — look at the bootstrap
 # intervals. Second, the report's conclusion rested on one seed per schedule.
 #
-# In the committed runs (seed 0 for every schedule; constant 0 also on seeds 1 and 2), seed 0 failed
-# under *every* schedule, β = 0 included: each run collapsed right after the warm-up into a policy
-# that loses the pole within ~9 steps (max 32–40). So on this seed the runs cannot tell the
-# schedules apart — DDPG + PER itself fails there, whatever β does (lesson 3 and the README discuss
-# why it might). The report's "β = 0 succeeded while annealing failed" is therefore not reproduced
-# either way: its success case fails here too. The grid for seeds 1 and 2 is defined
-# (`reproduce figure1`) but was not run for this release.
+# In the committed runs (three seeds per schedule, where the report ran one), *every* schedule
+# failed on *every* seed: the annealed runs peaked at 32–131 and ended in a policy that loses the
+# pole within ~9 steps, and β = 0 did little better (maxima 32, 36 and 583). So the runs cannot
+# tell the schedules apart — DDPG + PER itself fails on this task here, whatever β does (lesson 3
+# and the README trace it to the prioritisation, which keeps an early saturated policy stuck). The report's
+# "β = 0 succeeded while annealing failed" is therefore not reproduced either way: its success
+# case fails here too.
 #
 # On the argument itself: annealing matters "near convergence", and in 100,000 steps DDPG is never
 # near convergence on these tasks, so the report's proposal to keep β small (0 → 0.1) is reasonable
 # on its face. With β ≤ 0.1 the weights stay close to one (drag the β slider of lesson 1 to 0.1), so
-# such a schedule behaves almost like β = 0 — and on seed 0 its run is indeed nearly identical to
-# the β = 0 run.
+# such a schedule behaves almost like β = 0 — and its runs do (on seed 0 nearly identically).
 #
 # ## Summary
 #
