@@ -1,6 +1,6 @@
 """The report's experiments as grids of configs, run resumably and in parallel.
 
-``python -m ddpg_lib reproduce table1`` (or ``figure1``, ``figure2``, ``ablation``, ``all``). Each run
+``python -m ddpg_lib reproduce table1`` (or ``figure1``, ``figure2``, ``ablation``, ``alpha0``, ``all``). Each run
 writes one file under ``<out>/runs/``, named after what sets it apart (``run_id``); a run whose
 complete file already exists is skipped, an interrupted one resumes from its checkpoint, and runs
 shared by several experiments (identical configs) are run once.
@@ -56,7 +56,7 @@ class Experiment:
 
 
 EXPERIMENTS: dict[str, Experiment] = {e.name: e for e in [
-    Experiment("table1", "Table 1: max average evaluation return, DDPG vs DDPG+PER (beta 0), 3 seeds",
+    Experiment("table1", "Table 1: max average evaluation return, DDPG vs DDPG+PER (beta 0)",
                envs=(PENDULUM, HOPPER)),
     Experiment("figure2", "Figure 2: learning curves of DDPG vs DDPG+PER (beta 0) on both tasks",
                envs=(PENDULUM, HOPPER)),
@@ -65,8 +65,10 @@ EXPERIMENTS: dict[str, Experiment] = {e.name: e for e in [
     Experiment("ablation", "What the report leaves unsaid: random warm-up and batch norm",
                envs=(PENDULUM, HOPPER),
                variants=((("warmup_steps", 0),), (), (("batch_norm", True),))),
+    Experiment("alpha0", "Control: DDPG+PER with alpha 0 (the same buffer, no prioritisation) on the pendulum",
+               envs=(PENDULUM,), algos=("ddpg_per",), variants=((("alpha", 0.0),),)),
 ]}
-ALL = ("table1", "figure1")  # figure2 uses table1's runs; the ablation is run on request
+ALL = ("table1", "figure1")  # figure2 uses table1's runs; the ablation and the alpha0 control on request
 
 
 def run_id(config: TrainConfig) -> str:
@@ -170,6 +172,8 @@ def cell_label(config: TrainConfig, experiment: Experiment) -> tuple[str, str]:
     """(panel, curve) labels of a grid cell."""
     if experiment.name == "figure1":
         return short_env(config.env_id), f"beta {config.beta_schedule.replace(':', ' ')}"
+    if experiment.name == "alpha0":
+        return short_env(config.env_id), f"{ALGO_LABELS[config.algo]}, alpha {config.alpha:g}"
     if experiment.name == "ablation":
         defaults = TrainConfig()
         changed = [f"{k}={getattr(config, k)}" for k in ("warmup_steps", "batch_norm")
@@ -272,6 +276,31 @@ def table_rows(experiment: Experiment, groups: Groups) -> list[dict]:
     return rows
 
 
+def _row_key(row: dict) -> tuple:
+    return (row["environment"],) if "environment" in row else (row["task"], row["setting"])
+
+
+def with_all_seed_rows(rows: Sequence[dict], all_rows: Sequence[dict]) -> list[dict]:
+    """``rows`` (seeds 0-2), each followed by its row over every seed where that one has more runs;
+    the extra row's label says so."""
+    extra = {_row_key(r): r for r in all_rows}
+    out: list[dict] = []
+    for row in rows:
+        out.append(row)
+        more = extra.pop(_row_key(row), None)
+        if more is not None and more["seeds"] != row["seeds"]:
+            out.append(_label_all_seeds(more))
+    out += [_label_all_seeds(r) for r in extra.values()]  # cells with no run on seeds 0-2
+    return out
+
+
+def _label_all_seeds(row: dict) -> dict:
+    row = dict(row)
+    field = "environment" if "environment" in row else "setting"
+    row[field] = f"{row[field]}, all seeds"
+    return row
+
+
 def markdown_table(rows: Sequence[dict]) -> str:
     if not rows:
         return "(no complete runs)\n"
@@ -292,9 +321,14 @@ def write_outputs(name: str, out_dir: str | os.PathLike, runs: Sequence[RunResul
 
     experiment = EXPERIMENTS[name]
     runs = load_runs(out_dir) if runs is None else runs
-    groups = group_runs(experiment, runs)
-    if not any(members for _, members in groups):
+    all_groups = group_runs(experiment, runs)
+    if not any(members for _, members in all_groups):
         return None
+    # The figure and the main rows use the protocol's seeds 0-2, as the report did; cells with more
+    # seeds get a second row over all of them.
+    groups = group_runs(experiment, [r for r in runs if r.seed in DEFAULT_SEEDS])
+    if not any(members for _, members in groups):
+        groups = all_groups
     folder = Path(out_dir) / name
     folder.mkdir(parents=True, exist_ok=True)
     panels: dict[str, dict[str, list[RunResult]]] = {}
@@ -305,7 +339,7 @@ def write_outputs(name: str, out_dir: str | os.PathLike, runs: Sequence[RunResul
     for ext in ("png", "svg"):
         fig.savefig(folder / f"figure.{ext}", dpi=110, bbox_inches="tight")
     plt.close(fig)
-    rows = table_rows(experiment, groups)
+    rows = with_all_seed_rows(table_rows(experiment, groups), table_rows(experiment, all_groups))
     note = ("max: the maximum over evaluations of the 10-episode mean return, mean ± std over seeds "
             "(the report's metric; biased upward, since it is the max of ~50 noisy evaluations). "
             "final: the last evaluation. CIs: 95% percentile bootstrap over seeds.\n")
