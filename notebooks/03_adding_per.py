@@ -185,7 +185,7 @@ print(markdown_table([r for r in table_rows(EXPERIMENTS["table1"], groups) if r[
 #   about 9 steps and never left it; the third peaked near 580. The report found 1000
 #   for both.
 # - Both algorithms saturate the actor at ±1 within a thousand updates after the warm-up; DDPG
-#   climbs out, PER mostly does not. The same buffer with $\alpha = 0$ climbs out like DDPG, so
+#   climbs out, PER mostly does not. The same buffer with $\alpha = 0$ climbs out on every seed, so
 #   the prioritisation itself — not the sum tree or the sampling code — is what keeps the policy
 #   stuck. The README's "Why DDPG + PER fails on the pendulum here" has the checks that ruled out
 #   the other suspects.

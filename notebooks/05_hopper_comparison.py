@@ -141,7 +141,8 @@ else:
 #   evaluations, and runs differ by more than the report's gap. A difference "more than one standard
 #   deviation" apart over 3 seeds is not a significance test; the bootstrap interval of the
 #   difference and Welch's p-value are closer to one.
-# - **Ten seeds show no gap.** Over seeds 0–9 the two maxima are about equal (TEN_SEED_NUMBERS):
+# - **Ten seeds show no gap.** Over seeds 0–9 the two maxima are about equal (DDPG 884.9 ± 201.5,
+#   DDPG + PER 856.8 ± 123.5; difference −28.1, 95% interval [−156.3, +120.6]):
 #   the report's 1062 against 827 does not appear. By the final evaluation PER ends higher on
 #   more seeds, but its interval still spans zero.
 # - **The max is optimistic.** Final returns are much lower than maxima for both algorithms; a
