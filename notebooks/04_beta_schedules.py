@@ -99,9 +99,9 @@ print(markdown_table(table_rows(experiment, groups)))
 # failed on *every* seed: the annealed runs peaked at 32–131 and ended in a policy that loses the
 # pole within ~9 steps, and β = 0 did little better (maxima 32, 36 and 583). So the runs cannot
 # tell the schedules apart — DDPG + PER itself fails on this task here, whatever β does (lesson 3
-# and the README trace it to the prioritisation, which keeps an early saturated policy stuck). The report's
-# "β = 0 succeeded while annealing failed" is therefore not reproduced either way: its success
-# case fails here too.
+# and the README trace it to the prioritisation, which keeps an early saturated policy stuck).
+# The report's "β = 0 succeeded while annealing failed" is therefore not reproduced either way:
+# its success case fails here too.
 #
 # On the argument itself: annealing matters "near convergence", and in 100,000 steps DDPG is never
 # near convergence on these tasks, so the report's proposal to keep β small (0 → 0.1) is reasonable
