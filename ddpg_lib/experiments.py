@@ -169,15 +169,14 @@ def short_env(env_id: str) -> str:
 
 
 def cell_label(config: TrainConfig, experiment: Experiment) -> tuple[str, str]:
-    """(panel, curve) labels of a grid cell."""
+    """(panel, curve) labels of a grid cell; in a grid with variants, the curve names the fields the
+    cell changes from the defaults."""
     if experiment.name == "figure1":
         return short_env(config.env_id), f"beta {config.beta_schedule.replace(':', ' ')}"
-    if experiment.name == "alpha0":
-        return short_env(config.env_id), f"{ALGO_LABELS[config.algo]}, alpha {config.alpha:g}"
-    if experiment.name == "ablation":
+    varied = sorted({field for variant in experiment.variants for field, _ in variant})
+    if varied:
         defaults = TrainConfig()
-        changed = [f"{k}={getattr(config, k)}" for k in ("warmup_steps", "batch_norm")
-                   if getattr(config, k) != getattr(defaults, k)]
+        changed = [f"{k}={getattr(config, k)}" for k in varied if getattr(config, k) != getattr(defaults, k)]
         return f"{short_env(config.env_id)}, {ALGO_LABELS[config.algo]}", ", ".join(changed) or "defaults (10k warm-up)"
     return short_env(config.env_id), ALGO_LABELS[config.algo]
 
@@ -280,7 +279,7 @@ def _row_key(row: dict) -> tuple:
     return (row["environment"],) if "environment" in row else (row["task"], row["setting"])
 
 
-def with_all_seed_rows(rows: Sequence[dict], all_rows: Sequence[dict]) -> list[dict]:
+def _with_all_seed_rows(rows: Sequence[dict], all_rows: Sequence[dict]) -> list[dict]:
     """``rows`` (seeds 0-2), each followed by its row over every seed where that one has more runs;
     the extra row's label says so."""
     extra = {_row_key(r): r for r in all_rows}
@@ -339,7 +338,7 @@ def write_outputs(name: str, out_dir: str | os.PathLike, runs: Sequence[RunResul
     for ext in ("png", "svg"):
         fig.savefig(folder / f"figure.{ext}", dpi=110, bbox_inches="tight")
     plt.close(fig)
-    rows = with_all_seed_rows(table_rows(experiment, groups), table_rows(experiment, all_groups))
+    rows = _with_all_seed_rows(table_rows(experiment, groups), table_rows(experiment, all_groups))
     note = ("max: the maximum over evaluations of the 10-episode mean return, mean ± std over seeds "
             "(the report's metric; biased upward, since it is the max of ~50 noisy evaluations). "
             "final: the last evaluation. CIs: 95% percentile bootstrap over seeds.\n")
