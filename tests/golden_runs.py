@@ -1,0 +1,67 @@
+"""Golden runs: short training runs whose evaluation returns and final networks are stored in
+``tests/golden/``. Code changes that must not alter what a run computes are checked against them
+bit for bit (``tests/test_golden.py``).
+
+Regenerate only in a commit that changes the computation on purpose, and say so in that commit:
+``python tests/golden_runs.py``.
+"""
+
+from __future__ import annotations
+
+import hashlib
+import json
+from pathlib import Path
+
+import numpy as np
+import torch
+
+from ddpg_lib import TrainConfig, train
+
+GOLDEN_DIR = Path(__file__).resolve().parent / "golden"
+CASES = {
+    f"{env}__{algo}": dict(env_id=env, algo=algo)
+    for env in ("InvertedPendulumBulletEnv-v0", "HopperBulletEnv-v0") for algo in ("ddpg", "ddpg_per")
+}
+SHORT = dict(total_steps=1_500, warmup_steps=500, eval_every=500, eval_episodes=2, buffer_size=5_000,
+             log_every=500, checkpoint_every=0)
+
+
+def golden_config(case: str) -> TrainConfig:
+    return TrainConfig(**CASES[case], **SHORT)
+
+
+def network_digest(agent) -> str:
+    """sha256 over every parameter and buffer of the four networks, in a fixed order."""
+    digest = hashlib.sha256()
+    for net in (agent.actor, agent.critic, agent.actor_target, agent.critic_target):
+        for name, tensor in net.state_dict().items():
+            digest.update(name.encode())
+            digest.update(tensor.detach().cpu().contiguous().numpy().tobytes())
+    return digest.hexdigest()
+
+
+def run_case(case: str) -> dict:
+    """Train the case and return what is compared: eval returns, the log's losses, the network digest."""
+    agents = []
+
+    def keep_agent(step, agent, buffer):
+        if step == SHORT["total_steps"]:
+            agents.append(agent)
+
+    run = train(golden_config(case), progress=False, callback=keep_agent)
+    return {"eval_steps": run.eval_steps, "eval_returns": run.eval_returns.tolist(),
+            "critic_loss": run.log["critic_loss"], "mean_q": run.log["mean_q"],
+            "networks_sha256": network_digest(agents[0])}
+
+
+def main() -> None:
+    torch.set_num_threads(1)
+    GOLDEN_DIR.mkdir(exist_ok=True)
+    for case in CASES:
+        out = run_case(case)
+        (GOLDEN_DIR / f"{case}.json").write_text(json.dumps(out, indent=1) + "\n")
+        print(case, np.asarray(out["eval_returns"]).mean(axis=1), out["networks_sha256"][:12])
+
+
+if __name__ == "__main__":
+    main()
