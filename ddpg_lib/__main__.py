@@ -12,7 +12,7 @@ import sys
 from collections.abc import Sequence
 from pathlib import Path
 
-from ddpg_lib.config import TrainConfig, field_docs, quick_mode
+from ddpg_lib.config import PRESETS, TrainConfig, field_docs, quick_mode
 
 
 class UsageError(ValueError):
@@ -44,8 +44,10 @@ def _add_config_flags(parser: argparse.ArgumentParser) -> None:
 
 
 def _config_from_args(args: argparse.Namespace) -> TrainConfig:
+    """Defaults, then the quick-mode budget, then the preset, then every flag given explicitly."""
     values = {f.name: getattr(args, f.name) for f in dataclasses.fields(TrainConfig)
               if getattr(args, f.name) is not None}
+    values = {**PRESETS.get(args.preset or "", {}), **values}
     if quick_mode():
         values = {**QUICK_TRAIN, **values}
     try:
@@ -79,6 +81,9 @@ def build_parser() -> argparse.ArgumentParser:
                        description="Train DDPG or DDPG+PER with the report's protocol; writes one JSON "
                                    "run file (and a checkpoint beside it while running).")
     _add_config_flags(p)
+    p.add_argument("--preset", choices=sorted(PRESETS), default=None,
+                   help="start from a named set of field values (td3-repo: the report's likely code path, "
+                        "see the README); flags given explicitly win")
     p.add_argument("--out", type=Path, default=Path("runs"), help="folder for the run file (default: runs)")
     p.add_argument("--resume", action="store_true", help="continue from the checkpoint beside the run file")
     p.add_argument("--no-progress", action="store_true", help="no progress bar")

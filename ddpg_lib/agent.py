@@ -63,11 +63,11 @@ class DDPG:
         self._half_range = (self.action_high - self.action_low) / 2
         self._unit_bounds = bool(np.all(self._center == 0) and np.all(self._half_range == 1))
 
-        bn = config.batch_norm
-        self.actor = Actor(obs_dim, act_dim, bn).to(self.device)
-        self.critic = Critic(obs_dim, act_dim, bn).to(self.device)
-        self.actor_target = Actor(obs_dim, act_dim, bn).to(self.device)
-        self.critic_target = Critic(obs_dim, act_dim, bn).to(self.device)
+        nets = dict(batch_norm=config.batch_norm, final_init=config.final_init)
+        self.actor = Actor(obs_dim, act_dim, **nets).to(self.device)
+        self.critic = Critic(obs_dim, act_dim, **nets).to(self.device)
+        self.actor_target = Actor(obs_dim, act_dim, **nets).to(self.device)
+        self.critic_target = Critic(obs_dim, act_dim, **nets).to(self.device)
         self.actor_target.load_state_dict(self.actor.state_dict())
         self.critic_target.load_state_dict(self.critic.state_dict())
         for net in (self.actor_target, self.critic_target):
@@ -77,12 +77,13 @@ class DDPG:
         self.actor_opt = torch.optim.Adam(self.actor.parameters(), lr=config.actor_lr, fused=fused)
         # L2 weight decay on the critic's weight matrices only: decaying the output bias as well would
         # pull every Q value towards 0 (with Q near 1 / (1 - gamma) = 100 that is a persistent TD error
-        # of about -0.5 per step, and Q settles far too low).
-        weights = [p for p in self.critic.parameters() if p.ndim >= 2]
-        others = [p for p in self.critic.parameters() if p.ndim < 2]
-        self.critic_opt = torch.optim.Adam(
-            [{"params": weights, "weight_decay": config.critic_weight_decay},
-             {"params": others, "weight_decay": 0.0}], lr=config.critic_lr, fused=fused)
+        # of about -0.5 per step, and Q settles far too low). ``critic_decay_biases`` decays them too.
+        decayed = (lambda p: True) if config.critic_decay_biases else (lambda p: p.ndim >= 2)
+        weights = [p for p in self.critic.parameters() if decayed(p)]
+        others = [p for p in self.critic.parameters() if not decayed(p)]
+        groups = [{"params": weights, "weight_decay": config.critic_weight_decay},
+                  {"params": others, "weight_decay": 0.0}]
+        self.critic_opt = torch.optim.Adam([g for g in groups if g["params"]], lr=config.critic_lr, fused=fused)
         self._actor_params = list(self.actor.parameters())
         self._online = self._actor_params + list(self.critic.parameters())
         self._targets = list(self.actor_target.parameters()) + list(self.critic_target.parameters())

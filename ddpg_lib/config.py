@@ -13,6 +13,7 @@ from typing import Any
 ALGOS = ("ddpg", "ddpg_per")
 NOISES = ("gaussian", "ou")
 DEVICES = ("auto", "cpu", "cuda")
+FINAL_INITS = ("small", "torch")
 
 
 @dataclass
@@ -67,6 +68,21 @@ class TrainConfig:
     report; chosen by the committed Hopper ablation, see the README)."""
     batch_norm: bool = False
     """Batch normalisation as in the DDPG paper's low-dimensional setup (not in the report)."""
+    final_init: str = "small"
+    """Output layers' init: ``small`` (U(-3e-3, 3e-3), the DDPG paper) or ``torch`` (PyTorch's
+    nn.Linear default, U(-1/sqrt(fan_in), 1/sqrt(fan_in)), as in sfujim/TD3's DDPG.py)."""
+    critic_decay_biases: bool = False
+    """Apply the critic's L2 weight decay to its biases too (Adam ``weight_decay`` on every parameter,
+    as in sfujim/TD3's DDPG.py)."""
+    updates_during_warmup: bool = False
+    """Update from ``learning_starts`` on even while the warm-up still acts at random (the 2019
+    main.py of sfujim/TD3); by default learning waits for the end of the warm-up."""
+    per_skip_newest: bool = False
+    """PER: never sample the last filled slot (the newest transition until the buffer is full), as
+    the OpenAI baselines buffer's off-by-one sum does."""
+    eval_repeat_starts: bool = False
+    """Every evaluation replays the same ``eval_episodes`` episode starts (a fresh evaluation env seeded
+    alike each time, as sfujim/TD3's main.py); by default each evaluation gets new starts."""
     device: str = "auto"
     """``auto`` (CUDA when available, else CPU), ``cpu`` or ``cuda``."""
     torch_threads: int = 1
@@ -84,6 +100,7 @@ class TrainConfig:
         _choice("algo", self.algo, ALGOS)
         _choice("noise", self.noise, NOISES)
         _choice("device", self.device, DEVICES)
+        _choice("final_init", self.final_init, FINAL_INITS)
         for name in ("seed", "learning_starts", "warmup_steps", "checkpoint_every"):
             _int_at_least(name, getattr(self, name), 0)
         for name in ("total_steps", "eval_every", "eval_episodes", "batch_size", "buffer_size",
@@ -95,8 +112,10 @@ class TrainConfig:
             _number_in(name, getattr(self, name), 0.0, float("inf"), low_open=True)
         for name in ("critic_weight_decay", "noise_std", "ou_theta", "ou_sigma", "alpha"):
             _number_in(name, getattr(self, name), 0.0, float("inf"))
-        if not isinstance(self.batch_norm, bool):
-            raise TypeError(f"batch_norm must be True or False, got {self.batch_norm!r}")
+        for name in ("batch_norm", "critic_decay_biases", "updates_during_warmup", "per_skip_newest",
+                     "eval_repeat_starts"):
+            if not isinstance(getattr(self, name), bool):
+                raise TypeError(f"{name} must be True or False, got {getattr(self, name)!r}")
         parse_schedule(self.beta_schedule)
 
     def to_dict(self) -> dict[str, Any]:
@@ -110,6 +129,22 @@ class TrainConfig:
         if unknown:
             raise ValueError(f"unknown TrainConfig fields {unknown}; allowed: {sorted(names)}")
         return cls(**data)
+
+
+# Named sets of field values. A preset is not a new default: ``with_preset`` applies one on top of
+# the defaults, and any field given explicitly wins over it.
+PRESETS: dict[str, dict[str, Any]] = {
+    # The report's most likely code path: sfujim/TD3's DDPG.py and its 2019 main.py, with the OpenAI
+    # baselines PER buffer, and the hyperparameters the report states (README: "The td3-repo preset").
+    "td3-repo": dict(final_init="torch", critic_decay_biases=True, updates_during_warmup=True,
+                     per_skip_newest=True, eval_repeat_starts=True),
+}
+
+
+def with_preset(preset: str, **fields: Any) -> TrainConfig:
+    """``TrainConfig`` with the preset's values, then ``fields`` on top (explicit fields win)."""
+    _choice("preset", preset, tuple(PRESETS))
+    return TrainConfig(**{**PRESETS[preset], **fields})
 
 
 def quick_mode() -> bool:

@@ -12,6 +12,8 @@ Every episode cap is 1000 steps. ``terminated`` marks a true terminal state (the
 
 from __future__ import annotations
 
+import math
+
 import gymnasium as gym
 
 PYBULLET_IDS = (
@@ -83,3 +85,35 @@ def env_dims(env: gym.Env) -> tuple[int, int]:
     if not isinstance(act_space, gym.spaces.Box) or not isinstance(obs_space, gym.spaces.Box):
         raise ValueError("DDPG needs Box observation and action spaces")
     return int(obs_space.shape[0]), int(act_space.shape[0])
+
+
+# The PyBullet locomotion envs (Roboschool's WalkerBase) keep the last step's reward in these parts.
+PYBULLET_WALKER_TERMS = ("alive", "progress", "electricity_cost", "joints_at_limit_cost", "feet_collision_cost")
+
+
+def is_locomotion(env_id: str) -> bool:
+    """True for the tasks whose robot moves along x (Hopper, Walker, HalfCheetah, Ant, Humanoid)."""
+    return any(name in env_id for name in ("Hopper", "Walker", "HalfCheetah", "Ant", "Humanoid"))
+
+
+def forward_position(env: gym.Env) -> float:
+    """The torso's x coordinate in metres for a locomotion task (PyBullet or MuJoCo), else NaN."""
+    base = env.unwrapped
+    robot = getattr(base, "robot", None)
+    if robot is not None and getattr(robot, "body_xyz", None) is not None:
+        return float(robot.body_xyz[0])
+    if getattr(base, "data", None) is not None and env.spec is not None and is_locomotion(env.spec.id):
+        return float(base.data.qpos[0])
+    return math.nan
+
+
+def reward_terms(env: gym.Env, info: dict) -> dict[str, float]:
+    """The last step's reward split into its parts, where the environment exposes them.
+
+    PyBullet walkers: alive bonus, progress, electricity, joint-limit and foot-collision costs.
+    MuJoCo: the ``reward_*`` entries of ``info`` (forward, ctrl, survive, ...). Elsewhere: empty.
+    """
+    parts = getattr(env.unwrapped, "rewards", None)
+    if parts is not None and len(parts) == len(PYBULLET_WALKER_TERMS):
+        return {name: float(v) for name, v in zip(PYBULLET_WALKER_TERMS, parts)}
+    return {k[len("reward_"):]: float(v) for k, v in info.items() if k.startswith("reward_")}

@@ -1,6 +1,7 @@
 """The report's experiments as grids of configs, run resumably and in parallel.
 
-``python -m ddpg_lib reproduce table1`` (or ``figure1``, ``figure2``, ``ablation``, ``alpha0``, ``all``). Each run
+``python -m ddpg_lib reproduce table1`` (or ``figure1``, ``figure2``, ``ablation``, ``alpha0``, ``td3repo``,
+``td3repo_onebyone``, ``all``). Each run
 writes one file under ``<out>/runs/``, named after what sets it apart (``run_id``); a run whose
 complete file already exists is skipped, an interrupted one resumes from its checkpoint, and runs
 shared by several experiments (identical configs) are run once.
@@ -9,6 +10,7 @@ shared by several experiments (identical configs) are run once.
 from __future__ import annotations
 
 import dataclasses
+import hashlib
 import multiprocessing as mp
 import os
 import time
@@ -18,7 +20,7 @@ from pathlib import Path
 
 import numpy as np
 
-from ddpg_lib.config import TrainConfig
+from ddpg_lib.config import PRESETS, TrainConfig, quick_mode
 from ddpg_lib.results import RunResult
 
 PENDULUM, HOPPER = "InvertedPendulumBulletEnv-v0", "HopperBulletEnv-v0"
@@ -38,6 +40,8 @@ class Experiment:
     algos: tuple[str, ...] = ("ddpg", "ddpg_per")
     schedules: tuple[str, ...] = ("constant:0",)
     variants: tuple[tuple[tuple[str, object], ...], ...] = ((),)  # extra field settings, one run each
+    fixed: tuple[tuple[str, object], ...] = ()  # field settings of every run (before the variant's)
+    versus: bool = False  # the table puts DDPG and DDPG + PER side by side, one row per task
 
     def configs(self, seeds: Iterable[int] = DEFAULT_SEEDS, **overrides: object) -> list[TrainConfig]:
         """Every config of the grid (env x algo x schedule x variant x seed), with ``overrides``."""
@@ -49,17 +53,31 @@ class Experiment:
                     for variant in self.variants:
                         for seed in seeds:
                             fields = dict(env_id=env_id, algo=algo, beta_schedule=schedule, seed=seed)
+                            fields.update(dict(self.fixed))
                             fields.update(dict(variant))
                             fields.update(overrides)
                             out.append(TrainConfig(**fields))  # type: ignore[arg-type]
         return out
 
 
+TD3_REPO = tuple(PRESETS["td3-repo"].items())
+# The preset's fields that change training (eval_repeat_starts only changes what is measured).
+TD3_REPO_TRAINING = tuple((k, v) for k, v in TD3_REPO if k != "eval_repeat_starts")
+
+
+def _one_at_a_time(start: tuple[tuple[str, object], ...], fields: tuple[tuple[str, object], ...],
+                   preset: tuple[tuple[str, object], ...]) -> tuple[tuple[tuple[str, object], ...], ...]:
+    """Defaults, each field switched on alone, the full preset, and the preset with each field off."""
+    on = tuple((item,) for item in fields)
+    off = tuple(tuple(p for p in preset if p[0] != name) for name, _ in fields)
+    return (start, *on, preset, *off)
+
+
 EXPERIMENTS: dict[str, Experiment] = {e.name: e for e in [
     Experiment("table1", "Table 1: max average evaluation return, DDPG vs DDPG+PER (beta 0)",
-               envs=(PENDULUM, HOPPER)),
+               envs=(PENDULUM, HOPPER), versus=True),
     Experiment("figure2", "Figure 2: learning curves of DDPG vs DDPG+PER (beta 0) on both tasks",
-               envs=(PENDULUM, HOPPER)),
+               envs=(PENDULUM, HOPPER), versus=True),
     Experiment("figure1", "Figure 1: beta schedules for DDPG+PER on the pendulum, plus 0 -> 0.1",
                envs=(PENDULUM,), algos=("ddpg_per",), schedules=FIGURE1_SCHEDULES),
     Experiment("ablation", "What the report leaves unsaid: random warm-up and batch norm",
@@ -67,22 +85,41 @@ EXPERIMENTS: dict[str, Experiment] = {e.name: e for e in [
                variants=((("warmup_steps", 0),), (), (("batch_norm", True),))),
     Experiment("alpha0", "Control: DDPG+PER with alpha 0 (the same buffer, no prioritisation) on the pendulum",
                envs=(PENDULUM,), algos=("ddpg_per",), variants=((("alpha", 0.0),),)),
+    Experiment("td3repo", "Table 1 under the td3-repo preset (the report's likely code path)",
+               envs=(PENDULUM, HOPPER), variants=(TD3_REPO,), versus=True),
+    Experiment("td3repo_onebyone", "Which detail of the td3-repo preset decides the pendulum: DDPG+PER, "
+               "40k steps, each field on from the defaults and off from the preset",
+               envs=(PENDULUM,), algos=("ddpg_per",), fixed=(("total_steps", 40_000),),
+               variants=_one_at_a_time((), TD3_REPO_TRAINING, TD3_REPO)),
 ]}
 ALL = ("table1", "figure1")  # figure2 uses table1's runs; the ablation and the alpha0 control on request
 
 
+MAX_TAGS_LENGTH = 120  # longer tag lists are shortened to a digest: file names stay under 255 bytes
+
+
 def run_id(config: TrainConfig) -> str:
-    """``<env>__<algo>[__beta-<schedule>][__<field>-<value>...]__seed<k>``, tags for non-defaults."""
+    """``<env>__<algo>[__beta-<schedule>][__<field>-<value>...]__seed<k>``, tags for non-defaults.
+
+    A config that has every value of a preset is tagged ``preset-<name>`` instead of those fields;
+    a tag list longer than ``MAX_TAGS_LENGTH`` characters becomes ``tags-<digest>`` (the run file
+    holds the full config either way).
+    """
     defaults = TrainConfig()
     parts = [config.env_id, config.algo]
     if config.algo == "ddpg_per":
         parts.append("beta-" + config.beta_schedule.replace(":", "_"))
-    for f in dataclasses.fields(TrainConfig):
-        value = getattr(config, f.name)
-        if f.name not in _NAMED + _UNNAMED and value != getattr(defaults, f.name):
-            parts.append(f"{f.name}-{value}")
-    parts.append(f"seed{config.seed}")
-    return "__".join(parts)
+    preset_fields: set[str] = set()
+    for name, values in PRESETS.items():
+        if all(getattr(config, k) == v for k, v in values.items()):
+            parts.append(f"preset-{name}")
+            preset_fields |= set(values)
+    tags = [f"{f.name}-{getattr(config, f.name)}" for f in dataclasses.fields(TrainConfig)
+            if f.name not in _NAMED + _UNNAMED + tuple(preset_fields)
+            and getattr(config, f.name) != getattr(defaults, f.name)]
+    if len("__".join(tags)) > MAX_TAGS_LENGTH:
+        tags = ["tags-" + hashlib.sha1("__".join(tags).encode()).hexdigest()[:12]]
+    return "__".join(parts + tags + [f"seed{config.seed}"])
 
 
 def run_path(config: TrainConfig, out_dir: str | os.PathLike) -> Path:
@@ -213,6 +250,11 @@ def group_runs(experiment: Experiment, runs: Sequence[RunResult]) -> Groups:
     for template in experiment.configs(seeds=[0]):
         key = cell_key(template.to_dict())
         members = [r for r in runs if cell_key(r.config) == key]
+        # Only runs of the experiment's own length (the same settings also run at other lengths in
+        # other experiments); quick mode shortens every run, and takes the most common length.
+        if not quick_mode():
+            wanted = dict(experiment.fixed).get("total_steps", TrainConfig().total_steps)
+            members = [r for r in members if r.config["total_steps"] == wanted]
         if members:
             schedules = [tuple(r.eval_steps) for r in members]
             common = max(set(schedules), key=schedules.count)
@@ -235,7 +277,7 @@ def table_rows(experiment: Experiment, groups: Groups) -> list[dict]:
     from ddpg_lib.stats import bootstrap_diff_ci, summarize, welch_p_value
 
     rows: list[dict] = []
-    if experiment.name in ("table1", "figure2"):
+    if experiment.versus:
         for env_id in experiment.envs:
             cells = {c.algo: runs for c, runs in groups if c.env_id == env_id}
             if not all(cells.get(a) for a in ("ddpg", "ddpg_per")):

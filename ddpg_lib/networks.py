@@ -6,6 +6,8 @@ Introduced in ``notebooks/02_ddpg_pendulum``.
 * Critic Q(s, a): obs -> 400 ReLU; concatenate a; -> 300 ReLU -> 1.
 * Initialisation: the last layer's weights and biases from U(-3e-3, 3e-3), so initial outputs are
   near zero; every other layer from U(-1/sqrt(f), 1/sqrt(f)) with f the layer's fan-in.
+* ``final_init="torch"`` keeps PyTorch's default init of the output layers instead,
+  U(-1/sqrt(300), 1/sqrt(300)) = U(-0.058, 0.058) (sfujim/TD3's ``DDPG.py``; the ``td3-repo`` preset).
 * ``batch_norm=True``: the paper's low-dimensional setup, batch normalisation on the state input
   and after every hidden layer of the actor, and in the critic on the state input and the layer
   before the action enters.
@@ -37,6 +39,16 @@ def final_uniform_(layer: nn.Linear) -> nn.Linear:
     return layer
 
 
+def output_layer(in_features: int, out_features: int, final_init: str) -> nn.Linear:
+    """The last layer: ``small`` init (the paper's U(-3e-3, 3e-3)) or PyTorch's ``torch`` default."""
+    layer = nn.Linear(in_features, out_features)
+    if final_init == "small":
+        return final_uniform_(layer)
+    if final_init == "torch":
+        return layer
+    raise ValueError(f"final_init must be one of ['small', 'torch'], got {final_init!r}")
+
+
 def _norm(width: int, enabled: bool) -> nn.Module:
     return nn.BatchNorm1d(width) if enabled else nn.Identity()
 
@@ -44,14 +56,14 @@ def _norm(width: int, enabled: bool) -> nn.Module:
 class Actor(nn.Module):
     """Deterministic policy mu(s) in [-1, 1]^act_dim; the agent rescales to the action bounds."""
 
-    def __init__(self, obs_dim: int, act_dim: int, batch_norm: bool = False) -> None:
+    def __init__(self, obs_dim: int, act_dim: int, batch_norm: bool = False, final_init: str = "small") -> None:
         super().__init__()
         h1, h2 = HIDDEN
         self.net = nn.Sequential(
             _norm(obs_dim, batch_norm),
             fan_in_uniform_(nn.Linear(obs_dim, h1)), _norm(h1, batch_norm), nn.ReLU(),
             fan_in_uniform_(nn.Linear(h1, h2)), _norm(h2, batch_norm), nn.ReLU(),
-            final_uniform_(nn.Linear(h2, act_dim)), nn.Tanh(),
+            output_layer(h2, act_dim, final_init), nn.Tanh(),
         )
 
     def forward(self, obs: torch.Tensor) -> torch.Tensor:
@@ -67,7 +79,7 @@ class Critic(nn.Module):
     ``W_a`` block instead of through a full (batch x 403) input gradient.
     """
 
-    def __init__(self, obs_dim: int, act_dim: int, batch_norm: bool = False) -> None:
+    def __init__(self, obs_dim: int, act_dim: int, batch_norm: bool = False, final_init: str = "small") -> None:
         super().__init__()
         h1, h2 = HIDDEN
         self.obs_layer = nn.Sequential(
@@ -79,7 +91,7 @@ class Critic(nn.Module):
         bound = 1.0 / math.sqrt(h1 + act_dim)
         for param in (self.joint_obs.weight, self.joint_obs.bias, self.joint_action.weight):
             nn.init.uniform_(param, -bound, bound)
-        self.out = final_uniform_(nn.Linear(h2, 1))
+        self.out = output_layer(h2, 1, final_init)
 
     def forward(self, obs: torch.Tensor, action: torch.Tensor) -> torch.Tensor:
         h = self.obs_layer(obs)

@@ -234,14 +234,14 @@ def _store_priorities_kernel(tree: np.ndarray, size: int, idx: np.ndarray,
 
 @jit
 def _stratified_sample_kernel(tree: np.ndarray, size: int, uniforms: np.ndarray,
-                              beta: float) -> tuple[np.ndarray, np.ndarray]:
+                              beta: float, total: float) -> tuple[np.ndarray, np.ndarray]:
     """Stratified proportional sampling and the IS weights, in one pass.
 
     Segment ``k`` of ``B`` is ``[k * total / B, (k + 1) * total / B)``; the prefix sum drawn in it is
-    ``(k + u_k) * total / B`` with ``u_k ~ U[0, 1)``. The weight is ``(min_priority / p_i)**beta``.
+    ``(k + u_k) * total / B`` with ``u_k ~ U[0, 1)``. ``total`` is the tree's total mass, or less to
+    leave the last slots out. The weight is ``(min_priority / p_i)**beta``.
     """
     batch_size = uniforms.shape[0]
-    total = tree[1, 0]
     segment = total / batch_size
     prefix = np.empty(batch_size, dtype=np.float64)
     for k in range(batch_size):
@@ -263,17 +263,23 @@ class PrioritizedReplayBuffer(ReplayBuffer):
         alpha: prioritisation exponent, ``>= 0``; 0 gives uniform (stratified) sampling.
         eps: ``> 0``, added to ``|delta|`` so that no transition gets zero probability.
         seed: seeds the buffer's own ``np.random.Generator``.
+        skip_newest: never sample the last filled slot ``len(buffer) - 1`` (the newest transition
+            until the buffer is full), as the OpenAI baselines buffer does: its sum over
+            ``[0, len - 1)`` leaves that slot's mass out. Off by default; the ``td3-repo`` preset
+            turns it on. The IS weights still use the full total, as baselines' do.
     """
 
     def __init__(self, capacity: int, obs_dim: int, act_dim: int, alpha: float = 0.6,
-                 eps: float = 1e-6, seed: int | None = None) -> None:
+                 eps: float = 1e-6, seed: int | None = None, skip_newest: bool = False) -> None:
         alpha, eps = _as_float("alpha", alpha), _as_float("eps", eps)
         if not (np.isfinite(alpha) and alpha >= 0.0):
             raise ValueError(f"alpha must be a finite number >= 0, got {alpha}")
         if not (np.isfinite(eps) and eps > 0.0):
             raise ValueError(f"eps must be a finite number > 0, got {eps}")
         super().__init__(capacity, obs_dim, act_dim, seed)
-        self.alpha, self.eps = alpha, eps
+        if not isinstance(skip_newest, (bool, np.bool_)):
+            raise TypeError(f"skip_newest must be True or False, got {skip_newest!r}")
+        self.alpha, self.eps, self.skip_newest = alpha, eps, bool(skip_newest)
         self.tree = SumTree(self.capacity)
         self.max_priority = 1.0  # largest p = |delta| + eps seen so far (raw, before ** alpha)
         self._slot = np.zeros(1, dtype=np.int64)
@@ -292,7 +298,10 @@ class PrioritizedReplayBuffer(ReplayBuffer):
         """Stratified proportional sample of ``batch_size`` transitions with IS weights for ``beta``."""
         batch_size = self._check_sample_args(batch_size, beta)
         uniforms = self.rng.random(batch_size)
-        idx, weights = _stratified_sample_kernel(self.tree._tree, self.tree._size, uniforms, float(beta))
+        total = self.tree._tree[1, 0]
+        if self.skip_newest and self._size > 1:
+            total -= self.tree._tree[self.tree._size + self._size - 1, 0]
+        idx, weights = _stratified_sample_kernel(self.tree._tree, self.tree._size, uniforms, float(beta), total)
         return self._gather(idx, weights)
 
     def update_priorities(self, indices: ArrayLike, td_errors: ArrayLike) -> None:

@@ -66,11 +66,20 @@ def machine_info() -> dict[str, Any]:
 @dataclass
 class RunResult:
     """Everything one training run produced. ``eval_returns[k]`` holds all episode returns of the
-    evaluation at ``eval_steps[k]``; ``best`` is the report's Table 1 number for this run."""
+    evaluation at ``eval_steps[k]``; ``best`` is the report's Table 1 number for this run.
+
+    Run files written since the Hopper measurement also hold, per evaluation and episode, the
+    episode length (``eval_lengths``) and the forward distance in metres (``eval_distances``, NaN for
+    tasks without one), and per evaluation the mean of each reward part over its episodes
+    (``eval_reward_parts``); older files have them empty.
+    """
 
     config: dict[str, Any]
     eval_steps: list[int] = field(default_factory=list)
     eval_returns: np.ndarray = field(default_factory=lambda: np.zeros((0, 0)))
+    eval_lengths: np.ndarray = field(default_factory=lambda: np.zeros((0, 0)))
+    eval_distances: np.ndarray = field(default_factory=lambda: np.zeros((0, 0)))
+    eval_reward_parts: dict[str, list[float]] = field(default_factory=dict)
     log: dict[str, list[float]] = field(default_factory=lambda: {k: [] for k in LOG_KEYS})
     wall_time: float = 0.0
     eval_time: float = 0.0
@@ -103,9 +112,22 @@ class RunResult:
         hits = np.flatnonzero(self.eval_means >= threshold)
         return int(self.eval_steps[hits[0]]) if hits.size else None
 
-    def add_evaluation(self, step: int, returns: np.ndarray) -> None:
-        row = np.asarray(returns, dtype=np.float64)[None, :]
-        self.eval_returns = row if self.eval_returns.size == 0 else np.vstack([self.eval_returns, row])
+    @property
+    def best_index(self) -> int:
+        """Index of the evaluation with the highest mean return (the first, on ties)."""
+        return int(np.argmax(self.eval_means))
+
+    def add_evaluation(self, step: int, returns: np.ndarray, lengths: np.ndarray | None = None,
+                       distances: np.ndarray | None = None,
+                       reward_parts: dict[str, np.ndarray] | None = None) -> None:
+        """Append one evaluation: its episode returns and, if measured, lengths, distances and parts."""
+        self.eval_returns = _append_row(self.eval_returns, returns)
+        if lengths is not None:
+            self.eval_lengths = _append_row(self.eval_lengths, lengths)
+        if distances is not None:
+            self.eval_distances = _append_row(self.eval_distances, distances)
+        for name, values in (reward_parts or {}).items():
+            self.eval_reward_parts.setdefault(name, []).append(float(np.mean(values)))
         self.eval_steps.append(int(step))
 
     # -- files ---------------------------------------------------------------------------------------
@@ -114,17 +136,21 @@ class RunResult:
                 "config": self.config, "best": self.best, "final": self.final,
                 "eval_steps": self.eval_steps,
                 "eval_returns": self.eval_returns.tolist(),
+                "eval_lengths": self.eval_lengths.astype(np.int64).tolist(),
+                "eval_distances": self.eval_distances.tolist(),
+                "eval_reward_parts": self.eval_reward_parts,
                 "log": {k: list(vals) for k, vals in self.log.items()},
                 "wall_time": round(self.wall_time, 2), "eval_time": round(self.eval_time, 2),
                 "versions": self.versions, "machine": self.machine}
 
     @classmethod
     def from_dict(cls, data: dict[str, Any]) -> RunResult:
-        returns = np.asarray(data["eval_returns"], dtype=np.float64)
-        if returns.size == 0:
-            returns = np.zeros((0, 0))
         return cls(config=data["config"], eval_steps=[int(s) for s in data["eval_steps"]],
-                   eval_returns=returns, log={k: list(v) for k, v in data["log"].items()},
+                   eval_returns=_matrix(data["eval_returns"]),
+                   eval_lengths=_matrix(data.get("eval_lengths", [])),
+                   eval_distances=_matrix(data.get("eval_distances", [])),
+                   eval_reward_parts={k: [float(x) for x in v] for k, v in data.get("eval_reward_parts", {}).items()},
+                   log={k: list(v) for k, v in data["log"].items()},
                    wall_time=float(data["wall_time"]), eval_time=float(data.get("eval_time", 0.0)),
                    status=data["status"], versions=data["versions"], machine=data["machine"],
                    created=data["created"])
@@ -156,6 +182,18 @@ class RunResult:
         if first is not None:
             lines.append(f"first reached 1000 at step {first}")
         return "\n".join(lines)
+
+
+def _append_row(matrix: np.ndarray, row: np.ndarray) -> np.ndarray:
+    row = np.asarray(row, dtype=np.float64)[None, :]
+    return row if matrix.size == 0 else np.vstack([matrix, row])
+
+
+def _matrix(rows: list) -> np.ndarray:
+    """A JSON list of rows as a float64 matrix; an empty list as a (0, 0) one. ``None`` (JSON's NaN
+    stand-in in some writers) becomes NaN."""
+    out = np.asarray(rows, dtype=np.float64)
+    return out if out.size else np.zeros((0, 0))
 
 
 def atomic_torch_save(obj: Any, path: Path) -> None:

@@ -6,7 +6,11 @@ Introduced in ``notebooks/02_ddpg_pendulum``. Per step ``t`` (0-based):
 2. store ``(s, a, r, s', terminated)``; only ``terminated`` will mask the bootstrap;
 3. after the warm-up, once the buffer holds ``learning_starts`` transitions: sample a batch (PER with
    ``beta = schedule(t)``), ``delta = agent.update(batch)``, ``update_priorities(indices, delta)``;
-4. every ``eval_every`` steps, and at the end: ``eval_episodes`` noiseless episodes on a separate env.
+4. every ``eval_every`` steps, and at the end: ``eval_episodes`` noiseless episodes on a separate env
+   (returns, lengths, forward distances and reward parts are recorded).
+
+``updates_during_warmup`` starts step 3 at ``learning_starts`` even during the warm-up, and
+``eval_repeat_starts`` gives every evaluation the same episode starts (the ``td3-repo`` preset).
 
 Checkpoints (every ``checkpoint_every`` steps and on Ctrl-C) hold the networks, optimisers, replay
 buffer with priorities, every RNG state and the actions of the unfinished episode. Every episode's
@@ -30,7 +34,7 @@ import torch
 from ddpg_lib.agent import DDPG
 from ddpg_lib.config import TrainConfig
 from ddpg_lib.envs import env_dims, make_env
-from ddpg_lib.evaluate import SETUP_STREAM, TRAIN_STREAM, episode_seed, evaluate
+from ddpg_lib.evaluate import SETUP_STREAM, TRAIN_STREAM, episode_seed, evaluate_episodes
 from ddpg_lib.policy import actor_path_for, save_actor
 from ddpg_lib.replay import PrioritizedReplayBuffer, ReplayBuffer
 from ddpg_lib.results import LOG_KEYS, RunResult, atomic_torch_save
@@ -75,7 +79,7 @@ class _Interval:
 def make_buffer(config: TrainConfig, obs_dim: int, act_dim: int) -> ReplayBuffer:
     if config.algo == "ddpg_per":
         return PrioritizedReplayBuffer(config.buffer_size, obs_dim, act_dim, alpha=config.alpha,
-                                       eps=config.eps, seed=config.seed)
+                                       eps=config.eps, seed=config.seed, skip_newest=config.per_skip_newest)
     return ReplayBuffer(config.buffer_size, obs_dim, act_dim, seed=config.seed)
 
 
@@ -166,7 +170,8 @@ def train(config: TrainConfig, run_path: str | os.PathLike | None = None,
                 ep_return += float(reward)
                 ep_len += 1
                 # 3. learn
-                if step >= config.warmup_steps and len(buffer) >= config.learning_starts:
+                if (step >= config.warmup_steps or config.updates_during_warmup) and \
+                        len(buffer) >= config.learning_starts:
                     beta = beta_at(step, config.total_steps)
                     batch = buffer.sample(config.batch_size, beta=beta)
                     td_error = agent.update(batch)
@@ -196,9 +201,11 @@ def train(config: TrainConfig, run_path: str | os.PathLike | None = None,
                 # 4. evaluate
                 if step % config.eval_every == 0 or step == config.total_steps:
                     t_eval = time.perf_counter()
-                    returns = evaluate(agent, eval_env, config.eval_episodes, seed=config.seed,
-                                       first_episode=len(run.eval_steps) * config.eval_episodes)
-                    run.add_evaluation(step, returns)
+                    first = 0 if config.eval_repeat_starts else len(run.eval_steps) * config.eval_episodes
+                    result = evaluate_episodes(agent, eval_env, config.eval_episodes, seed=config.seed,
+                                               first_episode=first)
+                    returns = result.returns
+                    run.add_evaluation(step, returns, result.lengths, result.distances, result.reward_parts)
                     if best_actor is not None and returns.mean() >= run.best:
                         save_actor(agent, best_actor, env_id=config.env_id, step=step, eval_mean=float(returns.mean()))
                     elapsed = time.perf_counter() - t_eval

@@ -10,7 +10,6 @@ from __future__ import annotations
 import json
 
 import pytest
-
 from golden_runs import CASES, GOLDEN_DIR, run_case
 
 

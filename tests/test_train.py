@@ -192,13 +192,13 @@ def test_ctrl_c_in_the_middle_of_a_step_still_resumes_exactly(tmp_path, monkeypa
 
         monkeypatch.setattr(agent_module.DDPG, "update", interrupted)
     else:
-        real = train_module.evaluate
+        real = train_module.evaluate_episodes
 
         def interrupted(*args, **kwargs):
             os.kill(os.getpid(), signal.SIGINT)
             return real(*args, **kwargs)
 
-        monkeypatch.setattr(train_module, "evaluate", interrupted)
+        monkeypatch.setattr(train_module, "evaluate_episodes", interrupted)
     path = tmp_path / "run.json"
     with pytest.raises(KeyboardInterrupt):
         train(config, run_path=path, progress=False)
