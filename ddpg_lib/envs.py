@@ -13,8 +13,13 @@ Every episode cap is 1000 steps. ``terminated`` marks a true terminal state (the
 from __future__ import annotations
 
 import math
+import os
+import sys
+from collections.abc import Iterator
+from contextlib import contextmanager
 
 import gymnasium as gym
+import numpy as np
 
 PYBULLET_IDS = (
     "InvertedPendulumBulletEnv-v0",
@@ -51,9 +56,30 @@ def check_env_id(env_id: str) -> None:
                          f"MuJoCo {list(MUJOCO_IDS)}")
 
 
+@contextmanager
+def quiet_c_output() -> Iterator[None]:
+    """Silence what C code prints straight to the process's stdout and stderr: pybullet's
+    ``pybullet build time`` banner at import and ``argv[0]=`` at connect, which would otherwise fill
+    every notebook and log. Python exceptions still propagate."""
+    sys.stdout.flush()
+    sys.stderr.flush()
+    saved = [os.dup(1), os.dup(2)]
+    devnull = os.open(os.devnull, os.O_WRONLY)
+    try:
+        os.dup2(devnull, 1)
+        os.dup2(devnull, 2)
+        yield
+    finally:
+        os.dup2(saved[0], 1)
+        os.dup2(saved[1], 2)
+        for fd in (*saved, devnull):
+            os.close(fd)
+
+
 def _register_pybullet(env_id: str) -> None:
     try:
-        import pybullet_envs_gymnasium  # noqa: F401  (registers the *BulletEnv-v0 ids)
+        with quiet_c_output():
+            import pybullet_envs_gymnasium  # noqa: F401  (registers the *BulletEnv-v0 ids)
     except ImportError as err:
         alternative = MUJOCO_EQUIVALENT.get(env_id, "the MuJoCo ids")
         raise ImportError(
@@ -65,6 +91,9 @@ def _register_pybullet(env_id: str) -> None:
 def make_env(env_id: str, seed: int | None = None, render_mode: str | None = None) -> gym.Env:
     """Create ``env_id`` with its 1000-step time limit; with ``seed``, seed its reset and action space.
 
+    What PyBullet's C code prints at import and connect is silenced (with ``seed``; without one, the
+    first reset happens later, outside, and prints its ``argv[0]=`` line).
+
     ``seed`` resets the environment once (``env.reset(seed=seed)``) so that the next
     ``env.reset()`` continues a seeded stream, and seeds ``env.action_space``. The training loop
     passes an explicit seed to every reset instead, which makes each episode reproducible alone.
@@ -72,9 +101,11 @@ def make_env(env_id: str, seed: int | None = None, render_mode: str | None = Non
     check_env_id(env_id)
     if env_id in PYBULLET_IDS:
         _register_pybullet(env_id)
-    env = gym.make(env_id, render_mode=render_mode)
+    with quiet_c_output():  # PyBullet connects to its physics server at the first reset
+        env = gym.make(env_id, render_mode=render_mode)
+        if seed is not None:
+            env.reset(seed=seed)
     if seed is not None:
-        env.reset(seed=seed)
         env.action_space.seed(seed)
     return env
 
@@ -117,3 +148,17 @@ def reward_terms(env: gym.Env, info: dict) -> dict[str, float]:
     if parts is not None and len(parts) == len(PYBULLET_WALKER_TERMS):
         return {name: float(v) for name, v in zip(PYBULLET_WALKER_TERMS, parts)}
     return {k[len("reward_"):]: float(v) for k, v in info.items() if k.startswith("reward_")}
+
+
+def pole_lean(env_id: str, obs: np.ndarray) -> np.ndarray:
+    """|sin(theta)| of the pole angle from a batch of inverted-pendulum observations.
+
+    PyBullet's observation is (x, x_dot, cos theta, sin theta, theta_dot); MuJoCo's
+    ``InvertedPendulum-v5`` is (x, theta, x_dot, theta_dot).
+    """
+    obs = np.asarray(obs)
+    if env_id == "InvertedPendulumBulletEnv-v0":
+        return np.abs(obs[:, 3])
+    if env_id == "InvertedPendulum-v5":
+        return np.abs(np.sin(obs[:, 1]))
+    raise ValueError(f"env_id must be InvertedPendulumBulletEnv-v0 or InvertedPendulum-v5, got {env_id!r}")

@@ -21,6 +21,7 @@ from pathlib import Path
 import numpy as np
 
 from ddpg_lib.config import PRESETS, TrainConfig, quick_mode
+from ddpg_lib.paths import find_results_dir  # noqa: F401  (re-exported: the lessons import it from here)
 from ddpg_lib.results import RunResult
 
 PENDULUM, HOPPER = "InvertedPendulumBulletEnv-v0", "HopperBulletEnv-v0"
@@ -153,13 +154,13 @@ def run_configs(configs: Sequence[TrainConfig], out_dir: str | os.PathLike, jobs
 
     Returns the run-file paths of all ``configs`` (existing and new), in order.
     """
-    from tqdm.auto import tqdm
+    from ddpg_lib.progress import progress_bar
 
     unique = list({run_id(c): c for c in configs}.values())
     todo = [c for c in unique if not is_done(c, out_dir)]
     jobs = max(1, min(jobs or os.cpu_count() or 1, len(todo) or 1))
-    bar = tqdm(total=len(unique), initial=len(unique) - len(todo), desc=f"runs ({jobs} in parallel)",
-               unit="run", disable=not progress)
+    bar = progress_bar(total=len(unique), initial=len(unique) - len(todo), desc=f"runs ({jobs} in parallel)",
+                       unit="run", disable=not progress)
     t0 = time.perf_counter()
     if todo:
         work = [(c, str(out_dir)) for c in todo]
@@ -216,16 +217,6 @@ def cell_label(config: TrainConfig, experiment: Experiment) -> tuple[str, str]:
         changed = [f"{k}={getattr(config, k)}" for k in varied if getattr(config, k) != getattr(defaults, k)]
         return f"{short_env(config.env_id)}, {ALGO_LABELS[config.algo]}", ", ".join(changed) or "defaults (10k warm-up)"
     return short_env(config.env_id), ALGO_LABELS[config.algo]
-
-
-def find_results_dir(start: str | os.PathLike = ".") -> Path:
-    """The nearest ``results/`` folder with run files, looking in ``start`` and its parents
-    (notebooks run from ``notebooks/``, scripts from the repository root)."""
-    here = Path(start).resolve()
-    for folder in (here, *here.parents):
-        if (folder / "results" / "runs").is_dir():
-            return folder / "results"
-    raise FileNotFoundError(f"no results/runs folder in {here} or its parents")
 
 
 def load_runs(out_dir: str | os.PathLike) -> list[RunResult]:

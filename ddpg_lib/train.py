@@ -36,6 +36,7 @@ from ddpg_lib.config import TrainConfig
 from ddpg_lib.envs import env_dims, make_env
 from ddpg_lib.evaluate import SETUP_STREAM, TRAIN_STREAM, episode_seed, evaluate_episodes
 from ddpg_lib.policy import actor_path_for, save_actor
+from ddpg_lib.progress import progress_bar
 from ddpg_lib.replay import PrioritizedReplayBuffer, ReplayBuffer
 from ddpg_lib.results import LOG_KEYS, RunResult, atomic_torch_save
 from ddpg_lib.schedules import parse_schedule
@@ -275,8 +276,6 @@ def _replay_episode(env: Any, seed: int, episode: int, actions: list[np.ndarray]
 
 
 def _progress_bar(config: TrainConfig, initial: int, enabled: bool) -> Any:
-    from tqdm.auto import tqdm
-
     desc = f"{config.env_id} {config.algo} seed {config.seed}"
-    return tqdm(total=config.total_steps, initial=initial, desc=desc, unit="step", disable=not enabled,
-                mininterval=0.5, smoothing=0.05)
+    return progress_bar(total=config.total_steps, initial=initial, desc=desc, unit="step", disable=not enabled,
+                        mininterval=0.5, smoothing=0.05)

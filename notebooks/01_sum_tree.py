@@ -5,6 +5,8 @@
 #     text_representation:
 #       extension: .py
 #       format_name: percent
+#       format_version: '1.3'
+#       jupytext_version: 1.19.8
 #   kernelspec:
 #     display_name: Python 3
 #     language: python
@@ -13,6 +15,8 @@
 
 # %% [markdown]
 # # 1. The sum tree from scratch
+#
+# [![Open in Colab](https://colab.research.google.com/assets/colab-badge.svg)](https://colab.research.google.com/github/ddpg-per/ddpg-per/blob/main/notebooks/01_sum_tree.ipynb)
 #
 # **Goal.** Prioritized experience replay samples transition $i$ with probability
 # $P(i) = p_i^\alpha / \sum_k p_k^\alpha$. Doing that fast, a million times per run, is a data-structure
@@ -25,32 +29,28 @@
 # - compute importance-sampling weights, and feel $\alpha$ and $\beta$ with two sliders.
 
 # %% [markdown]
-# **Setup.** Locally, `pip install -r requirements.txt` from the repository root is all you need. In
-# Colab this cell clones the repository and installs it. `pybullet` has wheels only up to Python 3.11;
-# on a newer Python it builds from source (about 5 minutes) — set `USE_MUJOCO = True` to skip it and
-# use the MuJoCo tasks, which install in seconds. This lesson needs neither.
+# **Setup** (the same cell in every lesson). Locally, `pip install -r requirements.txt` from the
+# repository root is all you need. In Colab this cell clones the repository and installs the library
+# (seconds; Colab's own torch, numpy, matplotlib and ipywidgets stay as they are). A lesson that
+# needs a simulator installs it when it first asks for its task: PyBullet, the report's, where it has
+# a wheel (Python ≤ 3.11), otherwise MuJoCo's version of the task (`task_env(..., build_pybullet=True)`
+# builds PyBullet from source instead, about 6 minutes).
 
 # %%
 import os
 import subprocess
 import sys
 
-USE_MUJOCO = False
-REPO = "https://github.com/ddpg-per/ddpg-per"  # change this if you work from a fork
-if "google.colab" in sys.modules and not os.path.exists("ddpg-per"):
-    subprocess.run(["git", "clone", "--depth", "1", REPO, "ddpg-per"], check=True)
-    reqs = open("ddpg-per/requirements.txt").read().splitlines()
-    if USE_MUJOCO:
-        reqs = [r for r in reqs if not r.startswith("pybullet")]
-    elif sys.version_info >= (3, 12):
-        print("Building pybullet from source for this Python: about 5 minutes...")
-    reqs = [r for r in reqs if r and not r.startswith(("#", "-e"))]
-    subprocess.run([sys.executable, "-m", "pip", "install", "-q", *reqs, "-e", "ddpg-per"], check=True)
-    sys.path.insert(0, "ddpg-per")
+REPO = "ddpg-per/ddpg-per"  # GitHub owner/name; for a fork: python -m ddpg_lib.bootstrap set-repo OWNER/NAME
 if "google.colab" in sys.modules:
-    from google.colab import output  # ipywidgets 8 needs Colab's custom widget manager
-    output.enable_custom_widget_manager()
-QUICK = os.environ.get("DDPG_LIB_QUICK", "") not in ("", "0")  # CI's short mode
+    if not os.path.isdir("ddpg-per"):
+        url = os.environ.get("DDPG_LIB_REPO_URL", f"https://github.com/{REPO}")
+        subprocess.run(["git", "clone", "--depth", "1", "--quiet", url, "ddpg-per"], check=True)
+        subprocess.run([sys.executable, "-m", "pip", "install", "--quiet", "-e", "ddpg-per"], check=True)
+    sys.path.insert(0, os.path.abspath("ddpg-per"))
+from ddpg_lib.bootstrap import prepare_notebook
+
+prepare_notebook()
 
 # %%
 import inspect
@@ -60,7 +60,7 @@ import matplotlib.pyplot as plt
 import numpy as np
 
 from ddpg_lib import PrioritizedReplayBuffer, SumTree
-from ddpg_lib.config import reduce_in_quick
+from ddpg_lib.config import quick_mode, reduce_in_quick
 from ddpg_lib.widgets import alpha_widget, beta_widget, is_weights, sampling_probabilities
 
 rng = np.random.default_rng(0)
@@ -196,7 +196,7 @@ print("batched find:", tree.find(rng.random(10) * tree.total))
 # as it must when priorities change after every update).
 
 # %%
-sizes = [10**3, 10**4, 10**5, 10**6] if not QUICK else [10**3, 10**4, 10**5]
+sizes = [10**3, 10**4, 10**5, 10**6] if not quick_mode() else [10**3, 10**4, 10**5]
 naive_us, tree_us = [], []
 for n in sizes:
     p = rng.exponential(1.0, size=n)

@@ -5,6 +5,8 @@
 #     text_representation:
 #       extension: .py
 #       format_name: percent
+#       format_version: '1.3'
+#       jupytext_version: 1.19.8
 #   kernelspec:
 #     display_name: Python 3
 #     language: python
@@ -13,6 +15,8 @@
 
 # %% [markdown]
 # # 2. DDPG on the inverted pendulum
+#
+# [![Open in Colab](https://colab.research.google.com/assets/colab-badge.svg)](https://colab.research.google.com/github/ddpg-per/ddpg-per/blob/main/notebooks/02_ddpg_pendulum.ipynb)
 #
 # **Goal.** Train Deep Deterministic Policy Gradient (Lillicrap et al., 2016) on
 # `InvertedPendulumBulletEnv-v0` with the report's protocol, and understand every line of its
@@ -24,31 +28,28 @@
 # - the trained policy balancing the pole.
 
 # %% [markdown]
-# **Setup** (as in every lesson): in Colab this clones and installs the repository; `USE_MUJOCO = True`
-# uses `InvertedPendulum-v5` instead of PyBullet (no source build on Python > 3.11).
+# **Setup** (the same cell in every lesson). Locally, `pip install -r requirements.txt` from the
+# repository root is all you need. In Colab this cell clones the repository and installs the library
+# (seconds; Colab's own torch, numpy, matplotlib and ipywidgets stay as they are). A lesson that
+# needs a simulator installs it when it first asks for its task: PyBullet, the report's, where it has
+# a wheel (Python ≤ 3.11), otherwise MuJoCo's version of the task (`task_env(..., build_pybullet=True)`
+# builds PyBullet from source instead, about 6 minutes).
 
 # %%
 import os
 import subprocess
 import sys
 
-USE_MUJOCO = False
-REPO = "https://github.com/ddpg-per/ddpg-per"  # change this if you work from a fork
-if "google.colab" in sys.modules and not os.path.exists("ddpg-per"):
-    subprocess.run(["git", "clone", "--depth", "1", REPO, "ddpg-per"], check=True)
-    reqs = open("ddpg-per/requirements.txt").read().splitlines()
-    if USE_MUJOCO:
-        reqs = [r for r in reqs if not r.startswith("pybullet")]
-    elif sys.version_info >= (3, 12):
-        print("Building pybullet from source for this Python: about 5 minutes...")
-    reqs = [r for r in reqs if r and not r.startswith(("#", "-e"))]
-    subprocess.run([sys.executable, "-m", "pip", "install", "-q", *reqs, "-e", "ddpg-per"], check=True)
-    sys.path.insert(0, "ddpg-per")
+REPO = "ddpg-per/ddpg-per"  # GitHub owner/name; for a fork: python -m ddpg_lib.bootstrap set-repo OWNER/NAME
 if "google.colab" in sys.modules:
-    from google.colab import output  # ipywidgets 8 needs Colab's custom widget manager
-    output.enable_custom_widget_manager()
-    os.environ["MUJOCO_GL"] = "egl"
-QUICK = os.environ.get("DDPG_LIB_QUICK", "") not in ("", "0")  # CI's short mode
+    if not os.path.isdir("ddpg-per"):
+        url = os.environ.get("DDPG_LIB_REPO_URL", f"https://github.com/{REPO}")
+        subprocess.run(["git", "clone", "--depth", "1", "--quiet", url, "ddpg-per"], check=True)
+        subprocess.run([sys.executable, "-m", "pip", "install", "--quiet", "-e", "ddpg-per"], check=True)
+    sys.path.insert(0, os.path.abspath("ddpg-per"))
+from ddpg_lib.bootstrap import prepare_notebook
+
+prepare_notebook()
 
 # %%
 import inspect
@@ -57,13 +58,15 @@ from pathlib import Path
 from IPython.display import Image, display
 
 from ddpg_lib import DDPG, Actor, Critic, TrainConfig, train
+from ddpg_lib.bootstrap import task_env
 from ddpg_lib.config import reduce_in_quick
-from ddpg_lib.experiments import EXPERIMENTS, find_results_dir, group_runs, load_runs
+from ddpg_lib.experiments import EXPERIMENTS, group_runs, load_runs
+from ddpg_lib.paths import find_results_dir
 from ddpg_lib.plotting import plot_groups, plot_run
 from ddpg_lib.policy import actor_path_for, load_policy
 from ddpg_lib.render import frames_to_gif, is_blank, rollout_frames
 
-PENDULUM = "InvertedPendulum-v5" if USE_MUJOCO else "InvertedPendulumBulletEnv-v0"
+PENDULUM = task_env("pendulum")
 
 # %% [markdown]
 # ## Actor and critic
@@ -131,7 +134,7 @@ plot_run(run);
 # ## Watch the policy
 #
 # The run kept the actor of its best evaluation beside its run file. One noiseless episode of it,
-# rendered headless by PyBullet (every 8th frame):
+# rendered headless (every 8th frame):
 
 # %%
 policy = load_policy(actor_path_for(run_file))

@@ -16,6 +16,8 @@
 # %% [markdown]
 # # 3. Adding prioritized replay
 #
+# [![Open in Colab](https://colab.research.google.com/assets/colab-badge.svg)](https://colab.research.google.com/github/ddpg-per/ddpg-per/blob/main/notebooks/03_adding_per.ipynb)
+#
 # **Goal.** Replace DDPG's uniform replay by proportional prioritized replay (Schaul et al., 2015)
 # and see what it does. You will
 #
@@ -26,43 +28,45 @@
 # - compare DDPG and DDPG + PER on the pendulum over the committed full runs.
 
 # %% [markdown]
-# **Setup** (as in every lesson): in Colab this clones and installs the repository; `USE_MUJOCO = True`
-# uses `InvertedPendulum-v5` instead of PyBullet.
+# **Setup** (the same cell in every lesson). Locally, `pip install -r requirements.txt` from the
+# repository root is all you need. In Colab this cell clones the repository and installs the library
+# (seconds; Colab's own torch, numpy, matplotlib and ipywidgets stay as they are). A lesson that
+# needs a simulator installs it when it first asks for its task: PyBullet, the report's, where it has
+# a wheel (Python ≤ 3.11), otherwise MuJoCo's version of the task (`task_env(..., build_pybullet=True)`
+# builds PyBullet from source instead, about 6 minutes).
 
 # %%
 import os
 import subprocess
 import sys
 
-USE_MUJOCO = False
-REPO = "https://github.com/ddpg-per/ddpg-per"  # change this if you work from a fork
-if "google.colab" in sys.modules and not os.path.exists("ddpg-per"):
-    subprocess.run(["git", "clone", "--depth", "1", REPO, "ddpg-per"], check=True)
-    reqs = open("ddpg-per/requirements.txt").read().splitlines()
-    if USE_MUJOCO:
-        reqs = [r for r in reqs if not r.startswith("pybullet")]
-    elif sys.version_info >= (3, 12):
-        print("Building pybullet from source for this Python: about 5 minutes...")
-    reqs = [r for r in reqs if r and not r.startswith(("#", "-e"))]
-    subprocess.run([sys.executable, "-m", "pip", "install", "-q", *reqs, "-e", "ddpg-per"], check=True)
-    sys.path.insert(0, "ddpg-per")
+REPO = "ddpg-per/ddpg-per"  # GitHub owner/name; for a fork: python -m ddpg_lib.bootstrap set-repo OWNER/NAME
 if "google.colab" in sys.modules:
-    from google.colab import output  # ipywidgets 8 needs Colab's custom widget manager
-    output.enable_custom_widget_manager()
-QUICK = os.environ.get("DDPG_LIB_QUICK", "") not in ("", "0")  # CI's short mode
+    if not os.path.isdir("ddpg-per"):
+        url = os.environ.get("DDPG_LIB_REPO_URL", f"https://github.com/{REPO}")
+        subprocess.run(["git", "clone", "--depth", "1", "--quiet", url, "ddpg-per"], check=True)
+        subprocess.run([sys.executable, "-m", "pip", "install", "--quiet", "-e", "ddpg-per"], check=True)
+    sys.path.insert(0, os.path.abspath("ddpg-per"))
+from ddpg_lib.bootstrap import prepare_notebook
+
+prepare_notebook()
 
 # %%
 import inspect
 
 import matplotlib.pyplot as plt
 import numpy as np
+from IPython.display import Markdown, display
 
 from ddpg_lib import PrioritizedReplayBuffer, TrainConfig, train
-from ddpg_lib.config import reduce_in_quick
-from ddpg_lib.experiments import EXPERIMENTS, find_results_dir, group_runs, load_runs, markdown_table, table_rows
+from ddpg_lib.bootstrap import task_env
+from ddpg_lib.config import quick_mode, reduce_in_quick
+from ddpg_lib.envs import pole_lean
+from ddpg_lib.experiments import EXPERIMENTS, group_runs, load_runs, markdown_table, table_rows
+from ddpg_lib.paths import find_results_dir
 from ddpg_lib.plotting import plot_groups
 
-PENDULUM = "InvertedPendulum-v5" if USE_MUJOCO else "InvertedPendulumBulletEnv-v0"
+PENDULUM = task_env("pendulum")
 
 # %% [markdown]
 # ## Priorities from TD errors
@@ -97,7 +101,7 @@ print("\n".join(line for line in inspect.getsource(DDPG._update).splitlines() if
 
 # %%
 total, warmup = reduce_in_quick(30_000, 1_500), reduce_in_quick(10_000, 500)
-snapshot_steps = [warmup + 2_000 if not QUICK else warmup + 100, (warmup + total) // 2, total]  # after the warm-up
+snapshot_steps = [warmup + 2_000 if not quick_mode() else warmup + 100, (warmup + total) // 2, total]  # after the warm-up
 snapshots = {}
 
 
@@ -128,13 +132,13 @@ fig.tight_layout()
 # %% [markdown]
 # **Which transitions carry the most?** Compare the transitions in the top 1% of priority with the
 # whole buffer: how often they are terminal (the pole fell), and how far the pole leans
-# ($|\sin\theta|$, the 4th observation of the PyBullet pendulum).
+# ($|\sin\theta|$ of the pole angle $\theta$, read from the observation by `pole_lean`).
 
 # %%
 snap = snapshots[max(snapshots)]
 p = snap["priority"]
 top = p >= np.quantile(p, 0.99)
-lean = np.abs(snap["obs"][:, 3]) if snap["obs"].shape[1] >= 4 else np.abs(snap["obs"][:, 1])
+lean = pole_lean(PENDULUM, snap["obs"])
 print(f"{'':24s}{'top 1%':>10s}{'all':>10s}")
 print(f"{'terminal fraction':24s}{snap['done'][top].mean():10.3f}{snap['done'].mean():10.3f}")
 print(f"{'mean |lean|':24s}{lean[top].mean():10.3f}{lean.mean():10.3f}")
@@ -171,7 +175,7 @@ if pendulum:
     plot_groups({"InvertedPendulum, 100k steps": pendulum});
 
 # %%
-print(markdown_table([r for r in table_rows(EXPERIMENTS["table1"], groups) if r["environment"] == "InvertedPendulum"]))
+display(Markdown(markdown_table([r for r in table_rows(EXPERIMENTS["table1"], groups) if r["environment"] == "InvertedPendulum"])))
 
 # %% [markdown]
 # ## Summary

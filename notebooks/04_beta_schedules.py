@@ -16,6 +16,8 @@
 # %% [markdown]
 # # 4. The β schedule search
 #
+# [![Open in Colab](https://colab.research.google.com/assets/colab-badge.svg)](https://colab.research.google.com/github/ddpg-per/ddpg-per/blob/main/notebooks/04_beta_schedules.ipynb)
+#
 # **Goal.** The importance-sampling exponent β decides how much of prioritised replay's bias the
 # weights undo. Schaul et al. anneal it towards 1 over training, arguing that unbiased updates matter
 # most near convergence. The report's Figure 1 tried three schedules on the pendulum — constant 0,
@@ -27,32 +29,34 @@
 # - judge what the evidence says about annealing β in a 100k-step budget.
 
 # %% [markdown]
-# **Setup** (as in every lesson): in Colab this clones and installs the repository.
+# **Setup** (the same cell in every lesson). Locally, `pip install -r requirements.txt` from the
+# repository root is all you need. In Colab this cell clones the repository and installs the library
+# (seconds; Colab's own torch, numpy, matplotlib and ipywidgets stay as they are). A lesson that
+# needs a simulator installs it when it first asks for its task: PyBullet, the report's, where it has
+# a wheel (Python ≤ 3.11), otherwise MuJoCo's version of the task (`task_env(..., build_pybullet=True)`
+# builds PyBullet from source instead, about 6 minutes).
 
 # %%
 import os
 import subprocess
 import sys
 
-USE_MUJOCO = False
-REPO = "https://github.com/ddpg-per/ddpg-per"  # change this if you work from a fork
-if "google.colab" in sys.modules and not os.path.exists("ddpg-per"):
-    subprocess.run(["git", "clone", "--depth", "1", REPO, "ddpg-per"], check=True)
-    reqs = open("ddpg-per/requirements.txt").read().splitlines()
-    if USE_MUJOCO:
-        reqs = [r for r in reqs if not r.startswith("pybullet")]
-    elif sys.version_info >= (3, 12):
-        print("Building pybullet from source for this Python: about 5 minutes...")
-    reqs = [r for r in reqs if r and not r.startswith(("#", "-e"))]
-    subprocess.run([sys.executable, "-m", "pip", "install", "-q", *reqs, "-e", "ddpg-per"], check=True)
-    sys.path.insert(0, "ddpg-per")
+REPO = "ddpg-per/ddpg-per"  # GitHub owner/name; for a fork: python -m ddpg_lib.bootstrap set-repo OWNER/NAME
 if "google.colab" in sys.modules:
-    from google.colab import output  # ipywidgets 8 needs Colab's custom widget manager
-    output.enable_custom_widget_manager()
-QUICK = os.environ.get("DDPG_LIB_QUICK", "") not in ("", "0")  # CI's short mode
+    if not os.path.isdir("ddpg-per"):
+        url = os.environ.get("DDPG_LIB_REPO_URL", f"https://github.com/{REPO}")
+        subprocess.run(["git", "clone", "--depth", "1", "--quiet", url, "ddpg-per"], check=True)
+        subprocess.run([sys.executable, "-m", "pip", "install", "--quiet", "-e", "ddpg-per"], check=True)
+    sys.path.insert(0, os.path.abspath("ddpg-per"))
+from ddpg_lib.bootstrap import prepare_notebook
+
+prepare_notebook()
 
 # %%
-from ddpg_lib.experiments import EXPERIMENTS, find_results_dir, group_runs, load_runs, markdown_table, table_rows
+from IPython.display import Markdown, display
+
+from ddpg_lib.experiments import EXPERIMENTS, group_runs, load_runs, markdown_table, table_rows
+from ddpg_lib.paths import find_results_dir
 from ddpg_lib.plotting import plot_groups
 from ddpg_lib.widgets import schedule_widget
 
@@ -86,7 +90,7 @@ if curves:
     plot_groups({"InvertedPendulum, DDPG + PER": curves});
 
 # %%
-print(markdown_table(table_rows(experiment, groups)))
+display(Markdown(markdown_table(table_rows(experiment, groups))))
 
 # %% [markdown]
 # ## What the evidence says

@@ -16,6 +16,8 @@
 # %% [markdown]
 # # 5. Hopper: DDPG against DDPG + PER
 #
+# [![Open in Colab](https://colab.research.google.com/assets/colab-badge.svg)](https://colab.research.google.com/github/ddpg-per/ddpg-per/blob/main/notebooks/05_hopper_comparison.ipynb)
+#
 # **Goal.** The report's headline: on `HopperBulletEnv-v0`, DDPG + PER (β = 0) reached a maximum
 # average evaluation return of 1062.4 ± 175.6 against DDPG's 826.9 ± 88.3 over 3 seeds. You will
 #
@@ -26,46 +28,47 @@
 # - weigh what the evidence does and does not support.
 
 # %% [markdown]
-# **Setup** (as in every lesson): in Colab this clones and installs the repository.
+# **Setup** (the same cell in every lesson). Locally, `pip install -r requirements.txt` from the
+# repository root is all you need. In Colab this cell clones the repository and installs the library
+# (seconds; Colab's own torch, numpy, matplotlib and ipywidgets stay as they are). A lesson that
+# needs a simulator installs it when it first asks for its task: PyBullet, the report's, where it has
+# a wheel (Python ≤ 3.11), otherwise MuJoCo's version of the task (`task_env(..., build_pybullet=True)`
+# builds PyBullet from source instead, about 6 minutes).
 
 # %%
 import os
 import subprocess
 import sys
 
-USE_MUJOCO = False
-REPO = "https://github.com/ddpg-per/ddpg-per"  # change this if you work from a fork
-if "google.colab" in sys.modules and not os.path.exists("ddpg-per"):
-    subprocess.run(["git", "clone", "--depth", "1", REPO, "ddpg-per"], check=True)
-    reqs = open("ddpg-per/requirements.txt").read().splitlines()
-    if USE_MUJOCO:
-        reqs = [r for r in reqs if not r.startswith("pybullet")]
-    elif sys.version_info >= (3, 12):
-        print("Building pybullet from source for this Python: about 5 minutes...")
-    reqs = [r for r in reqs if r and not r.startswith(("#", "-e"))]
-    subprocess.run([sys.executable, "-m", "pip", "install", "-q", *reqs, "-e", "ddpg-per"], check=True)
-    sys.path.insert(0, "ddpg-per")
+REPO = "ddpg-per/ddpg-per"  # GitHub owner/name; for a fork: python -m ddpg_lib.bootstrap set-repo OWNER/NAME
 if "google.colab" in sys.modules:
-    from google.colab import output  # ipywidgets 8 needs Colab's custom widget manager
-    output.enable_custom_widget_manager()
-QUICK = os.environ.get("DDPG_LIB_QUICK", "") not in ("", "0")  # CI's short mode
+    if not os.path.isdir("ddpg-per"):
+        url = os.environ.get("DDPG_LIB_REPO_URL", f"https://github.com/{REPO}")
+        subprocess.run(["git", "clone", "--depth", "1", "--quiet", url, "ddpg-per"], check=True)
+        subprocess.run([sys.executable, "-m", "pip", "install", "--quiet", "-e", "ddpg-per"], check=True)
+    sys.path.insert(0, os.path.abspath("ddpg-per"))
+from ddpg_lib.bootstrap import prepare_notebook
+
+prepare_notebook()
 
 # %%
-from IPython.display import Image, display
+from pathlib import Path
 
-from ddpg_lib import TrainConfig
+from IPython.display import Image, Markdown, display
+
+from ddpg_lib import TrainConfig, train
+from ddpg_lib.bootstrap import task_env
 from ddpg_lib.config import reduce_in_quick
 from ddpg_lib.experiments import (
     EXPERIMENTS,
     HOPPER,
-    REPORT_TABLE1,
-    find_results_dir,
     group_runs,
     load_runs,
     markdown_table,
     run_path,
     table_rows,
 )
+from ddpg_lib.paths import find_results_dir
 from ddpg_lib.plotting import plot_groups
 from ddpg_lib.policy import actor_path_for, load_policy
 from ddpg_lib.render import frames_to_gif, is_blank, rollout_frames
@@ -86,9 +89,8 @@ runs = load_runs(results)
 experiment = EXPERIMENTS["table1"]
 groups = group_runs(experiment, runs)
 first_three = group_runs(experiment, [r for r in runs if r.seed < 3])
-print("Seeds 0-2, as in the report:")
-print(markdown_table(table_rows(experiment, first_three)))
-print("The report:", {k: v for k, v in REPORT_TABLE1.items()})
+display(Markdown("**Seeds 0–2, as in the report** (the report's own numbers are in the *report* columns):\n\n"
+                 + markdown_table(table_rows(experiment, first_three))))
 
 # %%
 panels = {}
@@ -107,7 +109,7 @@ plot_groups(panels, title="Figure 2: mean evaluation return ± 1 std over seeds 
 
 # %%
 hopper_only = [(c, m) for c, m in groups if c.env_id == HOPPER]
-print(markdown_table(table_rows(experiment, hopper_only)))
+display(Markdown(markdown_table(table_rows(experiment, hopper_only))))
 for c, members in hopper_only:
     print(f"{c.algo:9s} best per seed:", {r.seed: round(r.best) for r in members})
 
@@ -115,21 +117,30 @@ for c, members in hopper_only:
 # ## The best Hopper policy
 #
 # Each run kept the actor of its best evaluation; here is the best of all Hopper runs, one
-# noiseless episode rendered headless by PyBullet.
+# noiseless episode rendered headless. Those actors are PyBullet's (15 observations). Where this
+# notebook runs on MuJoCo's `Hopper-v5` instead (11 observations, see the setup cell), no committed
+# actor fits it, so the cell trains a short DDPG run on MuJoCo's Hopper and shows that policy; its
+# return is on MuJoCo's scale and is not comparable with the table above.
 
 # %%
+HOPPER_ENV = task_env("hopper")
 hopper_runs = [r for c, m in hopper_only for r in m]
-best_run = max(hopper_runs, key=lambda r: r.best) if hopper_runs else None
-actor_file = actor_path_for(run_path(TrainConfig.from_dict(best_run.config), results)) if best_run else None
-if actor_file is not None and actor_file.exists():
-    policy = load_policy(actor_file)
-    frames, episode_return = rollout_frames(policy, HOPPER, seed=0, max_steps=reduce_in_quick(1000, 40), every=6)
-    assert frames and not any(is_blank(f) for f in frames), "rendering gave blank frames"
-    print(f"{best_run.config['algo']} seed {best_run.seed}: best evaluation {best_run.best:.0f} at step "
-          f"{policy.info['step']}; this episode: return {episode_return:.0f}, {len(frames)} frames")
-    display(Image(data=frames_to_gif(frames, fps=15, scale=0.6), format="gif"))
+if HOPPER_ENV == HOPPER and hopper_runs:
+    best_run = max(hopper_runs, key=lambda r: r.best)
+    actor_file = actor_path_for(run_path(TrainConfig.from_dict(best_run.config), results))
+    label = f"{best_run.config['algo']} seed {best_run.seed}: best evaluation {best_run.best:.0f}"
 else:
-    print("no saved actor for the best Hopper run in this checkout")
+    short = TrainConfig(env_id=HOPPER_ENV, total_steps=reduce_in_quick(30_000, 400),
+                        warmup_steps=reduce_in_quick(10_000, 200), eval_every=reduce_in_quick(5_000, 200),
+                        eval_episodes=reduce_in_quick(5, 1))
+    short_run = train(short, run_path=Path("runs") / "lesson5_hopper_short.json")
+    actor_file = actor_path_for(Path("runs") / "lesson5_hopper_short.json")
+    label = f"a short {short.total_steps:,}-step DDPG run on {HOPPER_ENV}: best evaluation {short_run.best:.0f}"
+policy = load_policy(actor_file)
+frames, episode_return = rollout_frames(policy, HOPPER_ENV, seed=0, max_steps=reduce_in_quick(1000, 40), every=6)
+assert frames and not any(is_blank(f) for f in frames), "rendering gave blank frames"
+print(f"{label} at step {policy.info['step']}; this episode: return {episode_return:.0f}, {len(frames)} frames")
+display(Image(data=frames_to_gif(frames, fps=15, scale=0.6), format="gif"))
 
 # %% [markdown]
 # ## What the evidence does and does not support

@@ -188,7 +188,7 @@ def test_quick_reproduce_end_to_end(tmp_path, monkeypatch, capsys):
 
 
 def test_find_results_dir_looks_upwards(tmp_path):
-    from ddpg_lib.experiments import find_results_dir
+    from ddpg_lib.paths import find_results_dir
 
     (tmp_path / "results" / "runs").mkdir(parents=True)
     (tmp_path / "notebooks").mkdir()

@@ -1,0 +1,150 @@
+"""What a lesson needs where it runs: Colab, Jupyter or a script — in one place.
+
+Every lesson starts with the same setup cell. In Colab it clones the repository and installs the
+library without any simulator (a few seconds: Colab already has torch, numpy, matplotlib and
+ipywidgets, and they are left as they are), then calls :func:`prepare_notebook`. A lesson that
+trains or renders asks for its task with :func:`task_env`, which installs the simulator it needs:
+
+* PyBullet (the report's tasks) where it installs from a wheel: Python <= 3.11, or where the user
+  opts into building it from source (``build_pybullet=True``, or ``DDPG_LIB_SIMULATOR=pybullet``);
+* otherwise the MuJoCo counterpart (``InvertedPendulum-v5``, ``Hopper-v5``), from wheels on every
+  Python. ``DDPG_LIB_SIMULATOR=mujoco`` picks it everywhere.
+
+Outside Colab nothing is installed: the tasks come from what is importable, and the error names
+the ``pip install`` that is missing.
+"""
+
+from __future__ import annotations
+
+import importlib
+import os
+import subprocess
+import sys
+import time
+from pathlib import Path
+
+# The GitHub repository, ``owner/name``: the setup cell clones it, the "Open in Colab" badges link
+# to it. A fork changes it everywhere with ``python -m ddpg_lib.bootstrap set-repo OWNER/NAME``.
+REPO_SLUG = "ddpg-per/ddpg-per"
+SIMULATOR_ENV = "DDPG_LIB_SIMULATOR"
+TASKS = {"pendulum": ("InvertedPendulumBulletEnv-v0", "InvertedPendulum-v5"),
+         "hopper": ("HopperBulletEnv-v0", "Hopper-v5")}
+SIMULATORS = ("auto", "pybullet", "mujoco")
+# Measured in the Colab simulation (tests/test_colab_simulation.py) and stated in the README.
+PYBULLET_BUILD_MINUTES = "about 6"
+
+
+def in_colab() -> bool:
+    return "google.colab" in sys.modules
+
+
+def colab_url(notebook: str, slug: str = REPO_SLUG) -> str:
+    """The "Open in Colab" address of ``notebooks/<notebook>`` on the main branch."""
+    return f"https://colab.research.google.com/github/{slug}/blob/main/notebooks/{notebook}"
+
+
+def colab_badge(notebook: str, slug: str = REPO_SLUG) -> str:
+    """The Markdown of the badge that opens ``notebook`` in Colab."""
+    return (f"[![Open in Colab](https://colab.research.google.com/assets/colab-badge.svg)]"
+            f"({colab_url(notebook, slug)})")
+
+
+def prepare_notebook() -> None:
+    """Colab only: let ipywidgets 8 draw (Colab's custom widget manager; harmless with 7.x) and
+    give MuJoCo a headless OpenGL backend (EGL) for rendering."""
+    if not in_colab():
+        return
+    os.environ.setdefault("MUJOCO_GL", "egl")
+    from google.colab import output
+
+    output.enable_custom_widget_manager()
+
+
+def task_env(task: str, simulator: str | None = None, build_pybullet: bool = False) -> str:
+    """The environment id a lesson uses for ``task`` (``pendulum`` or ``hopper``), installing its
+    simulator in Colab if needed.
+
+    ``simulator``: ``auto`` (default; also read from ``DDPG_LIB_SIMULATOR``), ``pybullet`` or
+    ``mujoco``. ``build_pybullet=True`` allows building PyBullet from source where it has no wheel
+    (Python >= 3.12: several minutes).
+    """
+    if task not in TASKS:
+        raise ValueError(f"task must be one of {sorted(TASKS)}, got {task!r}")
+    choice = simulator or os.environ.get(SIMULATOR_ENV) or "auto"
+    if choice not in SIMULATORS:
+        raise ValueError(f"simulator must be one of {list(SIMULATORS)}, got {choice!r}")
+    pybullet_id, mujoco_id = TASKS[task]
+    if choice != "mujoco" and _pybullet_ready(allow_build=build_pybullet or choice == "pybullet"):
+        return pybullet_id
+    if choice == "pybullet":
+        raise ImportError("simulator='pybullet' was asked for but pybullet cannot be imported; "
+                          "pip install pybullet pybullet_envs_gymnasium")
+    _mujoco_ready()
+    print(f"Using MuJoCo's {mujoco_id} for {pybullet_id}: the committed results and the report's numbers "
+          "come from PyBullet, and MuJoCo's returns are not comparable with them.")
+    return mujoco_id
+
+
+def _importable(*modules: str) -> bool:
+    importlib.invalidate_caches()
+    try:
+        for module in modules:
+            importlib.import_module(module)
+    except ImportError:
+        return False
+    return True
+
+
+def _pybullet_ready(allow_build: bool) -> bool:
+    if _importable("pybullet", "pybullet_envs_gymnasium"):
+        return True
+    has_wheel = sys.version_info < (3, 12)
+    if not in_colab() or not (has_wheel or allow_build):
+        return False
+    if not has_wheel:
+        print(f"Building pybullet from source for Python {sys.version_info.major}.{sys.version_info.minor}: "
+              f"{PYBULLET_BUILD_MINUTES} minutes...")
+    _install_extra("pybullet")
+    return _importable("pybullet", "pybullet_envs_gymnasium")
+
+
+def _mujoco_ready() -> None:
+    if _importable("mujoco"):
+        return
+    if not in_colab():
+        raise ImportError('the MuJoCo tasks need mujoco: pip install "gymnasium[mujoco]"')
+    _install_extra("mujoco")
+    if not _importable("mujoco"):
+        raise ImportError('installing mujoco failed: pip install "gymnasium[mujoco]"')
+
+
+def _install_extra(extra: str) -> None:
+    """``pip install -e <repository>[extra]``: the library's own extra, nothing else changed."""
+    repo = Path(__file__).resolve().parent.parent
+    started = time.perf_counter()
+    subprocess.run([sys.executable, "-m", "pip", "install", "--quiet", "-e", f"{repo}[{extra}]"], check=True)
+    print(f"installed the {extra} extra in {time.perf_counter() - started:.0f} s")
+
+
+def set_repo(slug: str, root: Path | None = None) -> list[Path]:
+    """Replace the repository slug in this file, the README and every lesson (for a fork)."""
+    if slug.count("/") != 1 or not all(slug.split("/")):
+        raise ValueError(f"slug must look like owner/name, got {slug!r}")
+    root = root or Path(__file__).resolve().parent.parent
+    files = [Path(__file__), root / "README.md", *sorted((root / "notebooks").glob("[0-9]*.*"))]
+    changed = []
+    for path in files:
+        if not path.exists():
+            continue
+        text = path.read_text()
+        if REPO_SLUG in text:
+            path.write_text(text.replace(REPO_SLUG, slug))
+            changed.append(path)
+    return changed
+
+
+if __name__ == "__main__":
+    if len(sys.argv) != 3 or sys.argv[1] != "set-repo":
+        sys.exit("usage: python -m ddpg_lib.bootstrap set-repo OWNER/NAME")
+    for changed_file in set_repo(sys.argv[2]):
+        print(f"updated {changed_file}")
