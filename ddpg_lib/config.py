@@ -83,8 +83,9 @@ class TrainConfig:
     eval_repeat_starts: bool = False
     """Every evaluation replays the same ``eval_episodes`` episode starts (a fresh evaluation env seeded
     alike each time, as sfujim/TD3's main.py); by default each evaluation gets new starts."""
-    device: str = "auto"
-    """``auto`` (CUDA when available, else CPU), ``cpu`` or ``cuda``."""
+    device: str = "cpu"
+    """``cpu`` (default: at batch 64 with 400-300 networks a GPU's launch overhead outweighs its speed,
+    see the README), ``cuda``, or ``auto`` (CUDA when available, else CPU)."""
     torch_threads: int = 1
     """Threads PyTorch may use; 1 lets independent runs share the cores one process each."""
     log_every: int = 1_000

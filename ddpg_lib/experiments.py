@@ -136,7 +136,14 @@ def is_done(config: TrainConfig, out_dir: str | os.PathLike) -> bool:
         run = RunResult.load(path)
     except (ValueError, KeyError, OSError):
         return False
-    return run.status == "complete" and run.config == config.to_dict()
+    return run.status == "complete" and _computed(run.config) == _computed(config.to_dict())
+
+
+def _computed(config: dict) -> dict:
+    """A config with every field (those added since the file was written take their defaults, which
+    reproduce what older code did) and without the fields that only set how a run is executed."""
+    full = TrainConfig.from_dict(config).to_dict()
+    return {k: v for k, v in full.items() if k not in _UNNAMED}
 
 
 def _run_one(args: tuple[TrainConfig, str]) -> tuple[str, float]:
@@ -225,6 +232,7 @@ def load_runs(out_dir: str | os.PathLike) -> list[RunResult]:
     for path in sorted(Path(out_dir, "runs").glob("*.json")):
         run = RunResult.load(path)
         if run.status == "complete":
+            run.config = TrainConfig.from_dict(run.config).to_dict()  # fields added since take their defaults
             runs.append(run)
     return runs
 

@@ -4,7 +4,7 @@ Lessons and scripts find them from wherever they run: a checkout's ``notebooks/`
 or Colab's ``/content`` with the repository cloned into ``/content/ddpg-per``. The places tried, in
 order:
 
-1. the folder named by the environment variable ``DDPG_LIB_RESULTS``, if it is set;
+1. the folder named by the environment variable ``DDPG_LIB_RESULTS``, if it is set (then only it);
 2. ``results/`` in the working directory or any of its parents;
 3. ``results/`` beside the imported ``ddpg_lib`` package (the repository it was installed from).
 """
@@ -21,9 +21,9 @@ RESULTS_ENV = "DDPG_LIB_RESULTS"
 
 def results_candidates(start: str | os.PathLike = ".") -> list[Path]:
     """Every folder :func:`find_results_dir` looks at, in order."""
+    if os.environ.get(RESULTS_ENV):  # an explicit choice is the only place looked at
+        return [Path(os.environ[RESULTS_ENV]).expanduser()]
     places = []
-    if os.environ.get(RESULTS_ENV):
-        places.append(Path(os.environ[RESULTS_ENV]).expanduser())
     here = Path(start).resolve()
     places += [folder / "results" for folder in (here, *here.parents)]
     places.append(Path(ddpg_lib.__file__).resolve().parent.parent / "results")

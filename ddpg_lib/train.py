@@ -134,7 +134,7 @@ def train(config: TrainConfig, run_path: str | os.PathLike | None = None,
     ckpt = Path(checkpoint_path) if checkpoint_path is not None else None
     if resume and ckpt is not None and ckpt.exists():
         state = torch.load(ckpt, weights_only=False, map_location=agent.device)
-        if state["config"] != config.to_dict():
+        if TrainConfig.from_dict(state["config"]).to_dict() != config.to_dict():
             raise ValueError(f"resume: the checkpoint at {ckpt} was made with a different config")
         agent.load_state_dict(state["agent"])
         buffer.load_state_dict(state["buffer"])

@@ -35,7 +35,7 @@ import pytest
 ROOT = Path(__file__).resolve().parent.parent
 SIM = Path(__file__).resolve().parent / "colab_sim"
 LESSONS = sorted(p.stem for p in (ROOT / "notebooks").glob("[0-9]*.ipynb"))
-WITH_SIMULATOR = [name for name in LESSONS if "task_env(" in (ROOT / "notebooks" / f"{name}.py").read_text()]
+WITH_SIMULATOR = [name for name in LESSONS if 'task_env("' in (ROOT / "notebooks" / f"{name}.py").read_text()]
 # What Colab has before any cell runs (ipywidgets: Colab has long shipped 7.7.x).
 COLAB_PACKAGES = ["numpy", "matplotlib", "ipywidgets==7.7.*", "ipykernel", "nbclient", "nbformat", "tqdm",
                   "numba", "pillow"]
@@ -88,7 +88,7 @@ def run_like_colab(colab: dict, lesson: str, no_pybullet: bool) -> dict:
     executed = nbformat.read(out, as_version=4)
     code = [k for k, c in enumerate(executed.cells) if c.cell_type == "code"]
     setup_s = timings["cells"].get(f"cell {code[0]}", 0.0)
-    task = [k for k in code if "task_env(" in executed.cells[k].source]
+    task = [k for k in code if 'task_env("' in executed.cells[k].source]
     task_s = timings["cells"].get(f"cell {task[0]}", 0.0) if task else 0.0
     print(f"\n{name}: total {timings['total_s']} s, setup cell {setup_s} s, cell with task_env {task_s} s")
     return {"executed": executed, "setup_s": setup_s, "task_s": task_s}

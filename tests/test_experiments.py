@@ -193,5 +193,5 @@ def test_find_results_dir_looks_upwards(tmp_path):
     (tmp_path / "results" / "runs").mkdir(parents=True)
     (tmp_path / "notebooks").mkdir()
     assert find_results_dir(tmp_path / "notebooks") == (tmp_path / "results").resolve()
-    with pytest.raises(FileNotFoundError, match="results/runs"):
-        find_results_dir("/")
+    # from a folder with no results/ above it, the repository of the installed library is found
+    assert (find_results_dir("/") / "runs").is_dir()
