@@ -61,10 +61,12 @@ class SliderPlot:
         self.image.value = self.render()
 
     def _repr_mimebundle_(self, **kwargs: Any) -> dict[str, Any]:
-        bundle = dict(self.widget._repr_mimebundle_(**kwargs) or {})
-        bundle["image/png"] = base64.b64encode(self.image.value).decode()
-        bundle["text/plain"] = "(interactive plot: sliders " + ", ".join(self.sliders) + ")"
-        return bundle
+        # The widget view written out, as ipywidgets 8's own _repr_mimebundle_ does; ipywidgets 7.7
+        # (Colab's) has no such method, and both front ends read this bundle.
+        view = {"version_major": 2, "version_minor": 0, "model_id": self.widget.model_id}
+        return {"application/vnd.jupyter.widget-view+json": view,
+                "image/png": base64.b64encode(self.image.value).decode(),
+                "text/plain": "(interactive plot: sliders " + ", ".join(self.sliders) + ")"}
 
 
 def sampling_probabilities(td_errors: ArrayLike, alpha: float, eps: float = 1e-6) -> np.ndarray:
