@@ -273,7 +273,7 @@ def _fmt_values(values: np.ndarray) -> str:
 
 def table_rows(experiment: Experiment, groups: Groups) -> list[dict]:
     """One row per cell, or for table1/figure2 one row per environment with both algorithms."""
-    from ddpg_lib.stats import bootstrap_diff_ci, summarize, welch_p_value
+    from ddpg_lib.stats import bootstrap_diff_ci, probability_of_improvement, summarize, welch_p_value
 
     rows: list[dict] = []
     if experiment.versus:
@@ -296,6 +296,7 @@ def table_rows(experiment: Experiment, groups: Groups) -> list[dict]:
             row["PER − DDPG max, 95% CI"] = f"{diff:+.1f} [{lo:+.1f}, {hi:+.1f}]"
             p = welch_p_value(best["ddpg"], best["ddpg_per"])
             row["Welch p"] = "-" if p != p else f"{p:.3f}"
+            row["P(PER > DDPG)"] = f"{probability_of_improvement(best['ddpg'], best['ddpg_per']):.2f}"
             row["seeds"] = f"{len(cells['ddpg'])} / {len(cells['ddpg_per'])}"
             rows.append(row)
         return rows
@@ -382,7 +383,8 @@ def write_outputs(name: str, out_dir: str | os.PathLike, runs: Sequence[RunResul
     rows = _with_all_seed_rows(table_rows(experiment, groups), table_rows(experiment, all_groups))
     note = ("max: the maximum over evaluations of the 10-episode mean return, mean ± std over seeds "
             "(the report's metric; biased upward, since it is the max of ~50 noisy evaluations). "
-            "final: the last evaluation. CIs: 95% percentile bootstrap over seeds.\n")
+            "final: the last evaluation. CIs: 95% percentile bootstrap over seeds (scipy.stats.bootstrap). "
+            "P(PER > DDPG): the chance that a DDPG + PER run's max beats a DDPG run's (ties count half).\n")
     (folder / "table.md").write_text(f"# {experiment.description}\n\n" + markdown_table(rows) + "\n" + note)
     with open(folder / "table.csv", "w", newline="") as f:
         if rows:

@@ -195,3 +195,14 @@ def test_find_results_dir_looks_upwards(tmp_path):
     assert find_results_dir(tmp_path / "notebooks") == (tmp_path / "results").resolve()
     # from a folder with no results/ above it, the repository of the installed library is found
     assert (find_results_dir("/") / "runs").is_dir()
+
+
+def test_probability_of_improvement_counts_pairs():
+    from ddpg_lib.stats import probability_of_improvement
+
+    # b beats a in 6 of the 9 pairs and ties in 2 (counted half): 7 / 9
+    assert probability_of_improvement([1.0, 2.0, 3.0], [2.0, 3.0, 5.0]) == pytest.approx(7 / 9)
+    assert probability_of_improvement([1000.0] * 3, [1000.0] * 3) == 0.5
+    assert probability_of_improvement([0.0], [1.0, 2.0]) == 1.0
+    with pytest.raises(ValueError, match="at least one"):
+        probability_of_improvement([], [1.0])
