@@ -1,0 +1,47 @@
+"""Hopper behaviour classes: thresholds, majority vote, and the measurements a run file carries."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+from ddpg_lib import TrainConfig, train
+from ddpg_lib.behaviour import HOP_METRES, STAND_FRACTION, best_evaluation_behaviour, classify_episode, describe
+from ddpg_lib.results import RunResult
+
+
+@pytest.mark.parametrize("length,distance,expected", [
+    (1000, 0.44, "standing"),                       # the committed best actor: 1000 steps, 0.44 m
+    (1000, HOP_METRES, "hopping"), (250, 3.0, "hopping"),  # forward motion counts whatever the length
+    (int(STAND_FRACTION * 1000), 0.2, "standing"), (int(STAND_FRACTION * 1000) - 1, 0.2, "falling"),
+    (12, 0.01, "falling"), (1000, -0.5, "standing"),
+])
+def test_classify_episode_thresholds(length, distance, expected):
+    assert classify_episode(length, distance) == expected
+
+
+def test_classify_needs_a_distance():
+    with pytest.raises(ValueError, match="distance must be finite"):
+        classify_episode(1000, float("nan"))
+
+
+def test_describe_takes_the_majority_and_the_means():
+    b = describe(np.array([1000.0, 990.0, 40.0]), np.array([1000, 1000, 30]), np.array([0.3, 0.5, 0.1]),
+                 {"alive": 676.7})
+    assert b.label == "standing" and b.mean_length == pytest.approx(2030 / 3)
+    assert b.mean_distance == pytest.approx(0.3) and b.reward_parts == {"alive": 676.7}
+
+
+def test_best_evaluation_behaviour_of_a_run(tmp_path):
+    config = TrainConfig(env_id="HopperBulletEnv-v0", total_steps=300, warmup_steps=400, eval_every=100,
+                         eval_episodes=2, buffer_size=500, checkpoint_every=0)
+    run = train(config, progress=False)
+    b = best_evaluation_behaviour(run)
+    k = run.best_index
+    assert b is not None and b.label in ("hopping", "standing", "falling")
+    assert b.mean_return == pytest.approx(run.best)
+    assert b.mean_length == pytest.approx(run.eval_lengths[k].mean())
+    assert b.reward_parts["alive"] == pytest.approx(run.eval_reward_parts["alive"][k])
+    old = RunResult(config=config.to_dict())
+    old.add_evaluation(100, np.array([5.0, 6.0]))
+    assert best_evaluation_behaviour(old) is None  # written before the measurements existed
