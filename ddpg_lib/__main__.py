@@ -8,6 +8,7 @@ from __future__ import annotations
 
 import argparse
 import dataclasses
+import re
 import sys
 from collections.abc import Sequence
 from pathlib import Path
@@ -86,6 +87,8 @@ def build_parser() -> argparse.ArgumentParser:
                         "see the README); flags given explicitly win")
     p.add_argument("--out", type=Path, default=Path("runs"), help="folder for the run file (default: runs)")
     p.add_argument("--resume", action="store_true", help="continue from the checkpoint beside the run file")
+    p.add_argument("--overwrite", action="store_true",
+                   help="train afresh even if a finished run file or a checkpoint exists (they are replaced)")
     p.add_argument("--no-progress", action="store_true", help="no progress bar")
 
     p = sub.add_parser("show", help="summarise a run file and save its learning curve as PNG")
@@ -111,12 +114,19 @@ def build_parser() -> argparse.ArgumentParser:
 
 def _train(args: argparse.Namespace) -> int:
     from ddpg_lib.experiments import run_id
+    from ddpg_lib.results import RunResult
     from ddpg_lib.train import checkpoint_path_for, train
 
     config = _config_from_args(args)
+    if args.out.exists() and not args.out.is_dir():
+        raise UsageError(f"--out: {args.out} is a file, not a folder")
     path = args.out / f"{run_id(config)}.json"
+    if args.resume and not args.overwrite and path.exists() and RunResult.load(path).status == "complete":
+        print(f"{path} is already a finished run with this config: nothing to do")
+        return 0
     try:
-        run = train(config, run_path=path, resume=args.resume, progress=not args.no_progress)
+        run = train(config, run_path=path, resume=args.resume, progress=not args.no_progress,
+                    overwrite=args.overwrite)
     except KeyboardInterrupt:
         print(f"\ninterrupted; checkpoint at {checkpoint_path_for(path)}; continue with the same "
               f"command plus --resume", file=sys.stderr)
@@ -135,6 +145,8 @@ def _show(args: argparse.Namespace) -> int:
     run = RunResult.load(args.run_file)
     print(run.summary())
     png = args.png or args.run_file.with_suffix(".png")
+    if not png.parent.is_dir():
+        raise UsageError(f"--png: no such folder {png.parent}")
     plot_run(run).savefig(png, dpi=110, bbox_inches="tight")
     print(f"learning curve: {png}")
     return 0
@@ -161,14 +173,34 @@ def _report(args: argparse.Namespace) -> int:
     return 0
 
 
+def _join_negative_values(argv: Sequence[str]) -> list[str]:
+    """``--actor-lr -1e-3`` -> ``--actor-lr=-1e-3``: argparse would take ``-1e-3`` for an option, so
+    the value's own check can say what is wrong with it."""
+    out: list[str] = []
+    for token in argv:
+        if out and out[-1].startswith("--") and "=" not in out[-1] and _NEGATIVE_NUMBER.match(token):
+            out[-1] = f"{out[-1]}={token}"
+        else:
+            out.append(token)
+    return out
+
+
+_NEGATIVE_NUMBER = re.compile(r"^-(\d+\.?\d*|\.\d+)([eE][-+]?\d+)?$|^-inf$|^-nan$", re.IGNORECASE)
+
+
 def main(argv: Sequence[str] | None = None) -> int:
+    """Run one command; every failure is one line on stderr naming what is wrong, exit code 2."""
     parser = build_parser()
-    args = parser.parse_args(argv)
+    args = parser.parse_args(_join_negative_values(sys.argv[1:] if argv is None else argv))
     handlers = {"train": _train, "show": _show, "reproduce": _reproduce, "report": _report}
     try:
         return handlers[args.command](args)
-    except (UsageError, ImportError) as err:
+    except (UsageError, ImportError, ValueError, TypeError, FileExistsError, FloatingPointError) as err:
         print(f"error: {err}", file=sys.stderr)
+        return 2
+    except OSError as err:  # permissions, a full disk, a missing folder: name the file
+        where = f" ({err.filename})" if err.filename else ""
+        print(f"error: {err.strerror or err}{where}", file=sys.stderr)
         return 2
 
 

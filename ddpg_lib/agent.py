@@ -131,6 +131,7 @@ class DDPG:
             torch.set_flush_denormal(False)
 
     def _update(self, batch: Batch) -> np.ndarray:
+        _check_finite_batch(batch)
         obs, action, reward, next_obs, done, weights = self._to_tensors(batch)
         cfg = self.config
 
@@ -143,6 +144,9 @@ class DDPG:
         q = self.critic(obs, action)
         td_error = y - q
         critic_loss = (weights * td_error.pow(2)).mean()
+        if not torch.isfinite(critic_loss):  # nothing has changed yet: refuse before any step
+            raise FloatingPointError("the critic loss is not finite; the networks have diverged (try smaller "
+                                     "learning rates); the agent is left as it was before this update")
         self.critic_opt.zero_grad(set_to_none=True)
         critic_loss.backward()
         self.critic_opt.step()
@@ -194,3 +198,10 @@ class DDPG:
         self.rng.bit_generator.state = state["rng"]
         if state.get("noise_state") is not None:
             self.noise.state = np.asarray(state["noise_state"])
+
+
+def _check_finite_batch(batch: Batch) -> None:
+    """Raise ``ValueError`` naming the first field of ``batch`` that holds NaN or infinity."""
+    for name in ("obs", "action", "reward", "next_obs", "done", "weights"):
+        if not np.isfinite(getattr(batch, name)).all():
+            raise ValueError(f"batch.{name} holds NaN or infinite values; the agent was not updated")

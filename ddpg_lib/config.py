@@ -7,6 +7,7 @@ report; the CLI (``python -m ddpg_lib train --help``) exposes every field as a f
 from __future__ import annotations
 
 import dataclasses
+import math
 from dataclasses import dataclass
 from typing import Any
 
@@ -14,11 +15,21 @@ ALGOS = ("ddpg", "ddpg_per")
 NOISES = ("gaussian", "ou")
 DEVICES = ("auto", "cpu", "cuda")
 FINAL_INITS = ("small", "torch")
+# Upper bounds that keep a typo from exhausting memory or time before the run starts: a seed must fit
+# torch's and numpy's seeding, a buffer of 10^8 Hopper transitions already takes 13 GB.
+MAX_SEED = 2**32 - 1
+MAX_STEPS = 10**9
+MAX_BATCH = 65_536
+MAX_BUFFER = 100_000_000
 
 
-@dataclass
+@dataclass(frozen=True)
 class TrainConfig:
-    """One training run. Field docstrings double as the CLI's ``--help``."""
+    """One training run. Field docstrings double as the CLI's ``--help``.
+
+    Every value is checked at construction (finite, in range), and the config is frozen, so it
+    cannot be made invalid afterwards: ``dataclasses.replace(config, seed=1)`` makes a changed copy.
+    """
 
     env_id: str = "InvertedPendulumBulletEnv-v0"
     """Environment id: a PyBullet id (``HopperBulletEnv-v0``, ...) or a MuJoCo one (``Hopper-v5``, ...)."""
@@ -102,17 +113,23 @@ class TrainConfig:
         _choice("noise", self.noise, NOISES)
         _choice("device", self.device, DEVICES)
         _choice("final_init", self.final_init, FINAL_INITS)
-        for name in ("seed", "learning_starts", "warmup_steps", "checkpoint_every"):
-            _int_at_least(name, getattr(self, name), 0)
-        for name in ("total_steps", "eval_every", "eval_episodes", "batch_size", "buffer_size",
-                     "torch_threads", "log_every"):
-            _int_at_least(name, getattr(self, name), 1)
+        _int_in("seed", self.seed, 0, MAX_SEED)
+        for name in ("learning_starts", "warmup_steps", "checkpoint_every"):
+            _int_in(name, getattr(self, name), 0, MAX_STEPS)
+        for name in ("total_steps", "eval_every", "eval_episodes", "log_every"):
+            _int_in(name, getattr(self, name), 1, MAX_STEPS)
+        _int_in("batch_size", self.batch_size, 1, MAX_BATCH)
+        _int_in("buffer_size", self.buffer_size, 1, MAX_BUFFER)
+        _int_in("torch_threads", self.torch_threads, 1, 1024)
         _number_in("gamma", self.gamma, 0.0, 1.0)
         _number_in("tau", self.tau, 0.0, 1.0, low_open=True)
-        for name in ("actor_lr", "critic_lr", "eps"):
-            _number_in(name, getattr(self, name), 0.0, float("inf"), low_open=True)
-        for name in ("critic_weight_decay", "noise_std", "ou_theta", "ou_sigma", "alpha"):
-            _number_in(name, getattr(self, name), 0.0, float("inf"))
+        for name in ("actor_lr", "critic_lr"):
+            _number_in(name, getattr(self, name), 0.0, 1.0, low_open=True)
+        _number_in("eps", self.eps, 0.0, 1.0, low_open=True)
+        _number_in("critic_weight_decay", self.critic_weight_decay, 0.0, 1.0)
+        for name in ("noise_std", "ou_theta", "ou_sigma"):
+            _number_in(name, getattr(self, name), 0.0, 100.0)
+        _number_in("alpha", self.alpha, 0.0, 10.0)
         for name in ("batch_norm", "critic_decay_biases", "updates_during_warmup", "per_skip_newest",
                      "eval_repeat_starts"):
             if not isinstance(getattr(self, name), bool):
@@ -180,15 +197,15 @@ def _choice(name: str, value: Any, allowed: tuple[str, ...]) -> None:
         raise ValueError(f"{name} must be one of {list(allowed)}, got {value!r}")
 
 
-def _int_at_least(name: str, value: Any, low: int) -> None:
-    if isinstance(value, bool) or not isinstance(value, int) or value < low:
-        raise ValueError(f"{name} must be an integer >= {low}, got {value!r}")
+def _int_in(name: str, value: Any, low: int, high: int) -> None:
+    if isinstance(value, bool) or not isinstance(value, int) or not low <= value <= high:
+        raise ValueError(f"{name} must be an integer in [{low}, {high}], got {value!r}")
 
 
 def _number_in(name: str, value: Any, low: float, high: float, low_open: bool = False) -> None:
     if isinstance(value, bool) or not isinstance(value, (int, float)):
         raise TypeError(f"{name} must be a number, got {value!r}")
     too_low = value <= low if low_open else value < low
-    if too_low or value > high or value != value:
+    if too_low or value > high or not math.isfinite(value):
         bracket = "(" if low_open else "["
         raise ValueError(f"{name} must lie in {bracket}{low}, {high}], got {value!r}")

@@ -13,6 +13,7 @@ import dataclasses
 import hashlib
 import multiprocessing as mp
 import os
+import sys
 import time
 from collections.abc import Iterable, Sequence
 from dataclasses import dataclass
@@ -227,10 +228,14 @@ def cell_label(config: TrainConfig, experiment: Experiment) -> tuple[str, str]:
 
 
 def load_runs(out_dir: str | os.PathLike) -> list[RunResult]:
-    """Every complete run file under ``<out_dir>/runs``."""
+    """Every complete run file under ``<out_dir>/runs``; unreadable ones are skipped and named on stderr."""
     runs = []
     for path in sorted(Path(out_dir, "runs").glob("*.json")):
-        run = RunResult.load(path)
+        try:
+            run = RunResult.load(path)
+        except ValueError as err:  # one damaged file must not stop a report of the others
+            print(f"skipping {err}", file=sys.stderr)
+            continue
         if run.status == "complete":
             run.config = TrainConfig.from_dict(run.config).to_dict()  # fields added since take their defaults
             runs.append(run)

@@ -108,6 +108,8 @@ class ReplayBuffer:
         reward = float(reward)
         if not np.isfinite(reward):
             raise ValueError(f"reward must be finite, got {reward}")
+        if not isinstance(terminated, (bool, np.bool_)) and terminated not in (0, 1):
+            raise TypeError(f"terminated must be True or False, got {terminated!r}")
         slot = self._next
         self.obs[slot] = obs
         self.action[slot] = action
@@ -173,6 +175,8 @@ class ReplayBuffer:
         arr = np.asarray(value, dtype=np.float32)
         if arr.size != dim:
             raise ValueError(f"{name} must have {dim} elements, got shape {arr.shape}")
+        if not np.isfinite(arr).all():
+            raise ValueError(f"{name} must be finite, got {arr}")
         return arr.reshape(dim)
 
     def _check_sample_args(self, batch_size: Any, beta: Any) -> int:
@@ -221,13 +225,14 @@ def _store_priorities_kernel(tree: np.ndarray, size: int, idx: np.ndarray,
     """Store ``p**alpha`` with ``p = |delta| + eps`` at ``idx`` (last duplicate wins); return max ``p``."""
     n = idx.shape[0]
     values = np.empty(n, dtype=np.float64)
-    largest = 0.0
+    largest, added = 0.0, tree[1, 0]
     for k in range(n):
         p = abs(td[k]) + eps
         largest = max(largest, p)
         values[k] = p ** alpha
-        if not np.isfinite(values[k]):
-            return -1.0  # p**alpha overflowed: write nothing
+        added += values[k]
+        if not np.isfinite(added):
+            return -1.0  # p**alpha, or the tree's total with it, would overflow: write nothing
     _update_kernel(tree, size, idx, values)
     return largest
 
@@ -311,8 +316,8 @@ class PrioritizedReplayBuffer(ReplayBuffer):
             return
         largest = _store_priorities_kernel(self.tree._tree, self.tree._size, idx, td, self.alpha, self.eps)
         if largest < 0.0:
-            raise ValueError(f"(|td_errors| + eps) ** alpha overflows float64 (alpha = {self.alpha}); "
-                             "use a smaller alpha or smaller TD errors")
+            raise ValueError(f"(|td_errors| + eps) ** alpha, or the sum of all priorities, overflows float64 "
+                             f"(alpha = {self.alpha}); use a smaller alpha or smaller TD errors")
         self.max_priority = max(self.max_priority, largest)
 
     def priorities(self) -> np.ndarray:

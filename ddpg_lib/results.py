@@ -6,6 +6,7 @@ logs) and written atomically (temporary file, then rename), so a reader never se
 
 from __future__ import annotations
 
+import hashlib
 import json
 import os
 import platform
@@ -156,19 +157,32 @@ class RunResult:
                    created=data["created"])
 
     def save(self, path: str | os.PathLike) -> Path:
-        """Write the run to ``path`` atomically (a temporary file in the same folder, then a rename)."""
+        """Write the run to ``path`` atomically (a temporary file in the same folder, then a rename),
+        with a sha256 checksum of its content that :meth:`load` verifies."""
         path = Path(path)
         path.parent.mkdir(parents=True, exist_ok=True)
-        atomic_write_text(path, json.dumps(self.to_dict(), indent=1, allow_nan=True) + "\n")
+        data = self.to_dict()
+        data["sha256"] = content_digest(data)
+        atomic_write_text(path, json.dumps(data, indent=1, allow_nan=True) + "\n")
         return path
 
     @classmethod
     def load(cls, path: str | os.PathLike) -> RunResult:
-        with open(path) as f:
-            data = json.load(f)
-        if data.get("format_version") != FORMAT_VERSION:
-            raise ValueError(f"{path}: unsupported run file format {data.get('format_version')!r}")
-        return cls.from_dict(data)
+        """Read a run file; ``ValueError`` naming the file if it is not one, is of another format
+        version, or fails its checksum (files written before checksums existed have none)."""
+        try:
+            with open(path, encoding="utf-8") as f:
+                data = json.load(f)
+            if not isinstance(data, dict):
+                raise ValueError("the file holds no JSON object")
+            if data.get("format_version") != FORMAT_VERSION:
+                raise ValueError(f"format version {data.get('format_version')!r}, this library reads {FORMAT_VERSION}")
+            stored = data.pop("sha256", None)
+            if stored is not None and stored != content_digest(data):
+                raise ValueError("checksum mismatch: the file was changed or is corrupted")
+            return cls.from_dict(data)
+        except (ValueError, KeyError, TypeError) as err:  # JSON and UTF-8 errors are ValueErrors
+            raise ValueError(f"{path}: not a readable run file ({type(err).__name__}: {err})") from None
 
     def summary(self) -> str:
         c = self.config
@@ -196,6 +210,12 @@ def _matrix(rows: list) -> np.ndarray:
     return out if out.size else np.zeros((0, 0))
 
 
+def content_digest(data: dict[str, Any]) -> str:
+    """sha256 of a run file's content in canonical JSON (sorted keys), the checksum field excluded."""
+    canonical = json.dumps({k: v for k, v in data.items() if k != "sha256"}, sort_keys=True, allow_nan=True)
+    return hashlib.sha256(canonical.encode()).hexdigest()
+
+
 def atomic_torch_save(obj: Any, path: Path) -> None:
     """``torch.save`` to a temporary file beside ``path``, then rename: never half a file."""
     import torch
@@ -206,13 +226,26 @@ def atomic_torch_save(obj: Any, path: Path) -> None:
     os.replace(tmp, path)
 
 
-def atomic_write_text(path: Path, text: str) -> None:
+def atomic_write_bytes(path: Path, payload: bytes) -> None:
+    """Write ``payload`` to a temporary file beside ``path``, then rename it into place; the file
+    gets the usual permissions (``0o666`` less the umask), not ``mkstemp``'s private ``0o600``."""
     fd, tmp = tempfile.mkstemp(dir=path.parent, prefix=f".{path.name}.", suffix=".tmp")
     try:
-        with os.fdopen(fd, "w") as f:
-            f.write(text)
+        with os.fdopen(fd, "wb") as f:
+            f.write(payload)
+        os.chmod(tmp, 0o666 & ~_umask())
         os.replace(tmp, path)
     except BaseException:
         if os.path.exists(tmp):
             os.unlink(tmp)
         raise
+
+
+def atomic_write_text(path: Path, text: str) -> None:
+    atomic_write_bytes(path, text.encode("utf-8"))
+
+
+def _umask() -> int:
+    mask = os.umask(0)
+    os.umask(mask)
+    return mask

@@ -8,9 +8,8 @@ improvement P(B > A) says how often a run of one beats a run of the other.
 
 from __future__ import annotations
 
-from dataclasses import dataclass
-
 import warnings
+from dataclasses import dataclass
 
 import numpy as np
 from numpy.typing import ArrayLike

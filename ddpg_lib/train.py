@@ -32,13 +32,14 @@ import numpy as np
 import torch
 
 from ddpg_lib.agent import DDPG
+from ddpg_lib.checkpoint import load_checkpoint, save_checkpoint
 from ddpg_lib.config import TrainConfig
 from ddpg_lib.envs import env_dims, make_env
 from ddpg_lib.evaluate import SETUP_STREAM, TRAIN_STREAM, episode_seed, evaluate_episodes
 from ddpg_lib.policy import actor_path_for, save_actor
 from ddpg_lib.progress import progress_bar
 from ddpg_lib.replay import PrioritizedReplayBuffer, ReplayBuffer
-from ddpg_lib.results import LOG_KEYS, RunResult, atomic_torch_save
+from ddpg_lib.results import LOG_KEYS, RunResult
 from ddpg_lib.schedules import parse_schedule
 
 
@@ -87,7 +88,8 @@ def make_buffer(config: TrainConfig, obs_dim: int, act_dim: int) -> ReplayBuffer
 def train(config: TrainConfig, run_path: str | os.PathLike | None = None,
           resume: bool | str | os.PathLike = False, progress: bool = True,
           checkpoint_path: str | os.PathLike | None = None,
-          callback: Callable[[int, DDPG, ReplayBuffer], None] | None = None) -> RunResult:
+          callback: Callable[[int, DDPG, ReplayBuffer], None] | None = None,
+          overwrite: bool = False) -> RunResult:
     """Train one run and return its :class:`RunResult`.
 
     Args:
@@ -100,10 +102,13 @@ def train(config: TrainConfig, run_path: str | os.PathLike | None = None,
         checkpoint_path: where checkpoints go (default: beside ``run_path``; none if both are None).
         callback: called as ``callback(step, agent, buffer)`` after every environment step (``step``
             counts from 1), e.g. to look at the stored priorities during training.
+        overwrite: train afresh even where a finished run file or a checkpoint exists. Without it,
+            nothing is overwritten silently: a finished run with the same config is returned as it is
+            (with ``resume``) or refused, and a checkpoint is resumed (``resume``) or refused.
 
-    Ctrl-C (SIGINT, or a ``KeyboardInterrupt`` from ``callback``) finishes the current step, writes a
-    checkpoint if there is a place for it, and raises ``KeyboardInterrupt``. A second Ctrl-C stops at
-    once, leaving the last checkpoint as it was.
+    Ctrl-C (SIGINT, SIGTERM, or a ``KeyboardInterrupt`` from ``callback``) finishes the current step,
+    writes a checkpoint if there is a place for it, and raises ``KeyboardInterrupt``. A second signal
+    stops at once, leaving the last checkpoint as it was.
     """
     if not isinstance(config, TrainConfig):
         raise TypeError(f"config must be a TrainConfig, got {type(config).__name__}")
@@ -113,6 +118,13 @@ def train(config: TrainConfig, run_path: str | os.PathLike | None = None,
         checkpoint_path = Path(resume)  # type: ignore[arg-type]
         if not checkpoint_path.exists():
             raise FileNotFoundError(f"resume: no checkpoint at {checkpoint_path}")
+    if not overwrite:
+        finished = _existing_finished_run(config, run_path, resume)
+        if finished is not None:
+            return finished
+        if not resume and checkpoint_path is not None and Path(checkpoint_path).exists():
+            raise FileExistsError(f"a checkpoint of an unfinished run exists at {checkpoint_path}: resume=True "
+                                  "(--resume) continues it, overwrite=True (--overwrite) starts afresh")
     torch.set_num_threads(config.torch_threads)
     torch.manual_seed(config.seed)
 
@@ -133,9 +145,11 @@ def train(config: TrainConfig, run_path: str | os.PathLike | None = None,
     obs, _ = env.reset(seed=episode_seed(config.seed, TRAIN_STREAM, episode))
     ckpt = Path(checkpoint_path) if checkpoint_path is not None else None
     if resume and ckpt is not None and ckpt.exists():
-        state = torch.load(ckpt, weights_only=False, map_location=agent.device)
-        if TrainConfig.from_dict(state["config"]).to_dict() != config.to_dict():
-            raise ValueError(f"resume: the checkpoint at {ckpt} was made with a different config")
+        state = load_checkpoint(ckpt, map_location=agent.device)
+        differs = config_differences(TrainConfig.from_dict(state["config"]), config)
+        if differs:
+            raise ValueError(f"resume: the checkpoint at {ckpt} was made with a different config ({differs}); "
+                             "use the same settings, or --overwrite to start afresh")
         agent.load_state_dict(state["agent"])
         buffer.load_state_dict(state["buffer"])
         run = RunResult.from_dict(state["run"])
@@ -144,14 +158,14 @@ def train(config: TrainConfig, run_path: str | os.PathLike | None = None,
         interval.__dict__.update(state["interval"])
         obs = _replay_episode(env, config.seed, episode, episode_actions, state["obs"])
 
-    def save_checkpoint() -> None:
+    def write_checkpoint() -> None:
         if ckpt is None:
             return
         state = {"config": config.to_dict(), "step": step, "episode": episode,
                  "ep_return": ep_return, "ep_len": ep_len, "episode_actions": list(episode_actions),
                  "obs": np.asarray(obs), "agent": agent.state_dict(), "buffer": buffer.state_dict(),
                  "run": run.to_dict(), "interval": dict(interval.__dict__)}
-        atomic_torch_save(state, ckpt)
+        save_checkpoint(state, ckpt)
 
     best_actor = actor_path_for(run_path) if run_path is not None else None
     bar = _progress_bar(config, step, progress)
@@ -222,7 +236,7 @@ def train(config: TrainConfig, run_path: str | os.PathLike | None = None,
                 due = config.checkpoint_every and step % config.checkpoint_every == 0
                 if (due and step < config.total_steps) or stop.requested:
                     run.wall_time = time.perf_counter() - t_start
-                    save_checkpoint()
+                    write_checkpoint()
                 if stop.requested:
                     raise KeyboardInterrupt
     finally:
@@ -238,6 +252,30 @@ def train(config: TrainConfig, run_path: str | os.PathLike | None = None,
     return run
 
 
+def config_differences(old: TrainConfig, new: TrainConfig) -> str:
+    """``field: old -> new`` for every field that differs, or an empty string."""
+    return ", ".join(f"{f}: {getattr(old, f)!r} -> {getattr(new, f)!r}" for f in old.to_dict()
+                     if getattr(old, f) != getattr(new, f))
+
+
+def _existing_finished_run(config: TrainConfig, run_path: str | os.PathLike | None,
+                           resume: bool | str | os.PathLike) -> RunResult | None:
+    """With ``resume``, the finished run at ``run_path`` if it has this config; without, refuse to
+    overwrite a finished run. None where there is no finished run file."""
+    if run_path is None or not Path(run_path).exists():
+        return None
+    existing = RunResult.load(run_path)
+    if existing.status != "complete":
+        return None
+    if not resume:
+        raise FileExistsError(f"{run_path} holds a finished run; overwrite=True (--overwrite) trains it again")
+    differs = config_differences(TrainConfig.from_dict(existing.config), config)
+    if differs:
+        raise ValueError(f"resume: {run_path} holds a finished run with another config ({differs}); "
+                         "--overwrite replaces it")
+    return existing
+
+
 class _DeferredInterrupt:
     """Turns the first Ctrl-C into a request that the loop honours at the end of the current step,
     so that a checkpoint never captures half a step (a transition stored but not yet learned from,
@@ -245,22 +283,25 @@ class _DeferredInterrupt:
 
     def __init__(self) -> None:
         self.requested = False
-        self._previous: Any = None
+        self._previous: dict[int, Any] = {}
 
     def __enter__(self) -> _DeferredInterrupt:
-        # Only in the main thread, and never in a process that chose to ignore Ctrl-C (nohup).
-        if threading.current_thread() is threading.main_thread() and \
-                signal.getsignal(signal.SIGINT) is not signal.SIG_IGN:
-            self._previous = signal.signal(signal.SIGINT, self._handle)
+        # Only in the main thread, and never for a signal the process chose to ignore (nohup).
+        # SIGTERM (what Colab, Ray and cluster schedulers send) is handled like the first Ctrl-C.
+        self._previous = {}
+        if threading.current_thread() is threading.main_thread():
+            for sig in (signal.SIGINT, signal.SIGTERM):
+                if signal.getsignal(sig) is not signal.SIG_IGN:
+                    self._previous[sig] = signal.signal(sig, self._handle)
         return self
 
     def _handle(self, signum: int, frame: Any) -> None:
         self.requested = True
-        signal.signal(signal.SIGINT, self._previous)  # a second Ctrl-C interrupts at once
+        signal.signal(signum, self._previous[signum])  # a second one interrupts at once
 
     def __exit__(self, *exc: Any) -> None:
-        if self._previous is not None:
-            signal.signal(signal.SIGINT, self._previous)
+        for sig, previous in self._previous.items():
+            signal.signal(sig, previous)
 
 
 def _replay_episode(env: Any, seed: int, episode: int, actions: list[np.ndarray],

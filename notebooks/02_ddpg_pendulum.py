@@ -124,7 +124,7 @@ config = TrainConfig(env_id=PENDULUM, algo="ddpg", seed=0,
                      total_steps=reduce_in_quick(30_000, 1_500), eval_every=reduce_in_quick(2_000, 500),
                      eval_episodes=reduce_in_quick(10, 2), warmup_steps=reduce_in_quick(10_000, 500))
 run_file = Path("runs") / "lesson2_pendulum_ddpg.json"
-run = train(config, run_path=run_file)
+run = train(config, run_path=run_file, overwrite=True)  # overwrite: rerunning the cell trains again
 print(run.summary())
 
 # %%

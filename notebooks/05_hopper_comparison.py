@@ -133,7 +133,7 @@ else:
     short = TrainConfig(env_id=HOPPER_ENV, total_steps=reduce_in_quick(30_000, 400),
                         warmup_steps=reduce_in_quick(10_000, 200), eval_every=reduce_in_quick(5_000, 200),
                         eval_episodes=reduce_in_quick(5, 1))
-    short_run = train(short, run_path=Path("runs") / "lesson5_hopper_short.json")
+    short_run = train(short, run_path=Path("runs") / "lesson5_hopper_short.json", overwrite=True)
     actor_file = actor_path_for(Path("runs") / "lesson5_hopper_short.json")
     label = f"a short {short.total_steps:,}-step DDPG run on {HOPPER_ENV}: best evaluation {short_run.best:.0f}"
 policy = load_policy(actor_file)

@@ -29,7 +29,7 @@ def test_help_lists_every_config_field_with_its_doc():
 
 @pytest.mark.parametrize("args, words", [
     (["train", "--env-id", "Nope-v0"], ["env_id", "supported"]),
-    (["train", "--total-steps", "-5"], ["total_steps", ">= 1"]),
+    (["train", "--total-steps", "-5"], ["total_steps", "[1, "]),
     (["train", "--beta-schedule", "linear:0"], ["beta_schedule", "linear:B0:B1"]),
     (["train", "--algo", "td3"], ["algo", "ddpg_per"]),
     (["show", "missing.json"], ["run_file", "missing.json"]),

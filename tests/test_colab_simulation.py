@@ -9,7 +9,7 @@ What Colab does, and this simulation with it:
 * the setup cell clones the repository (here from a local bare clone of this checkout's HEAD, through
   ``DDPG_LIB_REPO_URL``, which the cell honours) and installs the library, and the lessons install
   their simulator; all into a virtual environment of their own, which starts with what Colab
-  ships (torch, numpy, matplotlib, ipywidgets 7.7, tqdm, numba, pillow), so nothing touches the
+  ships (torch, numpy, scipy, matplotlib, ipywidgets 7.7, tqdm, numba, pillow), so nothing touches the
   test environment;
 * quick mode (``DDPG_LIB_QUICK=1``).
 
@@ -37,8 +37,8 @@ SIM = Path(__file__).resolve().parent / "colab_sim"
 LESSONS = sorted(p.stem for p in (ROOT / "notebooks").glob("[0-9]*.ipynb"))
 WITH_SIMULATOR = [name for name in LESSONS if 'task_env("' in (ROOT / "notebooks" / f"{name}.py").read_text()]
 # What Colab has before any cell runs (ipywidgets: Colab has long shipped 7.7.x).
-COLAB_PACKAGES = ["numpy", "matplotlib", "ipywidgets==7.7.*", "ipykernel", "nbclient", "nbformat", "tqdm",
-                  "numba", "pillow"]
+COLAB_PACKAGES = ["numpy", "scipy", "matplotlib", "ipywidgets==7.7.*", "ipykernel", "nbclient", "nbformat",
+                  "tqdm", "numba", "pillow"]
 
 pytestmark = pytest.mark.skipif(os.environ.get("DDPG_LIB_COLAB_SIM") != "1",
                                 reason="the Colab simulation runs with DDPG_LIB_COLAB_SIM=1 (.ci/run sets it)")

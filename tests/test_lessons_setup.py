@@ -156,7 +156,7 @@ def test_run_files_keep_the_new_measurements_and_old_files_still_load(tmp_path):
     np.testing.assert_array_equal(loaded.eval_lengths, run.eval_lengths)
     assert len(loaded.eval_reward_parts["alive"]) == 2
     data = json.loads((tmp_path / "run.json").read_text())
-    for key in ("eval_lengths", "eval_distances", "eval_reward_parts"):
+    for key in ("eval_lengths", "eval_distances", "eval_reward_parts", "sha256"):
         del data[key]
     (tmp_path / "old.json").write_text(json.dumps(data))
     old = RunResult.load(tmp_path / "old.json")
