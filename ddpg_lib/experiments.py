@@ -228,9 +228,11 @@ def cell_label(config: TrainConfig, experiment: Experiment) -> tuple[str, str]:
 
 
 def load_runs(out_dir: str | os.PathLike) -> list[RunResult]:
-    """Every complete run file under ``<out_dir>/runs``; unreadable ones are skipped and named on stderr."""
+    """Every complete run file under ``<out_dir>/runs`` (or in ``out_dir`` itself where it has no
+    ``runs/``, as ``train``'s output folder); unreadable ones are skipped and named on stderr."""
     runs = []
-    for path in sorted(Path(out_dir, "runs").glob("*.json")):
+    folder = Path(out_dir, "runs") if Path(out_dir, "runs").is_dir() else Path(out_dir)  # or run files themselves
+    for path in sorted(folder.glob("*.json")):
         try:
             run = RunResult.load(path)
         except ValueError as err:  # one damaged file must not stop a report of the others
@@ -438,6 +440,6 @@ def report(out_dir: str | os.PathLike = "results") -> list[Path]:
     """Rebuild every experiment's tables and figures from the run files in ``out_dir`` alone."""
     runs = load_runs(out_dir)
     if not runs:
-        raise ValueError(f"no complete run files under {Path(out_dir) / 'runs'}")
+        raise ValueError(f"no complete run files in {Path(out_dir) / 'runs'} or {Path(out_dir)}")
     written = [write_outputs(name, out_dir, runs) for name in EXPERIMENTS]
     return [p for p in written if p is not None]
