@@ -147,20 +147,26 @@ def _computed(config: dict) -> dict:
     return {k: v for k, v in full.items() if k not in _UNNAMED}
 
 
-def _run_one(args: tuple[TrainConfig, str]) -> tuple[str, float]:
-    config, out_dir = args
-    path = run_path(config, out_dir)
+def _run_one(args: tuple[TrainConfig, str]) -> bool:
+    """Train one run unless another process holds its lock or has finished it; True if this one trained it."""
+    from ddpg_lib.locks import run_lock
     from ddpg_lib.train import train
 
-    run = train(config, run_path=path, resume=True, progress=False)
-    return str(path), run.wall_time
+    config, out_dir = args
+    path = run_path(config, out_dir)
+    with run_lock(path) as mine:
+        if not mine or is_done(config, out_dir):  # another process has it, or finished it meanwhile
+            return False
+        train(config, run_path=path, resume=True, progress=False)
+    return True
 
 
 def run_configs(configs: Sequence[TrainConfig], out_dir: str | os.PathLike, jobs: int | None = None,
                 progress: bool = True) -> list[Path]:
     """Run every config that has no complete file yet, ``jobs`` processes at a time (default: cores).
 
-    Returns the run-file paths of all ``configs`` (existing and new), in order.
+    A run whose lock another live process holds (a concurrent ``reproduce`` on the same folder) is
+    left to it. Returns the run-file paths of all ``configs`` (existing and new), in order.
     """
     from ddpg_lib.progress import progress_bar
 
@@ -170,19 +176,23 @@ def run_configs(configs: Sequence[TrainConfig], out_dir: str | os.PathLike, jobs
     bar = progress_bar(total=len(unique), initial=len(unique) - len(todo), desc=f"runs ({jobs} in parallel)",
                        unit="run", disable=not progress)
     t0 = time.perf_counter()
+    ran = []
     if todo:
         work = [(c, str(out_dir)) for c in todo]
         if jobs == 1:
             for item in work:
-                _run_one(item)
+                ran.append(_run_one(item))
                 bar.update(1)
         else:
             with mp.get_context("spawn").Pool(jobs, maxtasksperchild=1) as pool:
-                for _ in pool.imap_unordered(_run_one, work):
+                for mine in pool.imap_unordered(_run_one, work):
+                    ran.append(mine)
                     bar.update(1)
     bar.close()
+    others = ran.count(False)
     if progress and todo:
-        print(f"{len(todo)} runs in {(time.perf_counter() - t0) / 60:.1f} min")
+        print(f"{ran.count(True)} runs in {(time.perf_counter() - t0) / 60:.1f} min"
+              + (f"; {others} run or finished by another process" if others else ""))
     return [run_path(c, out_dir) for c in configs]
 
 

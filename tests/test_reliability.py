@@ -376,3 +376,40 @@ def test_report_of_the_train_output_folder(tmp_path, capsys, monkeypatch):
 @pytest.mark.skipif(torch.cuda.is_available(), reason="needs a machine without CUDA")
 def test_cli_cuda_without_cuda_is_one_line(tmp_path, capsys):
     _one_line_error(capsys, ["train", *QUICK, "--device", "cuda", "--out", str(tmp_path)], "cuda", "not available")
+
+
+# -- one run, one process --------------------------------------------------------------------------------
+def test_run_lock_is_exclusive_and_stale_locks_are_taken_over(tmp_path):
+    from ddpg_lib.locks import lock_path_for, run_lock
+
+    run = tmp_path / "run.json"
+    with run_lock(run) as first:
+        with run_lock(run) as second:
+            assert first and not second
+        assert lock_path_for(run).exists()
+    assert not lock_path_for(run).exists()
+    dead = subprocess.run([sys.executable, "-c", "import os; print(os.getpid())"], capture_output=True,
+                          text=True).stdout.strip()
+    import socket
+
+    lock_path_for(run).write_text(json.dumps({"host": socket.gethostname(), "pid": int(dead)}))
+    with run_lock(run) as taken:
+        assert taken  # its owner is gone
+    lock_path_for(run).write_text("garbage")
+    with run_lock(run) as taken:
+        assert taken
+
+
+def test_concurrent_reproduce_invocations_split_the_grid(tmp_path):
+    code = ("import sys; from ddpg_lib.__main__ import main; "
+            "sys.exit(main(['reproduce', 'figure1', '--total-steps', '300', '--jobs', '1', '--out', sys.argv[1]]))")
+    env = {**os.environ, "DDPG_LIB_QUICK": "1"}
+    procs = [subprocess.Popen([sys.executable, "-c", code, str(tmp_path)], env=env, stdout=subprocess.PIPE,
+                              stderr=subprocess.DEVNULL, text=True) for _ in range(2)]
+    outs = [p.communicate(timeout=300)[0] for p in procs]
+    assert all(p.returncode == 0 for p in procs)
+    import re
+
+    ran = [int(re.search(r"(\d+) runs in", out).group(1)) if "runs in" in out else 0 for out in outs]
+    assert sum(ran) == 4, outs  # the four runs of the grid, each run once
+    assert len(list((tmp_path / "runs").glob("*.json"))) == 4 and not list((tmp_path / "runs").glob("*.lock"))
