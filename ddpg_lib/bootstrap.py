@@ -86,10 +86,13 @@ def task_env(task: str, simulator: str | None = None, build_pybullet: bool = Fal
 
 
 def _importable(*modules: str) -> bool:
+    from ddpg_lib.envs import quiet_c_output  # pybullet prints a banner from C when imported
+
     importlib.invalidate_caches()
     try:
-        for module in modules:
-            importlib.import_module(module)
+        with quiet_c_output():
+            for module in modules:
+                importlib.import_module(module)
     except ImportError:
         return False
     return True

@@ -143,6 +143,31 @@ print(f"{label} at step {policy.info['step']}; this episode: return {episode_ret
 display(Image(data=frames_to_gif(frames, fps=15, scale=0.6), format="gif"))
 
 # %% [markdown]
+# ## What a Hopper return near 1000 means
+#
+# PyBullet's Hopper pays an *alive bonus* of about 1 for every step the robot has not fallen, plus a
+# small reward for forward progress, minus costs for effort and for joints at their limits. An
+# episode lasts at most 1000 steps, so **standing still for 1000 steps returns about 1000**. Every
+# evaluation records each episode's length and the torso's forward distance, and the reward split
+# into its parts; `ddpg_lib.behaviour` calls an episode *hopping* if the torso moved at least
+# 1 m forward, *standing* if it moved less but lasted at least 900 steps, and *falling* otherwise.
+# The policy above, over ten more episodes:
+
+# %%
+from ddpg_lib import make_env
+from ddpg_lib.behaviour import describe
+from ddpg_lib.evaluate import evaluate_episodes
+
+evaluation = evaluate_episodes(policy, make_env(HOPPER_ENV, seed=0), episodes=reduce_in_quick(10, 1), seed=0)
+parts = {name: float(values.mean()) for name, values in evaluation.reward_parts.items()}
+behaviour = describe(evaluation.returns, evaluation.lengths, evaluation.distances, parts)
+display(Markdown(
+    f"**{behaviour.label}**: mean return {behaviour.mean_return:.0f} over {behaviour.mean_length:.0f} steps, "
+    f"torso {behaviour.mean_distance:.2f} m forward per episode.\n\n"
+    "| reward part | mean per episode |\n|---|---|\n"
+    + "".join(f"| {name} | {value:+.1f} |\n" for name, value in parts.items())))
+
+# %% [markdown]
 # ## What the evidence does and does not support
 #
 # The numbers above are what this code measured; the README's Reproduction section discusses them

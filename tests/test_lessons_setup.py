@@ -103,9 +103,13 @@ def test_task_env_choices(capsys):
         task_env("pendulum", simulator="bullet")
 
 
-def test_pybullet_prints_nothing_from_c():
-    code = "from ddpg_lib import make_env; make_env('HopperBulletEnv-v0', seed=0); print('done')"
-    done = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True)
+@pytest.mark.parametrize("code", [
+    "from ddpg_lib import make_env; make_env('HopperBulletEnv-v0', seed=0)",
+    "from ddpg_lib.bootstrap import task_env; task_env('hopper')",  # the lessons' first import of pybullet
+])
+def test_pybullet_prints_nothing_from_c(code):
+    done = subprocess.run([sys.executable, "-c", code + "; print('done')"], capture_output=True, text=True,
+                          check=True)
     assert done.stdout.strip() == "done" and "argv[0]" not in done.stderr and "build time" not in done.stderr
 
 
