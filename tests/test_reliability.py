@@ -33,6 +33,10 @@ BAD_CONFIG_VALUES = [
     ("alpha", -0.5), ("eps", float("inf")), ("eps", 0.0), ("eps", -1e-6), ("beta_schedule", "linear:0"),
     ("beta_schedule", "constant:2"), ("env_id", "Nope-v0"), ("algo", "td3"), ("noise", "pink"),
     ("device", "tpu"), ("batch_norm", "yes"), ("final_init", "xavier"), ("gamma", "0.99"), ("actor_lr", None),
+    ("eval_episodes", 2.0), ("buffer_size", "1000"), ("tau", float("inf")), ("gamma", float("inf")),
+    ("noise_std", float("nan")), ("alpha", float("nan")), ("critic_weight_decay", 2.0), ("ou_theta", -0.1),
+    ("learning_starts", 10**12), ("warmup_steps", 1.5), ("critic_decay_biases", 1), ("eval_repeat_starts", "no"),
+    ("updates_during_warmup", None), ("per_skip_newest", 0), ("torch_threads", 10**6), ("log_every", -1),
 ]
 
 
@@ -413,3 +417,38 @@ def test_concurrent_reproduce_invocations_split_the_grid(tmp_path):
     ran = [int(re.search(r"(\d+) runs in", out).group(1)) if "runs in" in out else 0 for out in outs]
     assert sum(ran) == 4, outs  # the four runs of the grid, each run once
     assert len(list((tmp_path / "runs").glob("*.json"))) == 4 and not list((tmp_path / "runs").glob("*.lock"))
+
+
+def test_training_that_diverges_stops_with_a_clear_error_and_keeps_the_last_good_checkpoint(tmp_path):
+    config = tiny(checkpoint_every=100)
+    path = tmp_path / "run.json"
+    saved = {}
+
+    def poison(step, agent, buffer):
+        if step == 101:  # the checkpoint of step 100 is written after that step's callback
+            saved["ckpt"] = path.with_suffix(".ckpt").read_bytes()
+        if step == 150:
+            with torch.no_grad():
+                agent.critic.out.weight.fill_(float("nan"))  # as a blown-up update would leave it
+
+    with pytest.raises(FloatingPointError, match="not finite"):
+        train(config, run_path=path, progress=False, callback=poison)
+    assert not path.exists()
+    assert path.with_suffix(".ckpt").read_bytes() == saved["ckpt"]  # the step-100 checkpoint, untouched
+    assert load_checkpoint(path.with_suffix(".ckpt"))["step"] == 100
+
+
+def test_a_write_that_fails_names_the_file_and_keeps_the_old_one(tmp_path, monkeypatch, capsys):
+    import ddpg_lib.results as results
+
+    good = tmp_path / "run.json"
+    RunResult(config=TrainConfig().to_dict()).save(good)
+    before = good.read_bytes()
+
+    def refuse(src, dst):
+        raise PermissionError(13, "Permission denied", str(dst))
+
+    monkeypatch.setattr(results.os, "replace", refuse)
+    with pytest.raises(PermissionError):
+        RunResult(config=TrainConfig(seed=1).to_dict()).save(good)
+    assert good.read_bytes() == before and not list(tmp_path.glob(".*.tmp"))
