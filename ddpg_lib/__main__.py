@@ -14,6 +14,7 @@ from collections.abc import Sequence
 from pathlib import Path
 
 from ddpg_lib.config import PRESETS, TrainConfig, field_docs, quick_mode
+from ddpg_lib.experiments import GridIncomplete
 
 
 class UsageError(ValueError):
@@ -106,6 +107,13 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--jobs", type=int, default=None, help="runs in parallel (default: number of cores)")
     p.add_argument("--out", type=Path, default=Path("results"), help="results folder (default: results)")
     p.add_argument("--no-progress", action="store_true")
+    p.add_argument("--ray", nargs="?", const="local", default=None, metavar="ADDRESS",
+                   help="run each run as a task on a Ray cluster at ADDRESS (without one: a local Ray); "
+                        'needs pip install "ddpg-lib[ray]"')
+    p.add_argument("--checkpoint-dir", default=None,
+                   help="with --ray: a folder every worker sees, so a retried run resumes from its checkpoint")
+    p.add_argument("--retries", type=int, default=2, help="with --ray: retries of a failed run (default: 2)")
+    p.add_argument("--gpus-per-run", type=float, default=0.0, help="with --ray: GPU share of each run")
 
     p = sub.add_parser("report", help="rebuild tables and figures from existing run files")
     p.add_argument("out", type=Path, nargs="?", default=Path("results"), help="results folder")
@@ -159,8 +167,18 @@ def _reproduce(args: argparse.Namespace) -> int:
         raise UsageError(f"--jobs must be >= 1, got {args.jobs}")
     if args.total_steps is not None and args.total_steps < 1:
         raise UsageError(f"--total-steps must be >= 1, got {args.total_steps}")
+    ray = None
+    if args.ray is not None:
+        from ddpg_lib.ray_runner import RayOptions
+
+        if args.retries < 0:
+            raise UsageError(f"--retries must be >= 0, got {args.retries}")
+        ray = RayOptions(address=None if args.ray == "local" else args.ray, checkpoint_dir=args.checkpoint_dir,
+                         retries=args.retries, gpus_per_run=args.gpus_per_run)
+    elif args.checkpoint_dir is not None:
+        raise UsageError("--checkpoint-dir goes with --ray (without Ray, checkpoints live beside the run files)")
     reproduce(args.name, seeds=args.seeds, total_steps=args.total_steps, jobs=args.jobs, out_dir=args.out,
-              progress=not args.no_progress)
+              progress=not args.no_progress, ray=ray)
     return 0
 
 
@@ -195,7 +213,8 @@ def main(argv: Sequence[str] | None = None) -> int:
     handlers = {"train": _train, "show": _show, "reproduce": _reproduce, "report": _report}
     try:
         return handlers[args.command](args)
-    except (UsageError, ImportError, ValueError, TypeError, FileExistsError, FloatingPointError) as err:
+    except (UsageError, ImportError, ValueError, TypeError, FileExistsError, FloatingPointError,
+            GridIncomplete) as err:
         print(f"error: {err}", file=sys.stderr)
         return 2
     except OSError as err:  # permissions, a full disk, a missing folder: name the file

@@ -23,6 +23,7 @@ import numpy as np
 
 from ddpg_lib.config import PRESETS, TrainConfig, quick_mode
 from ddpg_lib.paths import find_results_dir  # noqa: F401  (re-exported: the lessons import it from here)
+from ddpg_lib.ray_runner import RayOptions
 from ddpg_lib.results import RunResult
 
 PENDULUM, HOPPER = "InvertedPendulumBulletEnv-v0", "HopperBulletEnv-v0"
@@ -161,17 +162,34 @@ def _run_one(args: tuple[TrainConfig, str]) -> bool:
     return True
 
 
+class GridIncomplete(RuntimeError):
+    """Some runs of a grid failed after their retries; ``failed`` names them."""
+
+    def __init__(self, failed: list[str]) -> None:
+        super().__init__(f"{len(failed)} runs failed after their retries: {'; '.join(failed)}")
+        self.failed = failed
+
+
 def run_configs(configs: Sequence[TrainConfig], out_dir: str | os.PathLike, jobs: int | None = None,
-                progress: bool = True) -> list[Path]:
+                progress: bool = True, ray: RayOptions | None = None) -> list[Path]:
     """Run every config that has no complete file yet, ``jobs`` processes at a time (default: cores).
 
     A run whose lock another live process holds (a concurrent ``reproduce`` on the same folder) is
-    left to it. Returns the run-file paths of all ``configs`` (existing and new), in order.
+    left to it. With ``ray``, the runs become tasks on a Ray cluster instead (``ddpg_lib.ray_runner``);
+    runs that fail after their retries raise :class:`GridIncomplete` once the others are done.
+    Returns the run-file paths of all ``configs`` (existing and new), in order.
     """
     from ddpg_lib.progress import progress_bar
 
     unique = list({run_id(c): c for c in configs}.values())
     todo = [c for c in unique if not is_done(c, out_dir)]
+    if ray is not None:
+        from ddpg_lib.ray_runner import run_on_ray
+
+        failed = run_on_ray(todo, [run_path(c, out_dir) for c in todo], ray, progress=progress) if todo else []
+        if failed:
+            raise GridIncomplete(failed)
+        return [run_path(c, out_dir) for c in configs]
     jobs = max(1, min(jobs or os.cpu_count() or 1, len(todo) or 1))
     bar = progress_bar(total=len(unique), initial=len(unique) - len(todo), desc=f"runs ({jobs} in parallel)",
                        unit="run", disable=not progress)
@@ -415,7 +433,7 @@ def write_outputs(name: str, out_dir: str | os.PathLike, runs: Sequence[RunResul
 
 def reproduce(name: str, seeds: Sequence[int] | None = None, total_steps: int | None = None,
               jobs: int | None = None, out_dir: str | os.PathLike | None = None,
-              progress: bool = True) -> list[Path]:
+              progress: bool = True, ray: RayOptions | None = None) -> list[Path]:
     """Run experiment ``name`` (or ``all``), skipping finished runs, then write its tables and figures.
 
     In quick mode (``DDPG_LIB_QUICK=1``) runs are 2,000 steps with one seed, in ``results_quick/``.
@@ -437,12 +455,14 @@ def reproduce(name: str, seeds: Sequence[int] | None = None, total_steps: int | 
         overrides["total_steps"] = total_steps
     out_dir = out_dir if out_dir is not None else "results"
     configs = [c for n in names for c in experiment_configs(n, seeds, **overrides)]
-    paths = run_configs(configs, out_dir, jobs=jobs, progress=progress)
-    runs = load_runs(out_dir)
-    for n in names:
-        write_outputs(n, out_dir, runs)
-    if name in ("table1", "all"):
-        write_outputs("figure2", out_dir, runs)
+    try:
+        paths = run_configs(configs, out_dir, jobs=jobs, progress=progress, ray=ray)
+    finally:  # the tables show every finished run, also when some failed
+        runs = load_runs(out_dir)
+        for n in names:
+            write_outputs(n, out_dir, runs)
+        if name in ("table1", "all"):
+            write_outputs("figure2", out_dir, runs)
     return paths
 
 
