@@ -30,8 +30,8 @@ SIMULATOR_ENV = "DDPG_LIB_SIMULATOR"
 TASKS = {"pendulum": ("InvertedPendulumBulletEnv-v0", "InvertedPendulum-v5"),
          "hopper": ("HopperBulletEnv-v0", "Hopper-v5")}
 SIMULATORS = ("auto", "pybullet", "mujoco")
-# Measured in the Colab simulation (tests/test_colab_simulation.py) and stated in the README.
-PYBULLET_BUILD_MINUTES = "about 6"
+# How long a source build of pybullet takes (Python >= 3.12 has no wheel): minutes, see the README.
+PYBULLET_BUILD_MINUTES = "several"
 
 
 def in_colab() -> bool:

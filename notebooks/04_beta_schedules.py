@@ -34,7 +34,7 @@
 # (seconds; Colab's own torch, numpy, matplotlib and ipywidgets stay as they are). A lesson that
 # needs a simulator installs it when it first asks for its task: PyBullet, the report's, where it has
 # a wheel (Python ≤ 3.11), otherwise MuJoCo's version of the task (`task_env(..., build_pybullet=True)`
-# builds PyBullet from source instead, about 6 minutes).
+# builds PyBullet from source instead, which takes several minutes).
 
 # %%
 import os

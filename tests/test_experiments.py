@@ -91,7 +91,8 @@ def fake_run(config: TrainConfig, means: list[float]) -> RunResult:
     return run
 
 
-def test_report_table_numbers_match_a_hand_computation(tmp_path, capsys):
+def test_report_table_numbers_match_a_hand_computation(tmp_path, capsys, monkeypatch):
+    monkeypatch.delenv("DDPG_LIB_QUICK", raising=False)  # full-length runs; quick mode pools run lengths
     best = {"ddpg": [800.0, 900.0, 1000.0], "ddpg_per": [1000.0, 1100.0, 1300.0]}
     for algo, values in best.items():
         for seed, b in enumerate(values):

@@ -298,9 +298,10 @@ def test_cli_overwrite_and_resume_of_a_finished_run(tmp_path, capsys):
 
 
 def test_cli_resume_from_garbage_checkpoint_is_one_line(tmp_path, capsys):
+    from ddpg_lib.__main__ import _config_from_args, build_parser
     from ddpg_lib.experiments import run_id
 
-    config = TrainConfig(total_steps=240, eval_every=120, eval_episodes=1, warmup_steps=80, buffer_size=500)
+    config = _config_from_args(build_parser().parse_args(["train", *QUICK]))  # as the CLI builds it (quick mode too)
     (tmp_path / f"{run_id(config)}.ckpt").write_bytes(b"{not a header\n" + b"\x00" * 64)
     _one_line_error(capsys, ["train", *QUICK, "--out", str(tmp_path), "--resume"], "checkpoint", ".ckpt")
 
