@@ -22,7 +22,6 @@ from pathlib import Path
 import numpy as np
 
 from ddpg_lib.config import PRESETS, TrainConfig, quick_mode
-from ddpg_lib.paths import find_results_dir  # noqa: F401  (re-exported: the lessons import it from here)
 from ddpg_lib.ray_runner import RayOptions
 from ddpg_lib.results import RunResult
 
