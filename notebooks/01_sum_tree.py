@@ -267,9 +267,45 @@ beta_widget(td_errors, alpha=0.6)
 #
 # ## Exercises
 #
-# 1. Give `TinySumTree` a capacity that is not a power of two. What breaks, and how does padding fix it?
+# Each has a hint; click *Solution* to check yourself.
+#
+# 1. Give `TinySumTree` a capacity that is not a power of two, say 6, fill it, and compare its
+#    sampling frequencies with the exact probabilities as above. Does sampling still work? Which
+#    property of `find` does break? *Hint:* print `[tiny.find(s) for s in np.linspace(0, total, 12, endpoint=False)]`.
+#
+# <details><summary>Solution</summary>
+#
+#    Sampling still works: every internal node still holds the sum of its subtree, and every leaf
+#    is reached by exactly one interval of prefix sums of length $p_i$, so the frequencies match.
+#    What breaks is the *order*: with 6 leaves at nodes 6–11, node 3's subtree holds leaves 0–1 and
+#    node 2's holds leaves 2–5, so `find` no longer satisfies
+#    $\sum_{k<i} p_k \le s < \sum_{k\le i} p_k$, leaves sit at two depths, and `draw_tree` draws
+#    nonsense. The library pads to a power of two so that the defining prefix property holds.
+#
+# </details>
+#
 # 2. Replace the recompute-from-children in `update` by adding the change `new - old` to every
-#    ancestor. Run a million random updates with values spanning $10^{-6}$ to $10^{6}$: how far does
-#    the root drift from `sum(leaves)`?
+#    ancestor. Run a million random updates with values spanning $10^{-6}$ to $10^{6}$: how far
+#    does the root drift from `sum(leaves)`? *Hint:* compare `abs(root - sum) / sum` every 100,000 updates.
+#
+# <details><summary>Solution</summary>
+#
+#    The drift grows with the number of updates: every addition rounds at the scale of the
+#    largest value the sum has held (about $10^{6} \cdot 2^{-53}$ per step), and the errors never
+#    cancel, so after many updates small priorities are lost in the noise and the root disagrees
+#    with the leaves. Recomputing each parent from its two children keeps the error at
+#    $\text{depth} \cdot 2^{-53}$ relative, however many updates came before.
+#
+# </details>
+#
 # 3. The OpenAI baselines buffer never sampled its newest transition. Write a test that would have
-#    caught it (hint: `tests/test_replay.py` has one).
+#    caught it. *Hint:* fill a buffer with equal priorities and count how often the last slot is drawn.
+#
+# <details><summary>Solution</summary>
+#
+#    Add $N$ transitions with equal priority, draw many batches and count each slot: every slot,
+#    the newest included, should come up about equally often (a chi-square test over the $N$
+#    counts). Baselines' newest slot is never drawn, so its count is 0 and the test fails at once;
+#    `tests/test_replay.py` has such a test, and `per_skip_newest=True` reproduces the bug on purpose.
+#
+# </details>

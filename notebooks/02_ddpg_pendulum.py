@@ -175,7 +175,39 @@ if pendulum.get("ddpg"):
 #
 # ## Exercises
 #
-# 1. Set `tau=0.05` (or `1.0`, no target network at all). What happens to the learning curve?
+# 1. Set `tau=0.05` (or `1.0`: no target network at all) and train as above. What happens to the
+#    learning curve? *Hint:* look at `run.log["mean_q"]` beside the returns.
+#
+# <details><summary>Solution</summary>
+#
+#    With a fast target the Bellman target $y$ moves with every critic step, so the critic chases
+#    its own estimate: expect $Q$ to grow or oscillate, the actor to follow a moving $\nabla_a Q$,
+#    and a less stable curve (with `tau=1.0`, possibly no learning at all). A slow target
+#    ($\tau = 0.001$, about 1000 updates of memory) keeps $y$ nearly fixed while the critic fits it.
+#
+# </details>
+#
 # 2. Mask the bootstrap with `terminated or truncated` instead (edit a copy of the loop). On the
-#    pendulum, which transitions change, and why does it matter more for long balancing episodes?
+#    pendulum, which transitions change, and why does it matter for long balancing episodes?
+#
+# <details><summary>Solution</summary>
+#
+#    Only the last transition of each 1000-step episode changes: it is marked terminal, so its
+#    target becomes $r$ instead of $r + \gamma Q'$. A balancing pole at step 1000 is in the same
+#    state as at step 999, so the critic is taught two different values for the same state; the
+#    better the policy (the more episodes end at the limit), the more such transitions there are,
+#    and the more the critic underestimates exactly the states a good policy visits.
+#
+# </details>
+#
 # 3. Train with `noise="ou"` and compare the curves over two seeds each.
+#
+# <details><summary>Solution</summary>
+#
+#    Ornstein–Uhlenbeck noise is correlated in time, so the cart is pushed in one direction for
+#    many steps. On the pendulum that explores larger swings early but also knocks the pole over
+#    more often. With two seeds per setting, read any difference against the seed-to-seed spread
+#    of the Gaussian runs first: the committed DDPG seeds already differ by 12k steps in when they
+#    first reach 1000.
+#
+# </details>

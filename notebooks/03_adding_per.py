@@ -197,6 +197,35 @@ display(Markdown(markdown_table([r for r in table_rows(EXPERIMENTS["table1"], gr
 # ## Exercises
 #
 # 1. Rerun the snapshot run with `alpha=0.0`: the buffer still stores priorities, but what does
-#    sampling do?
+#    sampling do? *Hint:* $p_i^0 = 1$.
+#
+# <details><summary>Solution</summary>
+#
+#    With $\alpha = 0$ every stored priority $p_i^\alpha$ is 1, so the tree's mass is uniform and
+#    stratified sampling draws one transition from each of 64 equal slices of the buffer: uniform
+#    replay, with the PER machinery still running. This is the control of the committed
+#    `alpha0` runs, which leave the early trap on every seed.
+#
+# </details>
+#
 # 2. Plot the fraction of the priority mass held by terminal transitions as training goes on.
+#    *Hint:* a callback can compute `buffer.priorities()[buffer.done[:len(buffer)] == 1].sum() / buffer.priorities().sum()`.
+#
+# <details><summary>Solution</summary>
+#
+#    Record that ratio every 1,000 steps in a callback and plot it against the step, beside the
+#    terminal fraction `buffer.done[:len(buffer)].mean()`. In the trapped runs the terminal share of
+#    the mass is two to three times their share of the transitions (10–18% against 4–7% on seed 0):
+#    the critic is shown falls far more often than they happen.
+#
+# </details>
+#
 # 3. Set `beta_schedule="constant:1"`: which transitions get the smallest weights, and why?
+#
+# <details><summary>Solution</summary>
+#
+#    $w_i = (\min_k p_k^\alpha / p_i^\alpha)^\beta$: with $\beta = 1$ the transitions with the largest
+#    priorities — the largest TD errors, often terminal ones — get the smallest weights, exactly
+#    undoing how much more often they are drawn, so the expected loss is the uniform one again.
+#
+# </details>

@@ -119,6 +119,37 @@ display(Markdown(markdown_table(table_rows(experiment, groups))))
 #
 # ## Exercises
 #
-# 1. Run `python -m ddpg_lib reproduce figure1 --seeds 3-5` and see whether the ranking holds.
+# 1. Run `python -m ddpg_lib reproduce figure1 --seeds 3-5`. Do any schedule's runs leave the
+#    early trap (an evaluation mean above 100) on the new seeds?
+#
+# <details><summary>Solution</summary>
+#
+#    The question is whether the committed seeds were unlucky. Count, per schedule, the seeds
+#    whose best evaluation exceeds 100; with every schedule failing on seeds 0–2, a schedule that
+#    escapes on several new seeds would be the first evidence that β matters here. The run files
+#    tell: `run.first_step_reaching(100)` per run.
+#
+# </details>
+#
 # 2. With `beta_schedule="constant:1"`, how small do the weights of the most-replayed transitions
-#    get after 50,000 steps? (Hint: a callback sees the buffer, as in lesson 3.)
+#    get after 50,000 steps? *Hint:* a callback sees the buffer, as in lesson 3.
+#
+# <details><summary>Solution</summary>
+#
+#    In a callback at step 50,000, take `p = buffer.priorities()` and compute
+#    `w = (p.min() / p) ** 1.0`; look at `np.quantile(w, [0.001, 0.01, 0.5])`. The highest-priority
+#    transitions get the smallest weights, their ratio to the smallest priority: their gradient is
+#    scaled down exactly as much as their sampling is scaled up.
+#
+# </details>
+#
+# 3. Why does a schedule of β between 0 and 0.1 behave almost like β = 0? Compute the weights'
+#    range for β = 0.1 from lesson 1's formula.
+#
+# <details><summary>Solution</summary>
+#
+#    $w_i = (\min_k p_k / p_i)^\beta$ lies in $[(\min p / \max p)^\beta, 1]$. Even if priorities
+#    span six orders of magnitude, $(10^{-6})^{0.1} \approx 0.25$: the weights stay within a factor of
+#    four of each other, most of them near 1, so the critic's loss is barely reweighted.
+#
+# </details>

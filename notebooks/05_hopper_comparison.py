@@ -188,9 +188,47 @@ display(Markdown(
 #   way reached 1975, 886 and 921 (the README's ablation). Results hinge on
 #   choices the report does not state, and on seeds.
 #
-# ## Summary and exercises
+# ## Summary
+#
+# - Over ten seeds DDPG and DDPG + PER reach the same Hopper maxima; the report's gap does not
+#   appear, and three seeds could not have shown it either way.
+# - The max over evaluations is optimistic; the final evaluation and the intervals say more.
+# - A Hopper return near 1000 can mean standing still: look at episode length and forward distance
+#   before reading a return as hopping.
+#
+# ## Exercises
 #
 # 1. Rebuild the table from seeds 3–9 only: does the sign of the difference hold?
+#    *Hint:* `group_runs(experiment, [r for r in runs if r.seed >= 3])`.
+#
+# <details><summary>Solution</summary>
+#
+#    Filter the runs, regroup, and call `table_rows` as above. On the committed runs, seeds 3–9
+#    give PER − DDPG = −35 with a 95% interval of about [−206, +171]: the same sign as over all
+#    ten seeds, and an interval that spans zero just as widely.
+#
+# </details>
+#
 # 2. Replace the max by the mean of the last five evaluations (`run.eval_means[-5:]`); recompute
-#    the intervals.
-# 3. Run both algorithms on `Hopper-v5` (MuJoCo) for two seeds: is PyBullet's Hopper harder?
+#    the intervals with `ddpg_lib.stats.bootstrap_diff_ci`.
+#
+# <details><summary>Solution</summary>
+#
+#    `late = {a: np.array([r.eval_means[-5:].mean() for r in runs]) for a, runs in cells.items()}`,
+#    then `bootstrap_diff_ci(late["ddpg"], late["ddpg_per"])`. On the committed ten seeds the late
+#    means are far below the maxima (DDPG 391 against 885, DDPG + PER 598 against 857); PER ends
+#    higher by 207, with an interval of about [−58, +455]: spanning zero, like the maxima's.
+#
+# </details>
+#
+# 3. Run both algorithms on `Hopper-v5` (MuJoCo) for two seeds: is PyBullet's Hopper harder? Classify
+#    the best policies with `ddpg_lib.behaviour.best_evaluation_behaviour(run)`.
+#
+# <details><summary>Solution</summary>
+#
+#    MuJoCo's Hopper gives a healthy reward of 1 per step too, plus forward velocity, and its
+#    returns are on another scale, so compare *behaviours*, not returns: the run files record
+#    length and forward distance, and `best_evaluation_behaviour` labels the best evaluation as
+#    hopping, standing or falling. Two seeds make this an anecdote, not a measurement.
+#
+# </details>

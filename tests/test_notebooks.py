@@ -36,3 +36,17 @@ def test_nbmake_collects_every_lesson():
                          capture_output=True, text=True).stdout
     collected = [line.split("::")[0] for line in out.splitlines() if "::" in line]
     assert sorted(Path(path).stem for path in collected) == LESSONS, out
+
+
+def test_every_lesson_ends_with_a_summary_and_exercises_with_solutions():
+    import re
+
+    for name in LESSONS:
+        text = "\n".join(c.source for c in jupytext.read(NOTEBOOKS / f"{name}.py").cells if c.cell_type == "markdown")
+        assert "## Summary" in text, name
+        exercises = text[text.index("## Exercises"):]
+        numbered = re.findall(r"^\d+\. ", exercises, flags=re.MULTILINE)
+        solutions = exercises.count("<summary>Solution</summary>")
+        assert len(numbered) >= 3, f"{name}: {len(numbered)} exercises"
+        assert solutions == len(numbered), f"{name}: {len(numbered)} exercises, {solutions} solutions"
+        assert exercises.count("</details>") == solutions, name
