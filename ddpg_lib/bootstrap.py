@@ -51,10 +51,15 @@ def colab_badge(notebook: str, slug: str = REPO_SLUG) -> str:
 
 def prepare_notebook() -> None:
     """Colab only: let ipywidgets 8 draw (Colab's custom widget manager; harmless with 7.x) and
-    give MuJoCo a headless OpenGL backend (EGL) for rendering."""
+    give MuJoCo a headless OpenGL backend for rendering (EGL, else OSMesa, whichever is installed)."""
     if not in_colab():
         return
-    os.environ.setdefault("MUJOCO_GL", "egl")
+    from ctypes.util import find_library
+
+    if "MUJOCO_GL" not in os.environ:
+        backend = "egl" if find_library("EGL") else "osmesa" if find_library("OSMesa") else None
+        if backend is not None:
+            os.environ["MUJOCO_GL"] = backend
     from google.colab import output
 
     output.enable_custom_widget_manager()

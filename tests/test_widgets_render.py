@@ -49,3 +49,18 @@ def test_pybullet_frames_are_not_blank_and_make_a_gif():
     gif = frames_to_gif(frames)
     assert gif[:6] in (b"GIF89a", b"GIF87a") and len(gif) < 500_000
     assert total > 0
+
+
+def test_animate_gives_a_gif_or_says_why_not(capsys):
+    from ddpg_lib.render import animate
+
+    animation, total = animate(ConstantPolicy(), "InvertedPendulumBulletEnv-v0", max_steps=20, every=5)
+    assert animation is not None and animation.data[:6] == b"GIF89a" and total > 0
+
+    class Broken:
+        def act(self, obs, explore=False):
+            raise RuntimeError("no OpenGL context")
+
+    animation, total = animate(Broken(), "InvertedPendulumBulletEnv-v0", max_steps=5)
+    assert animation is None and total is None
+    assert "cannot render InvertedPendulumBulletEnv-v0" in capsys.readouterr().out
