@@ -55,7 +55,7 @@ prepare_notebook()
 import inspect
 from pathlib import Path
 
-from IPython.display import Image, display
+from IPython.display import display
 
 from ddpg_lib import DDPG, Actor, Critic, TrainConfig, train
 from ddpg_lib.bootstrap import task_env
@@ -64,7 +64,7 @@ from ddpg_lib.experiments import EXPERIMENTS, group_runs, load_runs
 from ddpg_lib.paths import find_results_dir
 from ddpg_lib.plotting import plot_groups, plot_run
 from ddpg_lib.policy import actor_path_for, load_policy
-from ddpg_lib.render import frames_to_gif, is_blank, rollout_frames
+from ddpg_lib.render import animate
 
 PENDULUM = task_env("pendulum")
 
@@ -138,10 +138,11 @@ plot_run(run);
 
 # %%
 policy = load_policy(actor_path_for(run_file))
-frames, episode_return = rollout_frames(policy, PENDULUM, seed=1, max_steps=reduce_in_quick(1000, 40), every=8)
-assert frames and not any(is_blank(f) for f in frames), "rendering gave blank frames"
-print(f"best evaluation at step {policy.info['step']}; this episode: {len(frames)} frames, return {episode_return:.0f}")
-display(Image(data=frames_to_gif(frames, fps=12), format="gif"))
+animation, episode_return = animate(policy, PENDULUM, seed=1, max_steps=reduce_in_quick(1000, 40), every=8, fps=12,
+                                    scale=1.0)
+if animation is not None:
+    print(f"best evaluation at step {policy.info['step']}; this episode: return {episode_return:.0f}")
+    display(animation)
 
 # %% [markdown]
 # ## The full protocol: the committed runs

@@ -54,7 +54,7 @@ prepare_notebook()
 # %%
 from pathlib import Path
 
-from IPython.display import Image, Markdown, display
+from IPython.display import Markdown, display
 
 from ddpg_lib import TrainConfig, train
 from ddpg_lib.bootstrap import task_env
@@ -71,7 +71,7 @@ from ddpg_lib.experiments import (
 from ddpg_lib.paths import find_results_dir
 from ddpg_lib.plotting import plot_groups
 from ddpg_lib.policy import actor_path_for, load_policy
-from ddpg_lib.render import frames_to_gif, is_blank, rollout_frames
+from ddpg_lib.render import animate
 
 # %% [markdown]
 # ## Table 1 and Figure 2, from the committed runs
@@ -137,10 +137,11 @@ else:
     actor_file = actor_path_for(Path("runs") / "lesson5_hopper_short.json")
     label = f"a short {short.total_steps:,}-step DDPG run on {HOPPER_ENV}: best evaluation {short_run.best:.0f}"
 policy = load_policy(actor_file)
-frames, episode_return = rollout_frames(policy, HOPPER_ENV, seed=0, max_steps=reduce_in_quick(1000, 40), every=6)
-assert frames and not any(is_blank(f) for f in frames), "rendering gave blank frames"
-print(f"{label} at step {policy.info['step']}; this episode: return {episode_return:.0f}, {len(frames)} frames")
-display(Image(data=frames_to_gif(frames, fps=15, scale=0.6), format="gif"))
+animation, episode_return = animate(policy, HOPPER_ENV, seed=0, max_steps=reduce_in_quick(1000, 40), every=6,
+                                    scale=0.6)
+if animation is not None:
+    print(f"{label} at step {policy.info['step']}; this episode: return {episode_return:.0f}")
+    display(animation)
 
 # %% [markdown]
 # ## What a Hopper return near 1000 means
