@@ -283,11 +283,13 @@ def group_runs(experiment: Experiment, runs: Sequence[RunResult]) -> Groups:
     for template in experiment.configs(seeds=[0]):
         key = cell_key(template.to_dict())
         members = [r for r in runs if cell_key(r.config) == key]
-        # Only runs of the experiment's own length (the same settings also run at other lengths in
-        # other experiments); quick mode shortens every run, and takes the most common length.
-        if not quick_mode():
-            wanted = dict(experiment.fixed).get("total_steps", TrainConfig().total_steps)
-            members = [r for r in members if r.config["total_steps"] == wanted]
+        # Runs of the experiment's own length where the cell has any (the same settings also run at
+        # other lengths in other experiments); in quick mode, whose runs are all shortened, the most
+        # common length otherwise.
+        wanted = dict(experiment.fixed).get("total_steps", TrainConfig().total_steps)
+        own_length = [r for r in members if r.config["total_steps"] == wanted]
+        if own_length or not quick_mode():
+            members = own_length
         if members:
             schedules = [tuple(r.eval_steps) for r in members]
             common = max(set(schedules), key=schedules.count)

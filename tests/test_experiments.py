@@ -16,7 +16,9 @@ from ddpg_lib.experiments import (
     HOPPER,
     PENDULUM,
     experiment_configs,
+    group_runs,
     is_done,
+    load_runs,
     report,
     run_configs,
     run_id,
@@ -207,3 +209,19 @@ def test_probability_of_improvement_counts_pairs():
     assert probability_of_improvement([0.0], [1.0, 2.0]) == 1.0
     with pytest.raises(ValueError, match="at least one"):
         probability_of_improvement([], [1.0])
+
+
+@pytest.mark.parametrize("quick", ["0", "1"])
+def test_cells_keep_runs_of_their_own_length(tmp_path, monkeypatch, quick):
+    """The 40k one-at-a-time runs and the 100k Table 1 runs share settings; each table takes its own."""
+    monkeypatch.setenv("DDPG_LIB_QUICK", quick)
+    for seed in range(2):
+        for steps, best in ((100_000, 900.0), (40_000, 40.0)):
+            config = TrainConfig(algo="ddpg_per", seed=seed, total_steps=steps)
+            fake_run(config, [best / 2, best]).save(run_path(config, tmp_path))
+    runs = load_runs(tmp_path)
+    table1 = {c.algo: m for c, m in group_runs(EXPERIMENTS["table1"], runs) if c.env_id == PENDULUM}
+    onebyone = group_runs(EXPERIMENTS["td3repo_onebyone"], runs)[0][1]  # its defaults cell
+    assert [r.best for r in table1["ddpg_per"]] == [900.0, 900.0]
+    assert [r.best for r in onebyone] == [40.0, 40.0]
+    assert all(not members for _, members in group_runs(EXPERIMENTS["td3repo_onebyone"], runs)[1:])
