@@ -6,12 +6,12 @@ See the README for the tour and ``notebooks/`` for the lessons that introduce ea
 from ddpg_lib.agent import DDPG
 from ddpg_lib.config import TrainConfig
 from ddpg_lib.envs import make_env
-from ddpg_lib.evaluate import evaluate
+from ddpg_lib.evaluation import evaluate
 from ddpg_lib.networks import Actor, Critic
 from ddpg_lib.replay import Batch, PrioritizedReplayBuffer, ReplayBuffer
 from ddpg_lib.results import RunResult
 from ddpg_lib.sum_tree import SumTree
-from ddpg_lib.train import train
+from ddpg_lib.training import train
 
 __version__ = "0.1.0"
 

@@ -13,16 +13,13 @@ import sys
 from collections.abc import Sequence
 from pathlib import Path
 
-from ddpg_lib.config import PRESETS, TrainConfig, field_docs, quick_mode
+from ddpg_lib.config import PRESETS, TrainConfig, field_docs
 from ddpg_lib.experiments import GridIncomplete
+from ddpg_lib.quick import QUICK_RUN, quick_mode
 
 
 class UsageError(ValueError):
     """A bad command-line value: reported as one line, not a traceback."""
-
-
-QUICK_TRAIN = dict(total_steps=3_000, eval_every=1_000, eval_episodes=2, warmup_steps=500,
-                   log_every=500, checkpoint_every=1_000)
 
 
 def _bool(text: str) -> bool:
@@ -51,7 +48,7 @@ def _config_from_args(args: argparse.Namespace) -> TrainConfig:
               if getattr(args, f.name) is not None}
     values = {**PRESETS.get(args.preset or "", {}), **values}
     if quick_mode():
-        values = {**QUICK_TRAIN, **values}
+        values = {**QUICK_RUN, **values}
     try:
         return TrainConfig(**values)
     except (ValueError, TypeError) as err:
@@ -123,7 +120,7 @@ def build_parser() -> argparse.ArgumentParser:
 def _train(args: argparse.Namespace) -> int:
     from ddpg_lib.experiments import run_id
     from ddpg_lib.results import RunResult
-    from ddpg_lib.train import checkpoint_path_for, train
+    from ddpg_lib.training import checkpoint_path_for, train
 
     config = _config_from_args(args)
     if args.out.exists() and not args.out.is_dir():

@@ -8,7 +8,8 @@ Introduced in ``notebooks/02_ddpg_pendulum``; the importance-sampling weights in
 3. actor step on    L_mu = -mean_i Q(s_i, mu(s_i))                    (the deterministic policy gradient)
 4. soft updates     theta' <- tau * theta + (1 - tau) * theta'        (both target networks)
 
-and returns delta_i = y_i - Q(s_i, a_i) from step 2, the TD errors that set the new priorities.
+and returns :class:`UpdateStats`: delta_i = y_i - Q(s_i, a_i) from step 2 (the TD errors that set the
+new priorities) and the losses.
 Only ``terminated`` masks the bootstrap: a time-limit truncation is not a terminal state.
 
 Inside the agent, actions are in the actor's units, [-1, 1]; ``act`` returns environment units and
@@ -17,16 +18,19 @@ Inside the agent, actions are in the actor's units, [-1, 1]; ``act`` returns env
 
 from __future__ import annotations
 
+from dataclasses import dataclass
 from typing import Any
 
 import numpy as np
 import torch
 from numpy.typing import ArrayLike
 
+from ddpg_lib.action_scale import ActionScale
 from ddpg_lib.config import TrainConfig
 from ddpg_lib.networks import Actor, Critic
 from ddpg_lib.noise import GaussianNoise, OrnsteinUhlenbeckNoise
 from ddpg_lib.replay import Batch
+from ddpg_lib.speedups import flush_denormals, soft_update_, step_on
 
 
 def resolve_device(device: str) -> torch.device:
@@ -38,6 +42,17 @@ def resolve_device(device: str) -> torch.device:
     return torch.device(device)
 
 
+@dataclass(frozen=True)
+class UpdateStats:
+    """What one update returns: the TD errors delta_i = y_i - Q(s_i, a_i) (they set the new
+    priorities), the critic's and the actor's loss, and the batch's mean Q(s_i, a_i)."""
+
+    td_errors: np.ndarray
+    critic_loss: float
+    actor_loss: float
+    mean_q: float
+
+
 class DDPG:
     """Actor, critic, their target copies, two Adam optimisers and the exploration noise.
 
@@ -45,23 +60,18 @@ class DDPG:
         obs_dim, act_dim: sizes of the observation and action vectors.
         action_low, action_high: the environment's action bounds (arrays of ``act_dim``).
         config: hyperparameters (``gamma``, ``tau``, learning rates, noise, ...); defaults if omitted.
-        seed: seeds the exploration noise and random warm-up actions (``config.seed`` if omitted).
+        seed: seeds the exploration noise and random warm-up actions (``config.seed`` if omitted; see
+            :func:`ddpg_lib.seeding.generator_seeds`).
             Network initialisation uses torch's global RNG: seed it with ``torch.manual_seed`` first.
     """
 
     def __init__(self, obs_dim: int, act_dim: int, action_low: ArrayLike, action_high: ArrayLike,
-                 config: TrainConfig | None = None, seed: int | None = None) -> None:
+                 config: TrainConfig | None = None, seed: int | np.random.SeedSequence | None = None) -> None:
         self.config = config = config if config is not None else TrainConfig()
         self.device = resolve_device(config.device)
         self.obs_dim, self.act_dim = obs_dim, act_dim
-        self.action_low = np.asarray(action_low, dtype=np.float32).reshape(act_dim)
-        self.action_high = np.asarray(action_high, dtype=np.float32).reshape(act_dim)
-        if not np.all(np.isfinite(self.action_low) & np.isfinite(self.action_high)) or \
-                np.any(self.action_high <= self.action_low):
-            raise ValueError("action_low and action_high must be finite with action_low < action_high")
-        self._center = (self.action_high + self.action_low) / 2
-        self._half_range = (self.action_high - self.action_low) / 2
-        self._unit_bounds = bool(np.all(self._center == 0) and np.all(self._half_range == 1))
+        self.scale = ActionScale(action_low, action_high, act_dim)
+        self.action_low, self.action_high = self.scale.low, self.scale.high
 
         nets = dict(batch_norm=config.batch_norm, final_init=config.final_init)
         self.actor = Actor(obs_dim, act_dim, **nets).to(self.device)
@@ -109,74 +119,63 @@ class DDPG:
             unit = self.actor(obs_t)[0].cpu().numpy()
         if self.config.batch_norm:
             self.actor.train()
-        action = self._center + self._half_range * unit
+        action = self.scale.to_env(unit)
         if explore:
-            action = action + self._half_range * self.noise()
-        return np.clip(action, self.action_low, self.action_high).astype(np.float32)
+            action = action + self.scale.half_range * self.noise()
+        return self.scale.clip(action)
 
     def random_action(self) -> np.ndarray:
         """Uniform in the action box (for warm-up steps), from the agent's own RNG."""
         return self.rng.uniform(self.action_low, self.action_high).astype(np.float32)
 
     # -- learning ----------------------------------------------------------------------------------
-    def update(self, batch: Batch) -> np.ndarray:
-        """One critic step, one actor step, one soft target update; returns delta = y - Q(s, a)."""
-        # Tiny values underflow to denormal floats after a few thousand updates, which makes the CPU
-        # about 3x slower. Flushing them to zero changes nothing that matters for learning; the flag is
-        # process-wide, so it is set for this call only.
-        torch.set_flush_denormal(True)
-        try:
-            return self._update(batch)
-        finally:
-            torch.set_flush_denormal(False)
+    def update(self, batch: Batch) -> UpdateStats:
+        """One critic step, one actor step, one soft target update (the four steps above).
 
-    def _update(self, batch: Batch) -> np.ndarray:
+        The speed tricks live in :mod:`ddpg_lib.speedups`; :func:`textbook_update` is the same update
+        written with none of them, and the tests hold the two equal.
+        """
         _check_finite_batch(batch)
-        obs, action, reward, next_obs, done, weights = self._to_tensors(batch)
         cfg = self.config
+        with flush_denormals():
+            obs, action, reward, next_obs, terminated, weights = self._to_tensors(batch)
 
-        # 1. Bellman target from the target networks; terminated transitions do not bootstrap.
+            # 1. Bellman target from the target networks; terminal transitions do not bootstrap.
+            with torch.no_grad():
+                next_q = self.critic_target(next_obs, self.actor_target(next_obs))
+                y = reward + cfg.gamma * (1.0 - terminated) * next_q
+
+            # 2. Critic: importance-weighted squared TD error.
+            q = self.critic(obs, action)
+            td_error = y - q
+            critic_loss = (weights * td_error.pow(2)).mean()
+            _check_finite_loss(critic_loss)
+            self.critic_opt.zero_grad(set_to_none=True)
+            critic_loss.backward()
+            self.critic_opt.step()
+
+            # 3. Actor: follow dQ/da through the (just updated) critic.
+            actor_loss = -self.critic(obs, self.actor(obs)).mean()
+            step_on(self.actor_opt, actor_loss, self._actor_params)
+
+            # 4. Soft target updates; batch-norm running statistics are copied.
+            soft_update_(self._targets, self._online, cfg.tau)
+            self._copy_norm_statistics()
+            return UpdateStats(td_errors=td_error.detach().squeeze(1).cpu().numpy(),
+                               critic_loss=critic_loss.item(), actor_loss=actor_loss.item(),
+                               mean_q=q.detach().mean().item())
+
+    def _copy_norm_statistics(self) -> None:
         with torch.no_grad():
-            next_q = self.critic_target(next_obs, self.actor_target(next_obs))
-            y = reward + cfg.gamma * (1.0 - done) * next_q
-
-        # 2. Critic: importance-weighted squared TD error.
-        q = self.critic(obs, action)
-        td_error = y - q
-        critic_loss = (weights * td_error.pow(2)).mean()
-        if not torch.isfinite(critic_loss):  # nothing has changed yet: refuse before any step
-            raise FloatingPointError("the critic loss is not finite; the networks have diverged (try smaller "
-                                     "learning rates); the agent is left as it was before this update")
-        self.critic_opt.zero_grad(set_to_none=True)
-        critic_loss.backward()
-        self.critic_opt.step()
-
-        # 3. Actor: follow dQ/da through the (just updated) critic. Asking autograd for the actor's
-        #    gradients only skips the critic's weight gradients, which this step does not use.
-        actor_loss = -self.critic(obs, self.actor(obs)).mean()
-        grads = torch.autograd.grad(actor_loss, self._actor_params)
-        for param, grad in zip(self._actor_params, grads):
-            param.grad = grad
-        self.actor_opt.step()
-
-        # 4. Soft target updates: theta' <- theta' + tau * (theta - theta').
-        with torch.no_grad():
-            torch._foreach_lerp_(self._targets, self._online, cfg.tau)
             for target_buf, buf in zip(self._target_buffers, self._online_buffers):
                 target_buf.copy_(buf)
-
-        self.last_losses = (critic_loss.detach(), actor_loss.detach(), q.detach())
-        return td_error.detach().squeeze(1).cpu().numpy()
 
     def _to_tensors(self, batch: Batch) -> tuple[torch.Tensor, ...]:
         def t(x: np.ndarray) -> torch.Tensor:
             return torch.as_tensor(x, device=self.device)
 
-        action = batch.action
-        if not self._unit_bounds:
-            action = (action - self._center) / self._half_range
-        return (t(batch.obs), t(action), t(batch.reward).unsqueeze(1), t(batch.next_obs),
-                t(batch.done).unsqueeze(1), t(batch.weights).unsqueeze(1))
+        return (t(batch.obs), t(self.scale.to_unit(batch.action)), t(batch.reward).unsqueeze(1),
+                t(batch.next_obs), t(batch.done).unsqueeze(1), t(batch.weights).unsqueeze(1))
 
     # -- persistence -------------------------------------------------------------------------------
     def state_dict(self) -> dict[str, Any]:
@@ -200,8 +199,44 @@ class DDPG:
             self.noise.state = np.asarray(state["noise_state"])
 
 
+def _check_finite_loss(critic_loss: torch.Tensor) -> None:
+    """Refuse a non-finite loss before any optimiser step, so the agent stays as it was."""
+    if not torch.isfinite(critic_loss):
+        raise FloatingPointError("the critic loss is not finite; the networks have diverged (try smaller "
+                                 "learning rates); the agent is left as it was before this update")
+
+
 def _check_finite_batch(batch: Batch) -> None:
     """Raise ``ValueError`` naming the first field of ``batch`` that holds NaN or infinity."""
     for name in ("obs", "action", "reward", "next_obs", "done", "weights"):
         if not np.isfinite(getattr(batch, name)).all():
             raise ValueError(f"batch.{name} holds NaN or infinite values; the agent was not updated")
+
+
+def textbook_update(agent: DDPG, batch: Batch) -> UpdateStats:
+    """:meth:`DDPG.update` written as the textbook does, without the tricks of :mod:`ddpg_lib.speedups`.
+
+    For reading and for testing: it computes the same update (equal to float rounding), only slower.
+    """
+    cfg = agent.config
+    obs, action, reward, next_obs, terminated, weights = agent._to_tensors(batch)
+    with torch.no_grad():  # 1. y = r + gamma * (1 - d) * Q'(s', mu'(s'))
+        y = reward + cfg.gamma * (1.0 - terminated) * agent.critic_target(next_obs, agent.actor_target(next_obs))
+    q = agent.critic(obs, action)  # 2. critic step on mean w * (y - Q(s, a))^2
+    td_error = y - q
+    critic_loss = (weights * td_error ** 2).mean()
+    agent.critic_opt.zero_grad()
+    critic_loss.backward()
+    agent.critic_opt.step()
+    actor_loss = -agent.critic(obs, agent.actor(obs)).mean()  # 3. actor step on -mean Q(s, mu(s))
+    agent.actor_opt.zero_grad()
+    actor_loss.backward()
+    agent.actor_opt.step()
+    with torch.no_grad():  # 4. theta' <- tau * theta + (1 - tau) * theta'
+        for target, online in ((agent.actor_target, agent.actor), (agent.critic_target, agent.critic)):
+            for target_param, param in zip(target.parameters(), online.parameters()):
+                target_param.mul_(1.0 - cfg.tau).add_(cfg.tau * param)
+            for target_buf, buf in zip(target.buffers(), online.buffers()):
+                target_buf.copy_(buf)
+    return UpdateStats(td_error.detach().squeeze(1).numpy(), critic_loss.item(), actor_loss.item(),
+                       q.detach().mean().item())

@@ -16,7 +16,7 @@ import os
 from pathlib import Path
 from typing import Any
 
-from ddpg_lib.results import atomic_write_bytes
+from ddpg_lib.files import atomic_write_bytes
 
 FORMAT = "ddpg_lib-checkpoint-1"
 

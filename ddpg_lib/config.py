@@ -94,6 +94,10 @@ class TrainConfig:
     eval_repeat_starts: bool = False
     """Every evaluation replays the same ``eval_episodes`` episode starts (a fresh evaluation env seeded
     alike each time, as sfujim/TD3's main.py); by default each evaluation gets new starts."""
+    independent_rngs: bool = False
+    """Give the agent (warm-up actions, exploration noise) and the replay buffer (sampling) independent
+    random streams, spawned from ``SeedSequence(seed)``. Off by default: every committed run seeded
+    both with ``default_rng(seed)``, one stream read at two offsets (see the README)."""
     device: str = "cpu"
     """``cpu`` (default: at batch 64 with 400-300 networks a GPU's launch overhead outweighs its speed,
     see the README), ``cuda``, or ``auto`` (CUDA when available, else CPU)."""
@@ -131,7 +135,7 @@ class TrainConfig:
             _number_in(name, getattr(self, name), 0.0, 100.0)
         _number_in("alpha", self.alpha, 0.0, 10.0)
         for name in ("batch_norm", "critic_decay_biases", "updates_during_warmup", "per_skip_newest",
-                     "eval_repeat_starts"):
+                     "eval_repeat_starts", "independent_rngs"):
             if not isinstance(getattr(self, name), bool):
                 raise TypeError(f"{name} must be True or False, got {getattr(self, name)!r}")
         parse_schedule(self.beta_schedule)
@@ -163,18 +167,6 @@ def with_preset(preset: str, **fields: Any) -> TrainConfig:
     """``TrainConfig`` with the preset's values, then ``fields`` on top (explicit fields win)."""
     _choice("preset", preset, tuple(PRESETS))
     return TrainConfig(**{**PRESETS[preset], **fields})
-
-
-def quick_mode() -> bool:
-    """True when ``DDPG_LIB_QUICK`` is set to a non-empty value other than ``0``: CI's short mode."""
-    import os
-
-    return os.environ.get("DDPG_LIB_QUICK", "") not in ("", "0")
-
-
-def reduce_in_quick(full: int, quick: int) -> int:
-    """``full`` normally, ``quick`` in quick mode: use it at every budget in a notebook or script."""
-    return quick if quick_mode() else full
 
 
 def field_docs() -> dict[str, str]:

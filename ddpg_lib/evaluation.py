@@ -15,23 +15,14 @@ import gymnasium as gym
 import numpy as np
 
 from ddpg_lib.envs import forward_position, reward_terms
+from ddpg_lib.seeding import EVAL_STREAM, episode_seed
 
 
-class Policy(Protocol):
+class SupportsAct(Protocol):
+    """Anything with ``act(obs, explore)``: a :class:`~ddpg_lib.agent.DDPG` agent or a loaded
+    :class:`~ddpg_lib.policy.Policy`."""
+
     def act(self, obs: np.ndarray, explore: bool = True) -> np.ndarray: ...
-
-
-TRAIN_STREAM, EVAL_STREAM, SETUP_STREAM = 0, 1, 2
-
-
-def episode_seed(run_seed: int, stream: int, index: int) -> int:
-    """A reset seed for episode ``index`` of ``stream`` (training, evaluation, or the one reset at
-    environment creation) of run ``run_seed``.
-
-    Derived with ``np.random.SeedSequence`` so that streams and runs never share seeds; seeding every
-    reset makes each episode reproducible on its own, which is what lets a run resume exactly.
-    """
-    return int(np.random.SeedSequence([run_seed, stream, index]).generate_state(1)[0])
 
 
 @dataclass
@@ -45,7 +36,7 @@ class Evaluation:
     reward_parts: dict[str, np.ndarray] = field(default_factory=dict)
 
 
-def evaluate_episodes(agent: Policy, env: gym.Env, episodes: int = 10, seed: int = 0,
+def evaluate_episodes(agent: SupportsAct, env: gym.Env, episodes: int = 10, seed: int = 0,
                       first_episode: int = 0) -> Evaluation:
     """Run ``episodes`` episodes of ``agent.act(obs, explore=False)`` on ``env`` and record them.
 
@@ -69,7 +60,7 @@ def evaluate_episodes(agent: Policy, env: gym.Env, episodes: int = 10, seed: int
     return Evaluation(returns, lengths, distances, parts)
 
 
-def evaluate(agent: Policy, env: gym.Env, episodes: int = 10, seed: int = 0,
+def evaluate(agent: SupportsAct, env: gym.Env, episodes: int = 10, seed: int = 0,
              first_episode: int = 0) -> np.ndarray:
     """Returns of ``episodes`` noiseless episodes (see :func:`evaluate_episodes`)."""
     return evaluate_episodes(agent, env, episodes, seed, first_episode).returns

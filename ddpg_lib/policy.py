@@ -14,8 +14,9 @@ import numpy as np
 import torch
 from numpy.typing import ArrayLike
 
+from ddpg_lib.action_scale import ActionScale
+from ddpg_lib.files import atomic_torch_save
 from ddpg_lib.networks import Actor
-from ddpg_lib.results import atomic_torch_save
 
 
 def actor_path_for(run_path: str | os.PathLike) -> Path:
@@ -33,22 +34,22 @@ def save_actor(agent: Any, path: str | os.PathLike, **info: Any) -> None:
 
 
 class Policy:
-    """A deterministic policy a = low + (mu(s) + 1) / 2 * (high - low), from a saved actor."""
+    """A deterministic policy a = center + half_range * mu(s) (see :mod:`ddpg_lib.action_scale`), from a
+    saved actor: the action the agent takes at evaluation."""
 
     def __init__(self, state: dict[str, Any]) -> None:
         self.info = {k: v for k, v in state.items() if k != "actor"}
         self.actor = Actor(state["obs_dim"], state["act_dim"], state["batch_norm"])
         self.actor.load_state_dict(state["actor"])
         self.actor.eval()
-        self.low = np.asarray(state["action_low"], dtype=np.float32)
-        self.high = np.asarray(state["action_high"], dtype=np.float32)
+        self.scale = ActionScale(state["action_low"], state["action_high"], state["act_dim"])
 
     def act(self, obs: ArrayLike, explore: bool = False) -> np.ndarray:
         if explore:
             raise ValueError("a loaded Policy has no exploration noise; call act(obs) or explore=False")
         with torch.no_grad():
             unit = self.actor(torch.as_tensor(np.asarray(obs, dtype=np.float32)[None]))[0].numpy()
-        return (self.low + (unit + 1.0) / 2.0 * (self.high - self.low)).astype(np.float32)
+        return self.scale.clip(self.scale.to_env(unit))
 
 
 def load_policy(path: str | os.PathLike) -> Policy:

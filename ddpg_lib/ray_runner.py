@@ -45,7 +45,7 @@ def _import_ray() -> Any:
 
 def train_task(config: dict[str, Any], checkpoint: str | None) -> dict[str, Any]:
     """What a worker runs: one training run, resumed from ``checkpoint`` where one exists there."""
-    from ddpg_lib.train import train
+    from ddpg_lib.training import train
 
     run = train(TrainConfig.from_dict(config), checkpoint_path=checkpoint, resume=checkpoint is not None,
                 progress=False)

@@ -12,6 +12,10 @@ without its bug of never sampling the newest slot:
 * the importance-sampling weight of sample ``i`` is
   ``w_i = (N * P(i))**(-beta) / max_j (N * P(j))**(-beta)`` with ``P(i) = p_i**alpha / sum_k p_k**alpha``
   and the max over the whole buffer, which simplifies to ``(min_k p_k**alpha / p_i**alpha)**beta``.
+
+The two formulas, for a whole set of TD errors at once, are :func:`sampling_probabilities` and
+:func:`is_weights` (the lessons' widgets plot them); the buffer computes the same quantities
+incrementally, from its sum tree. Arguments are checked with :mod:`ddpg_lib.validation`.
 """
 
 from __future__ import annotations
@@ -23,7 +27,36 @@ import numpy as np
 from numpy.typing import ArrayLike
 
 from ddpg_lib._jit import jit
-from ddpg_lib.sum_tree import OutOfRangeError, SumTree, _find_kernel, _update_kernel
+from ddpg_lib.sum_tree import SumTree
+from ddpg_lib.validation import finite_vector, flag, indexed_arrays, indexed_values, number, positive_int
+
+
+def sampling_probabilities(td_errors: ArrayLike, alpha: float, eps: float = 1e-6) -> np.ndarray:
+    """Proportional prioritisation (Schaul et al., 2015, Eq. 1 and Sec. 3.3):
+
+        P(i) = p_i^alpha / sum_k p_k^alpha,   p_i = |delta_i| + eps.
+
+    ``alpha = 0`` is uniform, ``alpha = 1`` proportional to ``|delta|``. The buffer keeps the
+    numerators ``p_i^alpha`` in its sum tree and the denominator is the tree's total.
+    """
+    p = (np.abs(np.asarray(td_errors, dtype=np.float64)) + eps) ** alpha
+    return p / p.sum()
+
+
+def is_weights(probs: ArrayLike, beta: float) -> np.ndarray:
+    """Importance-sampling weights (Schaul et al., 2015, Sec. 3.4), for ``N = len(probs)``:
+
+        w_i = (N P(i))^-beta / max_j (N P(j))^-beta.
+
+    ``beta = 0`` gives all ones, ``beta = 1`` undoes the bias of sampling with ``P`` in full.
+    With ``P`` from :func:`sampling_probabilities`, ``N`` and ``sum_k p_k^alpha`` cancel and
+    ``w_i = (min_k p_k^alpha / p_i^alpha)^beta``, which is what :meth:`PrioritizedReplayBuffer.sample`
+    gets from :meth:`SumTree.sample_stratified <ddpg_lib.sum_tree.SumTree.sample_stratified>`, from the
+    tree's minimum.
+    """
+    probs = np.asarray(probs, dtype=np.float64)
+    w = (probs.size * probs) ** -beta
+    return w / w.max()
 
 
 @dataclass
@@ -47,29 +80,7 @@ class Batch:
         return int(self.indices.shape[0])
 
 
-def _check_positive_int(name: str, value: Any) -> int:
-    if isinstance(value, bool) or not isinstance(value, (int, np.integer)) or value < 1:
-        raise ValueError(f"{name} must be an integer >= 1, got {value!r}")
-    return int(value)
-
-
-def _as_float(name: str, value: Any) -> float:
-    if isinstance(value, bool):
-        raise TypeError(f"{name} must be a number, got {value!r}")
-    try:
-        return float(value)
-    except (TypeError, ValueError):
-        raise TypeError(f"{name} must be a number, got {value!r}") from None
-
-
-def _check_beta(beta: Any) -> float:
-    try:
-        beta = float(beta)
-    except (TypeError, ValueError):
-        raise TypeError(f"beta must be a number in [0, 1], got {beta!r}") from None
-    if not 0.0 <= beta <= 1.0:
-        raise ValueError(f"beta must lie in [0, 1], got {beta}")
-    return beta
+_PRIORITY_ARGS = ("indices", "td_errors")  # the argument names in update_priorities' errors
 
 
 class ReplayBuffer:
@@ -80,9 +91,9 @@ class ReplayBuffer:
     """
 
     def __init__(self, capacity: int, obs_dim: int, act_dim: int, seed: int | None = None) -> None:
-        self.capacity = _check_positive_int("capacity", capacity)
-        self.obs_dim = _check_positive_int("obs_dim", obs_dim)
-        self.act_dim = _check_positive_int("act_dim", act_dim)
+        self.capacity = positive_int("capacity", capacity)
+        self.obs_dim = positive_int("obs_dim", obs_dim)
+        self.act_dim = positive_int("act_dim", act_dim)
         self.rng = np.random.default_rng(seed)
         # One row per transition, [obs | action | reward | next_obs | done], so that a minibatch is a
         # single gather; the named fields below are views into it.
@@ -102,27 +113,11 @@ class ReplayBuffer:
     def add(self, obs: ArrayLike, action: ArrayLike, reward: float, next_obs: ArrayLike,
             terminated: bool) -> int:
         """Store one transition, overwriting the oldest when full; return its slot."""
-        obs = self._check_vector("obs", obs, self.obs_dim)
-        action = self._check_vector("action", action, self.act_dim)
-        next_obs = self._check_vector("next_obs", next_obs, self.obs_dim)
-        reward = float(reward)
-        if not np.isfinite(reward):
-            raise ValueError(f"reward must be finite, got {reward}")
-        if not isinstance(terminated, (bool, np.bool_)) and terminated not in (0, 1):
-            raise TypeError(f"terminated must be True or False, got {terminated!r}")
-        slot = self._next
-        self.obs[slot] = obs
-        self.action[slot] = action
-        self.reward[slot] = reward
-        self.next_obs[slot] = next_obs
-        self.done[slot] = 1.0 if terminated else 0.0
-        self._next = (slot + 1) % self.capacity
-        self._size = min(self._size + 1, self.capacity)
-        return slot
+        return self._store(*self._check_transition(obs, action, reward, next_obs, terminated))
 
     def sample(self, batch_size: int, beta: float = 0.0) -> Batch:
         """``batch_size`` transitions drawn uniformly with replacement (``beta`` is validated, unused)."""
-        batch_size = self._check_sample_args(batch_size, beta)
+        batch_size, _ = self._check_sample_args(batch_size, beta)
         idx = self.rng.integers(0, self._size, size=batch_size)
         return self._gather(idx, np.ones(batch_size, dtype=np.float32))
 
@@ -163,6 +158,26 @@ class ReplayBuffer:
                 raise ValueError(f"state[{name!r}] has shape {np.shape(state[name])}, expected {shape}")
 
     # -- helpers -------------------------------------------------------------------------------
+    def _check_transition(self, obs: ArrayLike, action: ArrayLike, reward: float, next_obs: ArrayLike,
+                          terminated: bool) -> tuple[np.ndarray, np.ndarray, float, np.ndarray, bool]:
+        """The arguments of :meth:`add`, checked and converted, or an error that names the bad one."""
+        return (finite_vector("obs", obs, self.obs_dim), finite_vector("action", action, self.act_dim),
+                number("reward", reward), finite_vector("next_obs", next_obs, self.obs_dim),
+                flag("terminated", terminated))
+
+    def _store(self, obs: np.ndarray, action: np.ndarray, reward: float, next_obs: np.ndarray,
+               terminated: bool) -> int:
+        """Write a checked transition into the next slot and advance the FIFO; return the slot."""
+        slot = self._next
+        self.obs[slot] = obs
+        self.action[slot] = action
+        self.reward[slot] = reward
+        self.next_obs[slot] = next_obs
+        self.done[slot] = 1.0 if terminated else 0.0
+        self._next = (slot + 1) % self.capacity
+        self._size = min(self._size + 1, self.capacity)
+        return slot
+
     def _gather(self, idx: np.ndarray, weights: np.ndarray) -> Batch:
         rows = self._storage.take(idx, axis=0)
         o, a = self.obs_dim, self.act_dim
@@ -170,93 +185,36 @@ class ReplayBuffer:
                      next_obs=rows[:, o + a + 1:2 * o + a + 1], done=rows[:, 2 * o + a + 1],
                      weights=weights, indices=idx)
 
-    @staticmethod
-    def _check_vector(name: str, value: ArrayLike, dim: int) -> np.ndarray:
-        arr = np.asarray(value, dtype=np.float32)
-        if arr.size != dim:
-            raise ValueError(f"{name} must have {dim} elements, got shape {arr.shape}")
-        if not np.isfinite(arr).all():
-            raise ValueError(f"{name} must be finite, got {arr}")
-        return arr.reshape(dim)
-
-    def _check_sample_args(self, batch_size: Any, beta: Any) -> int:
-        if type(batch_size) is not int:  # fast path for the common case, full check otherwise
-            batch_size = _check_positive_int("batch_size", batch_size)
-        elif batch_size < 1:
-            raise ValueError(f"batch_size must be an integer >= 1, got {batch_size}")
-        if not (type(beta) is float and 0.0 <= beta <= 1.0):
-            _check_beta(beta)
+    def _check_sample_args(self, batch_size: Any, beta: Any) -> tuple[int, float]:
+        """``batch_size`` an integer >= 1, ``beta`` in ``[0, 1]``, and something to sample from."""
+        batch_size = positive_int("batch_size", batch_size)
+        if not (type(beta) is float and 0.0 <= beta <= 1.0):  # fast path for the usual float; the
+            beta = number("beta", beta, ge=0.0, le=1.0)  # checker converts or refuses everything else
         if self._size == 0:
             raise ValueError("cannot sample from an empty buffer: add transitions first")
-        return batch_size
+        return batch_size, beta
 
     def _check_priority_args(self, indices: ArrayLike, td_errors: ArrayLike) -> tuple[np.ndarray, np.ndarray]:
-        """Return ``indices`` as int64 and ``td_errors`` as float64 1-D arrays, or raise."""
-        idx = np.asarray(indices)
-        if idx.dtype.kind not in "iu":
-            if idx.size:
-                raise TypeError(f"indices must be integers, got dtype {idx.dtype}")
-        idx = idx.reshape(-1).astype(np.int64, copy=False)
-        td = np.asarray(td_errors, dtype=np.float64).reshape(-1)
-        if td.shape != idx.shape:
-            raise ValueError(f"td_errors must have one entry per index ({idx.size}), got {td.size}")
-        status = _first_bad_priority_arg(idx, td, self._size)
-        if status == 1:
-            raise OutOfRangeError(f"indices must lie in [0, len(buffer)) = [0, {self._size})")
-        if status == 2:
-            raise ValueError("td_errors must be finite (got NaN or inf)")
-        return idx, td
+        """``indices`` as int64 slots in ``[0, len(self))`` and ``td_errors`` as finite float64, one per index."""
+        return indexed_values(indices, td_errors, self._size, names=_PRIORITY_ARGS, upper_name="len(buffer)")
 
 
 @jit
-def _first_bad_priority_arg(idx: np.ndarray, td: np.ndarray, n_filled: int) -> int:
-    """0 if all is well; 1 at the first index outside ``[0, n_filled)``; 2 at the first non-finite error."""
-    for k in range(idx.shape[0]):
-        if idx[k] < 0 or idx[k] >= n_filled:
-            return 1
-        if not np.isfinite(td[k]):
-            return 2
-    return 0
-
-
-@jit
-def _store_priorities_kernel(tree: np.ndarray, size: int, idx: np.ndarray,
-                             td: np.ndarray, alpha: float, eps: float) -> float:
-    """Store ``p**alpha`` with ``p = |delta| + eps`` at ``idx`` (last duplicate wins); return max ``p``."""
-    n = idx.shape[0]
-    values = np.empty(n, dtype=np.float64)
-    largest, added = 0.0, tree[1, 0]
-    for k in range(n):
+def _priority_kernel(idx: np.ndarray, n_filled: int, td: np.ndarray, alpha: float, eps: float,
+                     out: np.ndarray) -> tuple[bool, float]:
+    """Check and compute in one pass. If every index lies in ``[0, n_filled)`` and every TD error is
+    finite, write ``out[k] = p_k**alpha`` with ``p_k = |delta_k| + eps`` (the numerators of
+    :func:`sampling_probabilities`) and return ``(True, max_k p_k)``; else return ``(False, 0.0)``,
+    and :func:`ddpg_lib.validation.indexed_values` names the bad argument.
+    """
+    largest = 0.0
+    for k in range(td.shape[0]):
+        if idx[k] < 0 or idx[k] >= n_filled or not np.isfinite(td[k]):
+            return False, 0.0
         p = abs(td[k]) + eps
         largest = max(largest, p)
-        values[k] = p ** alpha
-        added += values[k]
-        if not np.isfinite(added):
-            return -1.0  # p**alpha, or the tree's total with it, would overflow: write nothing
-    _update_kernel(tree, size, idx, values)
-    return largest
-
-
-@jit
-def _stratified_sample_kernel(tree: np.ndarray, size: int, uniforms: np.ndarray,
-                              beta: float, total: float) -> tuple[np.ndarray, np.ndarray]:
-    """Stratified proportional sampling and the IS weights, in one pass.
-
-    Segment ``k`` of ``B`` is ``[k * total / B, (k + 1) * total / B)``; the prefix sum drawn in it is
-    ``(k + u_k) * total / B`` with ``u_k ~ U[0, 1)``. ``total`` is the tree's total mass, or less to
-    leave the last slots out. The weight is ``(min_priority / p_i)**beta``.
-    """
-    batch_size = uniforms.shape[0]
-    segment = total / batch_size
-    prefix = np.empty(batch_size, dtype=np.float64)
-    for k in range(batch_size):
-        prefix[k] = min((k + uniforms[k]) * segment, total)
-    idx = _find_kernel(tree, size, prefix)
-    weights = np.empty(batch_size, dtype=np.float32)
-    smallest = tree[1, 1]
-    for k in range(batch_size):
-        weights[k] = (smallest / tree[idx[k] + size, 0]) ** beta
-    return idx, weights
+        out[k] = p ** alpha
+    return True, largest
 
 
 class PrioritizedReplayBuffer(ReplayBuffer):
@@ -276,15 +234,9 @@ class PrioritizedReplayBuffer(ReplayBuffer):
 
     def __init__(self, capacity: int, obs_dim: int, act_dim: int, alpha: float = 0.6,
                  eps: float = 1e-6, seed: int | None = None, skip_newest: bool = False) -> None:
-        alpha, eps = _as_float("alpha", alpha), _as_float("eps", eps)
-        if not (np.isfinite(alpha) and alpha >= 0.0):
-            raise ValueError(f"alpha must be a finite number >= 0, got {alpha}")
-        if not (np.isfinite(eps) and eps > 0.0):
-            raise ValueError(f"eps must be a finite number > 0, got {eps}")
+        alpha, eps = number("alpha", alpha, ge=0.0), number("eps", eps, gt=0.0)
         super().__init__(capacity, obs_dim, act_dim, seed)
-        if not isinstance(skip_newest, (bool, np.bool_)):
-            raise TypeError(f"skip_newest must be True or False, got {skip_newest!r}")
-        self.alpha, self.eps, self.skip_newest = alpha, eps, bool(skip_newest)
+        self.alpha, self.eps, self.skip_newest = alpha, eps, flag("skip_newest", skip_newest)
         self.tree = SumTree(self.capacity)
         self.max_priority = 1.0  # largest p = |delta| + eps seen so far (raw, before ** alpha)
         self._slot = np.zeros(1, dtype=np.int64)
@@ -292,32 +244,46 @@ class PrioritizedReplayBuffer(ReplayBuffer):
 
     def add(self, obs: ArrayLike, action: ArrayLike, reward: float, next_obs: ArrayLike,
             terminated: bool) -> int:
-        """Store one transition at the largest priority seen so far; return its slot."""
-        slot = super().add(obs, action, reward, next_obs, terminated)
-        self._slot[0] = slot
+        """Store one transition at the largest priority seen so far, ``max_priority**alpha``; return its slot."""
+        transition = self._check_transition(obs, action, reward, next_obs, terminated)
+        self._slot[0] = self._next
         self._value[0] = self.max_priority ** self.alpha
-        _update_kernel(self.tree._tree, self.tree._size, self._slot, self._value)
-        return slot
+        self.tree.update_unchecked(self._slot, self._value)  # first: it refuses a total that overflows
+        return self._store(*transition)
 
     def sample(self, batch_size: int, beta: float = 0.0) -> Batch:
-        """Stratified proportional sample of ``batch_size`` transitions with IS weights for ``beta``."""
-        batch_size = self._check_sample_args(batch_size, beta)
+        """Stratified proportional sample of ``batch_size`` transitions with IS weights for ``beta``.
+
+        Transition ``i`` is drawn with probability ``P(i)`` (:func:`sampling_probabilities`) and
+        weighted by ``w_i`` (:func:`is_weights`), normalised by the largest weight in the buffer.
+        """
+        batch_size, beta = self._check_sample_args(batch_size, beta)
         uniforms = self.rng.random(batch_size)
-        total = self.tree._tree[1, 0]
+        total = self.tree.total
         if self.skip_newest and self._size > 1:
-            total -= self.tree._tree[self.tree._size + self._size - 1, 0]
-        idx, weights = _stratified_sample_kernel(self.tree._tree, self.tree._size, uniforms, float(beta), total)
+            total -= self.tree[self._size - 1]
+        idx, weights = self.tree.sample_stratified(uniforms, total, beta)  # w_i = (min_k p_k / p_i)**beta
         return self._gather(idx, weights)
 
     def update_priorities(self, indices: ArrayLike, td_errors: ArrayLike) -> None:
-        """Set ``p_i = |delta_i| + eps`` and store ``p_i**alpha``; for a repeated index the last wins."""
-        idx, td = self._check_priority_args(indices, td_errors)
+        """Set ``p_i = |delta_i| + eps`` and store ``p_i**alpha``; for a repeated index the last wins.
+
+        Checks everything first (``indices`` in ``[0, len(buffer))``, finite ``td_errors``, a
+        finite total), so on error nothing has changed.
+        """
+        idx, td = indexed_arrays(indices, td_errors, _PRIORITY_ARGS)  # dtypes and lengths; entries below
         if idx.size == 0:
             return
-        largest = _store_priorities_kernel(self.tree._tree, self.tree._size, idx, td, self.alpha, self.eps)
-        if largest < 0.0:
+        values = np.empty(idx.size, dtype=np.float64)
+        checked, largest = _priority_kernel(idx, self._size, td, self.alpha, self.eps, values)
+        if not checked:  # an index or a TD error is bad: the full check raises the error that names it
+            self._check_priority_args(idx, td)
+            raise AssertionError("_priority_kernel refused arguments that validation accepts")  # pragma: no cover
+        try:
+            self.tree.update_unchecked(idx, values)
+        except ValueError as err:  # the tree refused the write: nothing has changed
             raise ValueError(f"(|td_errors| + eps) ** alpha, or the sum of all priorities, overflows float64 "
-                             f"(alpha = {self.alpha}); use a smaller alpha or smaller TD errors")
+                             f"(alpha = {self.alpha}); use a smaller alpha or smaller TD errors") from err
         self.max_priority = max(self.max_priority, largest)
 
     def priorities(self) -> np.ndarray:

@@ -10,7 +10,6 @@ import hashlib
 import json
 import os
 import platform
-import tempfile
 from dataclasses import dataclass, field
 from datetime import datetime, timezone
 from importlib import metadata
@@ -18,6 +17,8 @@ from pathlib import Path
 from typing import Any
 
 import numpy as np
+
+from ddpg_lib.files import atomic_write_text
 
 FORMAT_VERSION = 1
 TRACKED_PACKAGES = ("ddpg-lib", "numpy", "torch", "gymnasium", "pybullet", "pybullet_envs_gymnasium",
@@ -214,38 +215,3 @@ def content_digest(data: dict[str, Any]) -> str:
     """sha256 of a run file's content in canonical JSON (sorted keys), the checksum field excluded."""
     canonical = json.dumps({k: v for k, v in data.items() if k != "sha256"}, sort_keys=True, allow_nan=True)
     return hashlib.sha256(canonical.encode()).hexdigest()
-
-
-def atomic_torch_save(obj: Any, path: Path) -> None:
-    """``torch.save`` to a temporary file beside ``path``, then rename: never half a file."""
-    import torch
-
-    path.parent.mkdir(parents=True, exist_ok=True)
-    tmp = path.with_name(path.name + ".tmp")
-    torch.save(obj, tmp)
-    os.replace(tmp, path)
-
-
-def atomic_write_bytes(path: Path, payload: bytes) -> None:
-    """Write ``payload`` to a temporary file beside ``path``, then rename it into place; the file
-    gets the usual permissions (``0o666`` less the umask), not ``mkstemp``'s private ``0o600``."""
-    fd, tmp = tempfile.mkstemp(dir=path.parent, prefix=f".{path.name}.", suffix=".tmp")
-    try:
-        with os.fdopen(fd, "wb") as f:
-            f.write(payload)
-        os.chmod(tmp, 0o666 & ~_umask())
-        os.replace(tmp, path)
-    except BaseException:
-        if os.path.exists(tmp):
-            os.unlink(tmp)
-        raise
-
-
-def atomic_write_text(path: Path, text: str) -> None:
-    atomic_write_bytes(path, text.encode("utf-8"))
-
-
-def _umask() -> int:
-    mask = os.umask(0)
-    os.umask(mask)
-    return mask

@@ -21,26 +21,29 @@ exactly as if it had never stopped.
 from __future__ import annotations
 
 import os
-import signal
-import threading
 import time
 from collections.abc import Callable
+from dataclasses import asdict, dataclass, field
 from pathlib import Path
 from typing import Any
 
 import numpy as np
 import torch
 
-from ddpg_lib.agent import DDPG
+from ddpg_lib.agent import DDPG, UpdateStats
 from ddpg_lib.checkpoint import load_checkpoint, save_checkpoint
 from ddpg_lib.config import TrainConfig
 from ddpg_lib.envs import env_dims, make_env
-from ddpg_lib.evaluate import SETUP_STREAM, TRAIN_STREAM, episode_seed, evaluate_episodes
+from ddpg_lib.evaluation import evaluate_episodes
+from ddpg_lib.interrupts import DeferredInterrupt
 from ddpg_lib.policy import actor_path_for, save_actor
 from ddpg_lib.progress import progress_bar
 from ddpg_lib.replay import PrioritizedReplayBuffer, ReplayBuffer
-from ddpg_lib.results import LOG_KEYS, RunResult
+from ddpg_lib.results import RunResult
 from ddpg_lib.schedules import parse_schedule
+from ddpg_lib.seeding import SETUP_STREAM, TRAIN_STREAM, GeneratorSeed, episode_seed, generator_seeds
+
+Callback = Callable[[int, DDPG, ReplayBuffer], None]
 
 
 def checkpoint_path_for(run_path: str | os.PathLike) -> Path:
@@ -48,56 +51,227 @@ def checkpoint_path_for(run_path: str | os.PathLike) -> Path:
     return Path(run_path).with_suffix(".ckpt")
 
 
-class _Interval:
-    """Running sums over one logging interval."""
-
-    def __init__(self) -> None:
-        self.updates = 0
-        self.critic_loss = self.actor_loss = self.abs_td = self.q = 0.0
-        self.returns: list[float] = []
-        self.lengths: list[int] = []
-        self.seconds = 0.0
-        self.steps = 0
-
-    def flush(self, step: int, beta: float, log: dict[str, list[float]]) -> None:
-        n = max(self.updates, 1)
-        nan = float("nan")
-        rets = np.asarray(self.returns)
-        row = {"step": step, "critic_loss": self.critic_loss / n if self.updates else nan,
-               "actor_loss": self.actor_loss / n if self.updates else nan,
-               "mean_abs_td": self.abs_td / n if self.updates else nan,
-               "mean_q": self.q / n if self.updates else nan, "beta": beta,
-               "steps_per_second": self.steps / self.seconds if self.seconds > 0 else nan,
-               "episodes": len(rets),
-               "episode_return_mean": float(rets.mean()) if rets.size else nan,
-               "episode_return_min": float(rets.min()) if rets.size else nan,
-               "episode_return_max": float(rets.max()) if rets.size else nan,
-               "episode_length_mean": float(np.mean(self.lengths)) if rets.size else nan}
-        for key in LOG_KEYS:
-            log[key].append(float(row[key]))
-        self.__init__()
-
-
-def make_buffer(config: TrainConfig, obs_dim: int, act_dim: int) -> ReplayBuffer:
+def make_buffer(config: TrainConfig, obs_dim: int, act_dim: int, seed: GeneratorSeed | None = None) -> ReplayBuffer:
+    """The uniform buffer for ``ddpg``, the prioritized one for ``ddpg_per``; ``seed`` seeds its
+    generator (default: ``config.seed``)."""
+    seed = config.seed if seed is None else seed
     if config.algo == "ddpg_per":
         return PrioritizedReplayBuffer(config.buffer_size, obs_dim, act_dim, alpha=config.alpha,
-                                       eps=config.eps, seed=config.seed, skip_newest=config.per_skip_newest)
-    return ReplayBuffer(config.buffer_size, obs_dim, act_dim, seed=config.seed)
+                                       eps=config.eps, seed=seed, skip_newest=config.per_skip_newest)
+    return ReplayBuffer(config.buffer_size, obs_dim, act_dim, seed=seed)
 
 
-def train(config: TrainConfig, run_path: str | os.PathLike | None = None,
-          resume: bool | str | os.PathLike = False, progress: bool = True,
-          checkpoint_path: str | os.PathLike | None = None,
-          callback: Callable[[int, DDPG, ReplayBuffer], None] | None = None,
-          overwrite: bool = False) -> RunResult:
+@dataclass
+class IntervalStats:
+    """Running sums over one logging interval (``log_every`` steps); :meth:`row` averages them."""
+
+    updates: int = 0
+    critic_loss: float = 0.0
+    actor_loss: float = 0.0
+    abs_td: float = 0.0
+    q: float = 0.0
+    returns: list[float] = field(default_factory=list)
+    lengths: list[int] = field(default_factory=list)
+    seconds: float = 0.0
+    steps: int = 0
+
+    def add_update(self, stats: UpdateStats) -> None:
+        self.updates += 1
+        self.critic_loss += stats.critic_loss
+        self.actor_loss += stats.actor_loss
+        self.q += stats.mean_q
+        self.abs_td += float(np.abs(stats.td_errors).mean())
+
+    def add_episode(self, episode_return: float, length: int) -> None:
+        self.returns.append(episode_return)
+        self.lengths.append(length)
+
+    def row(self, step: int, beta: float) -> dict[str, float]:
+        """One entry per :data:`~ddpg_lib.results.LOG_KEYS` (NaN where the interval had nothing)."""
+        nan, n, rets = float("nan"), self.updates, np.asarray(self.returns)
+        return {"step": step, "critic_loss": self.critic_loss / n if n else nan,
+                "actor_loss": self.actor_loss / n if n else nan, "mean_abs_td": self.abs_td / n if n else nan,
+                "mean_q": self.q / n if n else nan, "beta": beta,
+                "steps_per_second": self.steps / self.seconds if self.seconds > 0 else nan,
+                "episodes": len(rets),
+                "episode_return_mean": float(rets.mean()) if rets.size else nan,
+                "episode_return_min": float(rets.min()) if rets.size else nan,
+                "episode_return_max": float(rets.max()) if rets.size else nan,
+                "episode_length_mean": float(np.mean(self.lengths)) if rets.size else nan}
+
+
+class TrainingLoop:
+    """One run in progress: the agent, the buffer, both environments and where the run stands.
+
+    :meth:`advance` is one step of the algorithm (act, store, learn, end the episode, log, evaluate);
+    :meth:`to_checkpoint` and :meth:`from_checkpoint` save and restore everything that changes.
+    """
+
+    def __init__(self, config: TrainConfig, best_actor_path: str | os.PathLike | None = None) -> None:
+        torch.set_num_threads(config.torch_threads)
+        torch.manual_seed(config.seed)
+        self.config = config
+        # Both environments get one seeded reset at creation. Some tasks keep state from their first
+        # reset for good (PyBullet's locomotion robots record their initial height), so a fixed first
+        # reset makes every later episode depend on its own seed alone, in this process or a resumed one.
+        self.env = make_env(config.env_id, seed=config.seed)
+        self.eval_env = make_env(config.env_id, seed=episode_seed(config.seed, SETUP_STREAM, 0))
+        obs_dim, act_dim = env_dims(self.env)
+        agent_seed, buffer_seed = generator_seeds(config.seed, config.independent_rngs)
+        self.agent = DDPG(obs_dim, act_dim, self.env.action_space.low, self.env.action_space.high, config,
+                          seed=agent_seed)
+        self.buffer = make_buffer(config, obs_dim, act_dim, seed=buffer_seed)
+        self.beta_at = parse_schedule(config.beta_schedule)
+        self.best_actor_path = Path(best_actor_path) if best_actor_path is not None else None
+        self.run = RunResult(config=config.to_dict())
+        self.step = self.episode = self.episode_length = 0
+        self.episode_return, self.episode_actions = 0.0, []
+        self.interval = IntervalStats()
+        self.obs, _ = self.env.reset(seed=episode_seed(config.seed, TRAIN_STREAM, 0))
+        self.start_clock()
+
+    @property
+    def finished(self) -> bool:
+        return self.step >= self.config.total_steps
+
+    def start_clock(self) -> None:
+        """(Re)start the timers; the run's ``wall_time`` so far is kept."""
+        self.beta = self.beta_at(self.step, self.config.total_steps)
+        self._started = time.perf_counter() - self.run.wall_time
+        self._interval_started = time.perf_counter()
+
+    # -- one step of the algorithm --------------------------------------------------------------------
+    def advance(self) -> float | None:
+        """Act, store, learn, then end the episode, log and evaluate where due. Returns the mean
+        evaluation return when this step evaluated, else None."""
+        action = self.act()
+        next_obs, reward, terminated, truncated, _ = self.env.step(action)
+        self.store(action, reward, next_obs, terminated)
+        if self.learning_due():
+            self.learn()
+        self.step += 1
+        self.interval.steps += 1
+        if terminated or truncated:
+            self.end_episode()
+        else:
+            self.obs = next_obs
+        if self._due(self.config.log_every):
+            self.log()
+        return self.evaluate() if self._due(self.config.eval_every) else None
+
+    def act(self) -> np.ndarray:
+        """Uniformly random during the warm-up, mu(s) + noise (clipped) after it."""
+        if self.step < self.config.warmup_steps:
+            return self.agent.random_action()
+        return self.agent.act(self.obs, explore=True)
+
+    def store(self, action: np.ndarray, reward: float, next_obs: np.ndarray, terminated: bool) -> None:
+        """Store (s, a, r, s', terminated): a time-limit truncation is not terminal, so it still bootstraps."""
+        self.buffer.add(self.obs, action, reward, next_obs, terminated)
+        self.episode_actions.append(action)
+        self.episode_return += float(reward)
+        self.episode_length += 1
+
+    def learning_due(self) -> bool:
+        cfg = self.config
+        return (self.step >= cfg.warmup_steps or cfg.updates_during_warmup) and len(self.buffer) >= cfg.learning_starts
+
+    def learn(self) -> None:
+        """Sample a batch (PER with beta = schedule(t)), update the agent, store the new priorities."""
+        self.beta = self.beta_at(self.step, self.config.total_steps)
+        batch = self.buffer.sample(self.config.batch_size, beta=self.beta)
+        stats = self.agent.update(batch)
+        self.buffer.update_priorities(batch.indices, stats.td_errors)
+        self.interval.add_update(stats)
+
+    def end_episode(self) -> None:
+        self.interval.add_episode(self.episode_return, self.episode_length)
+        self.episode += 1
+        self.episode_return, self.episode_length, self.episode_actions = 0.0, 0, []
+        self.agent.noise.reset()
+        self.obs, _ = self.env.reset(seed=episode_seed(self.config.seed, TRAIN_STREAM, self.episode))
+
+    def log(self) -> None:
+        now = time.perf_counter()
+        self.interval.seconds += now - self._interval_started
+        for key, value in self.interval.row(self.step, self.beta).items():
+            self.run.log[key].append(float(value))
+        self.interval = IntervalStats()
+        self._interval_started = now
+
+    def evaluate(self) -> float:
+        """``eval_episodes`` noiseless episodes; keeps the best actor; returns their mean return."""
+        started, cfg = time.perf_counter(), self.config
+        first = 0 if cfg.eval_repeat_starts else len(self.run.eval_steps) * cfg.eval_episodes
+        result = evaluate_episodes(self.agent, self.eval_env, cfg.eval_episodes, seed=cfg.seed, first_episode=first)
+        self.run.add_evaluation(self.step, result.returns, result.lengths, result.distances, result.reward_parts)
+        mean = float(result.returns.mean())
+        if self.best_actor_path is not None and mean >= self.run.best:
+            save_actor(self.agent, self.best_actor_path, env_id=cfg.env_id, step=self.step, eval_mean=mean)
+        elapsed = time.perf_counter() - started
+        self.run.eval_time += elapsed
+        self._interval_started += elapsed  # evaluation time does not count towards steps/s
+        return mean
+
+    def _due(self, every: int) -> bool:
+        return self.step % every == 0 or self.step == self.config.total_steps
+
+    def checkpoint_due(self) -> bool:
+        every = self.config.checkpoint_every
+        return bool(every) and self.step % every == 0 and not self.finished
+
+    # -- checkpoints and the end ----------------------------------------------------------------------
+    def to_checkpoint(self) -> dict[str, Any]:
+        """Everything that changes during a run, as plain values, arrays and state dicts."""
+        self.run.wall_time = time.perf_counter() - self._started
+        return {"config": self.config.to_dict(), "step": self.step, "episode": self.episode,
+                "ep_return": self.episode_return, "ep_len": self.episode_length,
+                "episode_actions": list(self.episode_actions), "obs": np.asarray(self.obs),
+                "agent": self.agent.state_dict(), "buffer": self.buffer.state_dict(),
+                "run": self.run.to_dict(), "interval": asdict(self.interval)}
+
+    @classmethod
+    def from_checkpoint(cls, state: dict[str, Any], config: TrainConfig,
+                        best_actor_path: str | os.PathLike | None = None,
+                        where: str = "the checkpoint") -> TrainingLoop:
+        """A loop that continues exactly where :meth:`to_checkpoint` left off (``config`` must match;
+        ``where`` names the checkpoint in the error otherwise)."""
+        differs = config_differences(TrainConfig.from_dict(state["config"]), config)
+        if differs:
+            raise ValueError(f"resume: {where} was made with a different config ({differs}); "
+                             "use the same settings, or --overwrite to start afresh")
+        loop = cls(config, best_actor_path)
+        loop.agent.load_state_dict(state["agent"])
+        loop.buffer.load_state_dict(state["buffer"])
+        loop.run = RunResult.from_dict(state["run"])
+        loop.step, loop.episode = state["step"], state["episode"]
+        loop.episode_return, loop.episode_length = state["ep_return"], state["ep_len"]
+        loop.episode_actions = list(state["episode_actions"])
+        loop.interval = IntervalStats(**state["interval"])
+        loop.obs = _replay_episode(loop.env, config.seed, loop.episode, loop.episode_actions, state["obs"])
+        loop.start_clock()
+        return loop
+
+    def finish(self) -> RunResult:
+        self.run.wall_time = time.perf_counter() - self._started
+        self.run.status = "complete"
+        return self.run
+
+    def close(self) -> None:
+        self.env.close()
+        self.eval_env.close()
+
+
+def train(config: TrainConfig, run_path: str | os.PathLike | None = None, resume: bool = False,
+          progress: bool = True, checkpoint_path: str | os.PathLike | None = None,
+          callback: Callback | None = None, overwrite: bool = False) -> RunResult:
     """Train one run and return its :class:`RunResult`.
 
     Args:
         config: the run's settings; the defaults are the report's protocol.
         run_path: where to write the run file at the end (JSON). Checkpoints go beside it, and so
             does the actor of the best evaluation so far (``<run>.best_actor.pt``).
-        resume: ``True`` to continue from the checkpoint beside ``run_path`` (or ``checkpoint_path``)
-            if there is one, or a checkpoint's path. Without a checkpoint the run starts afresh.
+        resume: continue from the checkpoint if there is one (without one the run starts afresh).
         progress: show a tqdm progress bar (notebook-aware).
         checkpoint_path: where checkpoints go (default: beside ``run_path``; none if both are None).
         callback: called as ``callback(step, agent, buffer)`` after every environment step (``step``
@@ -110,146 +284,66 @@ def train(config: TrainConfig, run_path: str | os.PathLike | None = None,
     writes a checkpoint if there is a place for it, and raises ``KeyboardInterrupt``. A second signal
     stops at once, leaving the last checkpoint as it was.
     """
-    if not isinstance(config, TrainConfig):
-        raise TypeError(f"config must be a TrainConfig, got {type(config).__name__}")
-    if checkpoint_path is None and run_path is not None:
-        checkpoint_path = checkpoint_path_for(run_path)
-    if resume not in (False, True):
-        checkpoint_path = Path(resume)  # type: ignore[arg-type]
-        if not checkpoint_path.exists():
-            raise FileNotFoundError(f"resume: no checkpoint at {checkpoint_path}")
+    ckpt = _checkpoint_file(config, run_path, resume, checkpoint_path)
     if not overwrite:
         finished = _existing_finished_run(config, run_path, resume)
         if finished is not None:
             return finished
-        if not resume and checkpoint_path is not None and Path(checkpoint_path).exists():
-            raise FileExistsError(f"a checkpoint of an unfinished run exists at {checkpoint_path}: resume=True "
+        if not resume and ckpt is not None and ckpt.exists():
+            raise FileExistsError(f"a checkpoint of an unfinished run exists at {ckpt}: resume=True "
                                   "(--resume) continues it, overwrite=True (--overwrite) starts afresh")
-    torch.set_num_threads(config.torch_threads)
-    torch.manual_seed(config.seed)
-
-    # Both environments get one seeded reset at creation. Some tasks keep state from their first
-    # reset for good (PyBullet's locomotion robots record their initial height), so a fixed first
-    # reset makes every later episode depend on its own seed alone, in this process or a resumed one.
-    env = make_env(config.env_id, seed=config.seed)
-    eval_env = make_env(config.env_id, seed=episode_seed(config.seed, SETUP_STREAM, 0))
-    obs_dim, act_dim = env_dims(env)
-    agent = DDPG(obs_dim, act_dim, env.action_space.low, env.action_space.high, config)
-    buffer = make_buffer(config, obs_dim, act_dim)
-    beta_at = parse_schedule(config.beta_schedule)
-    run = RunResult(config=config.to_dict())
-
-    step, episode, episode_actions = 0, 0, []
-    ep_return, ep_len = 0.0, 0
-    interval = _Interval()
-    obs, _ = env.reset(seed=episode_seed(config.seed, TRAIN_STREAM, episode))
-    ckpt = Path(checkpoint_path) if checkpoint_path is not None else None
-    if resume and ckpt is not None and ckpt.exists():
-        state = load_checkpoint(ckpt, map_location=agent.device)
-        differs = config_differences(TrainConfig.from_dict(state["config"]), config)
-        if differs:
-            raise ValueError(f"resume: the checkpoint at {ckpt} was made with a different config ({differs}); "
-                             "use the same settings, or --overwrite to start afresh")
-        agent.load_state_dict(state["agent"])
-        buffer.load_state_dict(state["buffer"])
-        run = RunResult.from_dict(state["run"])
-        step, episode = state["step"], state["episode"]
-        ep_return, ep_len, episode_actions = state["ep_return"], state["ep_len"], state["episode_actions"]
-        interval.__dict__.update(state["interval"])
-        obs = _replay_episode(env, config.seed, episode, episode_actions, state["obs"])
-
-    def write_checkpoint() -> None:
-        if ckpt is None:
-            return
-        state = {"config": config.to_dict(), "step": step, "episode": episode,
-                 "ep_return": ep_return, "ep_len": ep_len, "episode_actions": list(episode_actions),
-                 "obs": np.asarray(obs), "agent": agent.state_dict(), "buffer": buffer.state_dict(),
-                 "run": run.to_dict(), "interval": dict(interval.__dict__)}
-        save_checkpoint(state, ckpt)
-
     best_actor = actor_path_for(run_path) if run_path is not None else None
-    bar = _progress_bar(config, step, progress)
-    t_start = time.perf_counter() - run.wall_time
-    t_interval = time.perf_counter()
-    beta = beta_at(step, config.total_steps)
-    stop = _DeferredInterrupt()
-    try:
-        with stop:
-            while step < config.total_steps:
-                # 1. act
-                action = agent.random_action() if step < config.warmup_steps else agent.act(obs, explore=True)
-                next_obs, reward, terminated, truncated, _ = env.step(action)
-                # 2. store: a time-limit truncation is not terminal, so it still bootstraps
-                buffer.add(obs, action, reward, next_obs, terminated)
-                episode_actions.append(action)
-                ep_return += float(reward)
-                ep_len += 1
-                # 3. learn
-                if (step >= config.warmup_steps or config.updates_during_warmup) and \
-                        len(buffer) >= config.learning_starts:
-                    beta = beta_at(step, config.total_steps)
-                    batch = buffer.sample(config.batch_size, beta=beta)
-                    td_error = agent.update(batch)
-                    buffer.update_priorities(batch.indices, td_error)
-                    interval.updates += 1
-                    critic_loss, actor_loss, q = agent.last_losses
-                    interval.critic_loss += critic_loss.item()
-                    interval.actor_loss += actor_loss.item()
-                    interval.q += q.mean().item()
-                    interval.abs_td += float(np.abs(td_error).mean())
-                step += 1
-                interval.steps += 1
-                if terminated or truncated:
-                    interval.returns.append(ep_return)
-                    interval.lengths.append(ep_len)
-                    episode += 1
-                    ep_return, ep_len, episode_actions = 0.0, 0, []
-                    agent.noise.reset()
-                    obs, _ = env.reset(seed=episode_seed(config.seed, TRAIN_STREAM, episode))
-                else:
-                    obs = next_obs
-                if step % config.log_every == 0 or step == config.total_steps:
-                    now = time.perf_counter()
-                    interval.seconds += now - t_interval
-                    interval.flush(step, beta, run.log)
-                    t_interval = now
-                # 4. evaluate
-                if step % config.eval_every == 0 or step == config.total_steps:
-                    t_eval = time.perf_counter()
-                    first = 0 if config.eval_repeat_starts else len(run.eval_steps) * config.eval_episodes
-                    result = evaluate_episodes(agent, eval_env, config.eval_episodes, seed=config.seed,
-                                               first_episode=first)
-                    returns = result.returns
-                    run.add_evaluation(step, returns, result.lengths, result.distances, result.reward_parts)
-                    if best_actor is not None and returns.mean() >= run.best:
-                        save_actor(agent, best_actor, env_id=config.env_id, step=step, eval_mean=float(returns.mean()))
-                    elapsed = time.perf_counter() - t_eval
-                    run.eval_time += elapsed
-                    t_interval += elapsed  # evaluation time does not count towards steps/s
-                    bar.set_postfix(eval=f"{returns.mean():.1f}", best=f"{run.best:.1f}", refresh=False)
-                bar.update(1)
-                if callback is not None:
-                    try:
-                        callback(step, agent, buffer)
-                    except KeyboardInterrupt:
-                        stop.requested = True
-                due = config.checkpoint_every and step % config.checkpoint_every == 0
-                if (due and step < config.total_steps) or stop.requested:
-                    run.wall_time = time.perf_counter() - t_start
-                    write_checkpoint()
-                if stop.requested:
-                    raise KeyboardInterrupt
-    finally:
-        env.close()
-        eval_env.close()
-        bar.close()
-    run.wall_time = time.perf_counter() - t_start
-    run.status = "complete"
+    if resume and ckpt is not None and ckpt.exists():
+        loop = TrainingLoop.from_checkpoint(load_checkpoint(ckpt), config, best_actor,
+                                           where=f"the checkpoint at {ckpt}")
+    else:
+        loop = TrainingLoop(config, best_actor)
+    _run_loop(loop, ckpt, progress, callback)
+    run = loop.finish()
     if run_path is not None:
         run.save(run_path)
     if ckpt is not None and ckpt.exists():
         ckpt.unlink()
     return run
+
+
+def _run_loop(loop: TrainingLoop, ckpt: Path | None, progress: bool, callback: Callback | None) -> None:
+    """Advance ``loop`` to the end with a progress bar, the callback, checkpoints and deferred Ctrl-C."""
+    cfg = loop.config
+    bar = progress_bar(total=cfg.total_steps, initial=loop.step, desc=f"{cfg.env_id} {cfg.algo} seed {cfg.seed}",
+                       unit="step", disable=not progress, mininterval=0.5, smoothing=0.05)
+    try:
+        with DeferredInterrupt() as stop:
+            while not loop.finished:
+                evaluation = loop.advance()
+                if evaluation is not None:
+                    bar.set_postfix(eval=f"{evaluation:.1f}", best=f"{loop.run.best:.1f}", refresh=False)
+                bar.update(1)
+                if callback is not None:
+                    try:
+                        callback(loop.step, loop.agent, loop.buffer)
+                    except KeyboardInterrupt:
+                        stop.requested = True
+                if ckpt is not None and (loop.checkpoint_due() or stop.requested):
+                    save_checkpoint(loop.to_checkpoint(), ckpt)
+                if stop.requested:
+                    raise KeyboardInterrupt
+    finally:
+        loop.close()
+        bar.close()
+
+
+def _checkpoint_file(config: TrainConfig, run_path: str | os.PathLike | None, resume: bool,
+                     checkpoint_path: str | os.PathLike | None) -> Path | None:
+    """Check the arguments of :func:`train`; the checkpoint's path (None: no checkpoints)."""
+    if not isinstance(config, TrainConfig):
+        raise TypeError(f"config must be a TrainConfig, got {type(config).__name__}")
+    if not isinstance(resume, bool):
+        raise TypeError(f"resume must be True or False, got {resume!r}; name a checkpoint file with "
+                        "checkpoint_path=")
+    if checkpoint_path is not None:
+        return Path(checkpoint_path)
+    return checkpoint_path_for(run_path) if run_path is not None else None
 
 
 def config_differences(old: TrainConfig, new: TrainConfig) -> str:
@@ -276,34 +370,6 @@ def _existing_finished_run(config: TrainConfig, run_path: str | os.PathLike | No
     return existing
 
 
-class _DeferredInterrupt:
-    """Turns the first Ctrl-C into a request that the loop honours at the end of the current step,
-    so that a checkpoint never captures half a step (a transition stored but not yet learned from,
-    an evaluation half done)."""
-
-    def __init__(self) -> None:
-        self.requested = False
-        self._previous: dict[int, Any] = {}
-
-    def __enter__(self) -> _DeferredInterrupt:
-        # Only in the main thread, and never for a signal the process chose to ignore (nohup).
-        # SIGTERM (what Colab, Ray and cluster schedulers send) is handled like the first Ctrl-C.
-        self._previous = {}
-        if threading.current_thread() is threading.main_thread():
-            for sig in (signal.SIGINT, signal.SIGTERM):
-                if signal.getsignal(sig) is not signal.SIG_IGN:
-                    self._previous[sig] = signal.signal(sig, self._handle)
-        return self
-
-    def _handle(self, signum: int, frame: Any) -> None:
-        self.requested = True
-        signal.signal(signum, self._previous[signum])  # a second one interrupts at once
-
-    def __exit__(self, *exc: Any) -> None:
-        for sig, previous in self._previous.items():
-            signal.signal(sig, previous)
-
-
 def _replay_episode(env: Any, seed: int, episode: int, actions: list[np.ndarray],
                     expected_obs: np.ndarray) -> np.ndarray:
     """Reset to the unfinished episode's seed and replay its actions; check we got back to ``obs``."""
@@ -314,9 +380,3 @@ def _replay_episode(env: Any, seed: int, episode: int, actions: list[np.ndarray]
         raise RuntimeError("resume: replaying the unfinished episode did not reproduce its state; "
                            "the environment is not deterministic")
     return obs
-
-
-def _progress_bar(config: TrainConfig, initial: int, enabled: bool) -> Any:
-    desc = f"{config.env_id} {config.algo} seed {config.seed}"
-    return progress_bar(total=config.total_steps, initial=initial, desc=desc, unit="step", disable=not enabled,
-                        mininterval=0.5, smoothing=0.05)

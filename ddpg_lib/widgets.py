@@ -20,6 +20,7 @@ import matplotlib.pyplot as plt
 import numpy as np
 from numpy.typing import ArrayLike
 
+from ddpg_lib.replay import is_weights, sampling_probabilities  # the PER formulas; widgets plot them
 from ddpg_lib.schedules import parse_schedule
 
 
@@ -67,19 +68,6 @@ class SliderPlot:
         return {"application/vnd.jupyter.widget-view+json": view,
                 "image/png": base64.b64encode(self.image.value).decode(),
                 "text/plain": "(interactive plot: sliders " + ", ".join(self.sliders) + ")"}
-
-
-def sampling_probabilities(td_errors: ArrayLike, alpha: float, eps: float = 1e-6) -> np.ndarray:
-    """P(i) = p_i^alpha / sum_k p_k^alpha with p_i = |delta_i| + eps (Schaul et al., Eq. 1)."""
-    p = (np.abs(np.asarray(td_errors, dtype=np.float64)) + eps) ** alpha
-    return p / p.sum()
-
-
-def is_weights(probs: ArrayLike, beta: float) -> np.ndarray:
-    """w_i = (N P(i))^-beta / max_j (N P(j))^-beta (Schaul et al., Sec. 3.4)."""
-    probs = np.asarray(probs, dtype=np.float64)
-    w = (probs.size * probs) ** -beta
-    return w / w.max()
 
 
 def alpha_widget(td_errors: ArrayLike) -> SliderPlot:

@@ -60,7 +60,7 @@ import matplotlib.pyplot as plt
 import numpy as np
 
 from ddpg_lib import PrioritizedReplayBuffer, SumTree
-from ddpg_lib.config import quick_mode, reduce_in_quick
+from ddpg_lib.quick import quick_mode, reduce_in_quick
 from ddpg_lib.widgets import alpha_widget, beta_widget, is_weights, sampling_probabilities
 
 rng = np.random.default_rng(0)

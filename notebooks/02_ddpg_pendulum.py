@@ -59,11 +59,11 @@ from IPython.display import display
 
 from ddpg_lib import DDPG, Actor, Critic, TrainConfig, train
 from ddpg_lib.bootstrap import task_env
-from ddpg_lib.config import reduce_in_quick
 from ddpg_lib.experiments import EXPERIMENTS, group_runs, load_runs
 from ddpg_lib.paths import find_results_dir
 from ddpg_lib.plotting import plot_groups, plot_run
 from ddpg_lib.policy import actor_path_for, load_policy
+from ddpg_lib.quick import quick_run, reduce_in_quick
 from ddpg_lib.render import animate
 
 PENDULUM = task_env("pendulum")
@@ -93,11 +93,19 @@ print(Critic(5, 1))
 #    targets trail the learned networks by about $1/\tau = 1000$ updates, which keeps $y_i$ from
 #    chasing itself.
 #
-# The update returns $\delta_i = y_i - Q(s_i, a_i)$: lesson 3 turns these into priorities. Here is the
-# code — the same four steps, in the same order:
+# The update returns $\delta_i = y_i - Q(s_i, a_i)$ (lesson 3 turns these into priorities) and the
+# losses. Here is the code — the same four steps, in the same order:
 
 # %%
-print(inspect.getsource(DDPG._update))
+print(inspect.getsource(DDPG.update))
+
+# %% [markdown]
+# Three lines call helpers from `ddpg_lib/speedups.py` that do the textbook's arithmetic faster on a
+# CPU: `flush_denormals()` (tiny floats flushed to zero, which keeps the CPU fast), `step_on` (the
+# actor step asks autograd for the actor's gradients only, skipping the critic's) and `soft_update_`
+# (all target parameters in one fused call). `textbook_update` in `ddpg_lib/agent.py` is the same
+# update written without them — `zero_grad()`, `backward()`, `step()` and a loop for the soft update —
+# and a test holds the two equal.
 
 # %% [markdown]
 # **Why truncation still bootstraps.** Episodes stop after 1000 steps. That is a limit of the
@@ -105,8 +113,9 @@ print(inspect.getsource(DDPG._update))
 # `terminated` (the pole fell) as $d_i$, never `truncated`:
 
 # %%
-source = inspect.getsource(train)
-print("\n".join(line for line in source.splitlines() if "buffer.add" in line or "truncation" in line))
+from ddpg_lib.training import TrainingLoop
+
+print(inspect.getsource(TrainingLoop.store))
 
 # %% [markdown]
 # **Exploration.** DDPG's policy is deterministic, so exploration comes from noise added to the
@@ -121,8 +130,7 @@ print("\n".join(line for line in source.splitlines() if "buffer.add" in line or 
 
 # %%
 config = TrainConfig(env_id=PENDULUM, algo="ddpg", seed=0,
-                     total_steps=reduce_in_quick(30_000, 1_500), eval_every=reduce_in_quick(2_000, 500),
-                     eval_episodes=reduce_in_quick(10, 2), warmup_steps=reduce_in_quick(10_000, 500))
+                     **quick_run(total_steps=30_000, eval_every=2_000, eval_episodes=10, warmup_steps=10_000))
 run_file = Path("runs") / "lesson2_pendulum_ddpg.json"
 run = train(config, run_path=run_file, overwrite=True)  # overwrite: rerunning the cell trains again
 print(run.summary())

@@ -60,11 +60,11 @@ from IPython.display import Markdown, display
 
 from ddpg_lib import PrioritizedReplayBuffer, TrainConfig, train
 from ddpg_lib.bootstrap import task_env
-from ddpg_lib.config import quick_mode, reduce_in_quick
 from ddpg_lib.envs import pole_lean
 from ddpg_lib.experiments import EXPERIMENTS, group_runs, load_runs, markdown_table, table_rows
 from ddpg_lib.paths import find_results_dir
 from ddpg_lib.plotting import plot_groups
+from ddpg_lib.quick import quick_mode, quick_run
 
 PENDULUM = task_env("pendulum")
 
@@ -87,7 +87,7 @@ print(inspect.getsource(PrioritizedReplayBuffer.update_priorities))
 # %%
 from ddpg_lib import DDPG
 
-print("\n".join(line for line in inspect.getsource(DDPG._update).splitlines() if "weights" in line))
+print("\n".join(line for line in inspect.getsource(DDPG.update).splitlines() if "weights" in line))
 
 # %% [markdown]
 # The report's runs use $\beta = 0$: all weights are one, so PER changes *which* transitions the critic
@@ -100,7 +100,8 @@ print("\n".join(line for line in inspect.getsource(DDPG._update).splitlines() if
 # About 2 minutes.
 
 # %%
-total, warmup = reduce_in_quick(30_000, 1_500), reduce_in_quick(10_000, 500)
+budget = quick_run(total_steps=30_000, eval_every=2_000, eval_episodes=10, warmup_steps=10_000)
+total, warmup = budget["total_steps"], budget["warmup_steps"]
 snapshot_steps = [warmup + 2_000 if not quick_mode() else warmup + 100, (warmup + total) // 2, total]  # after the warm-up
 snapshots = {}
 
@@ -112,9 +113,7 @@ def snapshot(step, agent, buffer):
                                obs=buffer.obs[:n].copy(), reward=buffer.reward[:n].copy())
 
 
-config = TrainConfig(env_id=PENDULUM, algo="ddpg_per", seed=0, total_steps=total,
-                     eval_every=reduce_in_quick(2_000, 500), eval_episodes=reduce_in_quick(10, 2),
-                     warmup_steps=warmup)
+config = TrainConfig(env_id=PENDULUM, algo="ddpg_per", seed=0, **budget)
 run = train(config, callback=snapshot)
 print(run.summary())
 

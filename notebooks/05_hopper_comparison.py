@@ -58,7 +58,6 @@ from IPython.display import Markdown, display
 
 from ddpg_lib import TrainConfig, train
 from ddpg_lib.bootstrap import task_env
-from ddpg_lib.config import reduce_in_quick
 from ddpg_lib.experiments import (
     EXPERIMENTS,
     HOPPER,
@@ -71,6 +70,7 @@ from ddpg_lib.experiments import (
 from ddpg_lib.paths import find_results_dir
 from ddpg_lib.plotting import plot_groups
 from ddpg_lib.policy import actor_path_for, load_policy
+from ddpg_lib.quick import quick_run, reduce_in_quick
 from ddpg_lib.render import animate
 
 # %% [markdown]
@@ -130,9 +130,8 @@ if HOPPER_ENV == HOPPER and hopper_runs:
     actor_file = actor_path_for(run_path(TrainConfig.from_dict(best_run.config), results))
     label = f"{best_run.config['algo']} seed {best_run.seed}: best evaluation {best_run.best:.0f}"
 else:
-    short = TrainConfig(env_id=HOPPER_ENV, total_steps=reduce_in_quick(30_000, 400),
-                        warmup_steps=reduce_in_quick(10_000, 200), eval_every=reduce_in_quick(5_000, 200),
-                        eval_episodes=reduce_in_quick(5, 1))
+    short = TrainConfig(env_id=HOPPER_ENV,
+                        **quick_run(total_steps=30_000, warmup_steps=10_000, eval_every=5_000, eval_episodes=5))
     short_run = train(short, run_path=Path("runs") / "lesson5_hopper_short.json", overwrite=True)
     actor_file = actor_path_for(Path("runs") / "lesson5_hopper_short.json")
     label = f"a short {short.total_steps:,}-step DDPG run on {HOPPER_ENV}: best evaluation {short_run.best:.0f}"
@@ -157,7 +156,7 @@ if animation is not None:
 # %%
 from ddpg_lib import make_env
 from ddpg_lib.behaviour import describe
-from ddpg_lib.evaluate import evaluate_episodes
+from ddpg_lib.evaluation import evaluate_episodes
 
 evaluation = evaluate_episodes(policy, make_env(HOPPER_ENV, seed=0), episodes=reduce_in_quick(10, 1), seed=0)
 parts = {name: float(values.mean()) for name, values in evaluation.reward_parts.items()}

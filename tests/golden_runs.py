@@ -3,7 +3,7 @@
 bit for bit (``tests/test_golden.py``).
 
 Regenerate only in a commit that changes the computation on purpose, and say so in that commit:
-``python tests/golden_runs.py``.
+``python tests/golden_runs.py [CASE ...]`` (a new case alone: name it).
 """
 
 from __future__ import annotations
@@ -22,6 +22,9 @@ CASES = {
     f"{env}__{algo}": dict(env_id=env, algo=algo)
     for env in ("InvertedPendulumBulletEnv-v0", "HopperBulletEnv-v0") for algo in ("ddpg", "ddpg_per")
 }
+# The opt-in independent generators of the agent and the buffer (TrainConfig.independent_rngs).
+CASES["InvertedPendulumBulletEnv-v0__ddpg_per__independent_rngs"] = dict(
+    env_id="InvertedPendulumBulletEnv-v0", algo="ddpg_per", independent_rngs=True)
 SHORT = dict(total_steps=1_500, warmup_steps=500, eval_every=500, eval_episodes=2, buffer_size=5_000,
              log_every=500, checkpoint_every=0)
 
@@ -54,14 +57,16 @@ def run_case(case: str) -> dict:
             "networks_sha256": network_digest(agents[0])}
 
 
-def main() -> None:
+def main(cases: list[str]) -> None:
     torch.set_num_threads(1)
     GOLDEN_DIR.mkdir(exist_ok=True)
-    for case in CASES:
+    for case in cases or CASES:
         out = run_case(case)
         (GOLDEN_DIR / f"{case}.json").write_text(json.dumps(out, indent=1) + "\n")
         print(case, np.asarray(out["eval_returns"]).mean(axis=1), out["networks_sha256"][:12])
 
 
 if __name__ == "__main__":
-    main()
+    import sys
+
+    main(sys.argv[1:])  # no arguments: every case

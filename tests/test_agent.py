@@ -10,6 +10,7 @@ import pytest
 import torch
 
 from ddpg_lib import DDPG, Actor, Batch, Critic, TrainConfig
+from ddpg_lib.agent import textbook_update
 
 OBS, ACT, B = 15, 3, 64
 
@@ -114,7 +115,7 @@ def test_update_returns_td_error_of_bellman_target():
     agent = make_agent()
     batch = make_batch(np.random.default_rng(0))
     expected = expected_td(agent, batch)
-    td = agent.update(batch)
+    td = agent.update(batch).td_errors
     np.testing.assert_allclose(td, expected, rtol=1e-5, atol=1e-6)
 
 
@@ -123,7 +124,7 @@ def test_terminal_transitions_do_not_bootstrap():
     batch = make_batch(np.random.default_rng(1), done=1.0)
     with torch.no_grad():
         q = agent.critic(torch.from_numpy(batch.obs), torch.from_numpy(batch.action)).squeeze(1).numpy()
-    td = agent.update(batch)
+    td = agent.update(batch).td_errors
     np.testing.assert_allclose(td, batch.reward - q, rtol=1e-5, atol=1e-6)  # y = r exactly
 
 
@@ -131,7 +132,7 @@ def test_critic_sees_actions_in_unit_range():
     agent = make_agent(low=-3.0, high=3.0)
     batch = make_batch(np.random.default_rng(2), low=-3.0, high=3.0)
     expected = expected_td(agent, batch, scale=3.0)
-    np.testing.assert_allclose(agent.update(batch), expected, rtol=1e-5, atol=1e-6)
+    np.testing.assert_allclose(agent.update(batch).td_errors, expected, rtol=1e-5, atol=1e-6)
 
 
 def test_is_weights_reach_the_critic_loss():
@@ -139,8 +140,8 @@ def test_is_weights_reach_the_critic_loss():
     weights = rng.uniform(0, 1, B)
     agent = make_agent()
     batch = make_batch(rng, weights=weights)
-    td = agent.update(batch)
-    critic_loss = agent.last_losses[0].item()
+    stats = agent.update(batch)
+    td, critic_loss = stats.td_errors, stats.critic_loss
     assert critic_loss == pytest.approx(np.mean(weights * td.astype(np.float64) ** 2), rel=1e-5)
     # All-zero weights (and no weight decay): the critic's gradient is zero and Adam leaves it as it was.
     agent = make_agent(critic_weight_decay=0.0)
@@ -200,7 +201,7 @@ def test_batch_norm_option_builds_and_updates():
     agent = make_agent(batch_norm=True)
     assert any(isinstance(m, torch.nn.BatchNorm1d) for m in agent.actor.modules())
     assert sum(isinstance(m, torch.nn.BatchNorm1d) for m in agent.critic.modules()) == 2
-    td = agent.update(make_batch(np.random.default_rng(7)))
+    td = agent.update(make_batch(np.random.default_rng(7))).td_errors
     assert td.shape == (B,) and np.all(np.isfinite(td))
     assert agent.act(np.zeros(OBS), explore=False).shape == (ACT,)
     # target running statistics follow the online ones
@@ -220,3 +221,53 @@ def test_device_auto_and_cpu():
 def test_bad_action_bounds():
     with pytest.raises(ValueError, match="action_low"):
         DDPG(OBS, ACT, np.ones(ACT), np.ones(ACT))
+
+
+def _fast_and_textbook(updates: int, low: float = -1.0, high: float = 1.0, **settings):
+    """Two copies of one agent, one updated by ``DDPG.update``, one by ``textbook_update``, on the
+    same batches; yields both updates' stats."""
+    fast, plain = make_agent(low=low, high=high, **settings), make_agent(low=low, high=high, **settings)
+    plain.load_state_dict(fast.state_dict())
+    rng = np.random.default_rng(11)
+    for _ in range(updates):
+        batch = make_batch(rng, low=low, high=high, weights=rng.uniform(0.1, 1.0, B))
+        yield fast, plain, fast.update(batch), textbook_update(plain, batch)
+
+
+def _assert_same_stats(a, b):
+    np.testing.assert_allclose(a.td_errors, b.td_errors, rtol=1e-3, atol=1e-4)
+    assert (a.critic_loss, a.actor_loss, a.mean_q) == pytest.approx((b.critic_loss, b.actor_loss, b.mean_q),
+                                                                     rel=1e-3, abs=1e-4)
+
+
+@pytest.mark.parametrize("settings", [dict(), dict(low=-3.0, high=3.0, critic_decay_biases=True,
+                                                   final_init="torch")])
+def test_update_equals_the_textbook_update(settings):
+    """The fast update (fused soft update, actor-only gradients, denormal flushing) computes the
+    textbook's update: 20 updates on the same batches from the same start agree in TD errors, losses
+    and every parameter. Rounding differences grow a little through Adam, hence rtol 1e-3; a wrong
+    step (a missing weight, a swapped tau) differs by far more."""
+    for fast, plain, a, b in _fast_and_textbook(20, **settings):  # noqa: B007 (the last agents are compared below)
+        _assert_same_stats(a, b)
+    for net in ("actor", "critic", "actor_target", "critic_target"):
+        for (name, x), y in zip(getattr(fast, net).state_dict().items(), getattr(plain, net).state_dict().values()):
+            torch.testing.assert_close(x, y, rtol=1e-3, atol=1e-5, msg=f"{net}.{name}")
+
+
+def test_update_equals_the_textbook_update_with_batch_norm():
+    """With batch norm the losses and TD errors agree as above. The parameters are not compared one by
+    one: batch norm's shift parameters get gradients that are zero up to rounding, and Adam turns
+    rounding noise of either sign into steps of the full learning rate."""
+    for _, _, a, b in _fast_and_textbook(20, low=-3.0, high=3.0, batch_norm=True):
+        _assert_same_stats(a, b)
+
+
+def test_update_stats_are_the_batch_losses():
+    agent = make_agent()
+    batch = make_batch(np.random.default_rng(12))
+    with torch.no_grad():
+        q = agent.critic(torch.from_numpy(batch.obs), torch.from_numpy(batch.action))
+    stats = agent.update(batch)
+    assert stats.mean_q == pytest.approx(q.mean().item(), rel=1e-6)
+    assert stats.critic_loss == pytest.approx(float(np.mean(stats.td_errors.astype(np.float64) ** 2)), rel=1e-5)
+    assert isinstance(stats.actor_loss, float) and np.isfinite(stats.actor_loss)

@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import csv
+import dataclasses
 import importlib
 
 import numpy as np
@@ -12,21 +13,29 @@ from scipy import stats
 from ddpg_lib import RunResult, TrainConfig, train
 from ddpg_lib.__main__ import main
 from ddpg_lib.experiments import (
+    ALGO_LABELS,
+    BUDGET_FIELDS,
     EXPERIMENTS,
+    FIELD_ROLES,
     HOPPER,
     PENDULUM,
+    Experiment,
+    cell_label,
     experiment_configs,
+    get_experiment,
     group_runs,
     is_done,
     load_runs,
     report,
+    reproduce,
     run_configs,
     run_id,
     run_path,
+    write_outputs,
 )
 from ddpg_lib.stats import bootstrap_diff_ci, bootstrap_mean_ci, welch_p_value
 
-experiments_module = importlib.import_module("ddpg_lib.experiments")
+running_module = importlib.import_module("ddpg_lib.experiments.running")
 
 
 def test_grids_match_the_report():
@@ -81,7 +90,7 @@ def test_skip_existing_and_resume_interrupted(tmp_path, monkeypatch):
     def no_training(*args, **kwargs):
         raise AssertionError("a finished run was trained again")
 
-    monkeypatch.setattr(experiments_module, "_run_one", no_training)
+    monkeypatch.setattr(running_module, "_run_one", no_training)
     run_configs(configs, tmp_path, jobs=2, progress=False)
 
 
@@ -141,9 +150,10 @@ def test_extra_seeds_get_their_own_row_beside_seeds_0_to_2(tmp_path):
     assert rows[1]["DDPG max"] == f"800.0 ± {np.std(best['ddpg'], ddof=1):.1f}" and rows[1]["seeds"] == "5 / 3"
     assert rows[1]["DDPG + PER max"] == rows[0]["DDPG + PER max"]
     ablation = list(csv.DictReader(open(tmp_path / "ablation" / "table.csv")))
+    defaults = f"defaults (warmup_steps={TrainConfig().warmup_steps})"  # the ablation varies warm-up and batch norm
     assert [(r["task"], r["setting"], r["seeds"]) for r in ablation] == [
-        ("Hopper, DDPG", "defaults (10k warm-up)", "3"), ("Hopper, DDPG", "defaults (10k warm-up), all seeds", "5"),
-        ("Hopper, DDPG + PER", "defaults (10k warm-up)", "3")]
+        ("Hopper, DDPG", defaults, "3"), ("Hopper, DDPG", f"{defaults}, all seeds", "5"),
+        ("Hopper, DDPG + PER", defaults, "3")]
 
 
 def test_bootstrap_ci_shape_and_coverage():
@@ -225,3 +235,109 @@ def test_cells_keep_runs_of_their_own_length(tmp_path, monkeypatch, quick):
     assert [r.best for r in table1["ddpg_per"]] == [900.0, 900.0]
     assert [r.best for r in onebyone] == [40.0, 40.0]
     assert all(not members for _, members in group_runs(EXPERIMENTS["td3repo_onebyone"], runs)[1:])
+
+
+# -- each experiment's layout, from its own attributes ----------------------------------------------------
+def _changed_fields(config: TrainConfig, fields: tuple[str, ...]) -> set[str]:
+    defaults = TrainConfig()
+    return {k for k in fields if getattr(config, k) != getattr(defaults, k)}
+
+
+@pytest.mark.parametrize("name", sorted(EXPERIMENTS))
+def test_cell_labels_are_derived_from_each_experiments_configs(name):
+    experiment = EXPERIMENTS[name]
+    templates = experiment.configs(seeds=[0])
+    labels = [cell_label(c, experiment) for c in templates]
+    assert len(set(labels)) == len(labels)  # no two cells of a figure share a curve
+    for config, (panel, curve) in zip(templates, labels):
+        assert panel.startswith(config.env_id.replace("BulletEnv-v0", ""))
+        if experiment.curves == "algo":
+            assert curve == ALGO_LABELS[config.algo]
+        elif experiment.curves == "beta":
+            assert curve == "beta " + config.beta_schedule.replace(":", " ")
+        else:  # the fields the cell changes from the defaults, each with its value; else the defaults
+            assert panel.endswith(ALGO_LABELS[config.algo]) and experiment.varied
+            changed = _changed_fields(config, experiment.varied)
+            if changed:
+                assert curve == ", ".join(f"{k}={getattr(config, k)}" for k in sorted(changed))
+            else:
+                assert curve.startswith("defaults")
+                for k in experiment.varied:
+                    default = getattr(TrainConfig(), k)
+                    is_number = isinstance(default, (int, float)) and not isinstance(default, bool)
+                    assert (f"{k}={default}" in curve) == is_number
+
+
+def test_default_cell_labels_follow_the_defaults(monkeypatch):
+    """A changed default shows in the label at once: nothing about it is typed in."""
+    from ddpg_lib.experiments import naming
+
+    ablation = EXPERIMENTS["ablation"]
+    default_cell = next(c for c in ablation.configs(seeds=[0]) if not _changed_fields(c, ablation.varied))
+    assert cell_label(default_cell, ablation)[1] == "defaults (warmup_steps=10000)"
+    onebyone = EXPERIMENTS["td3repo_onebyone"]
+    assert cell_label(onebyone.configs(seeds=[0])[0], onebyone)[1] == "defaults"
+
+    def other_defaults(**kw):  # TrainConfig as it would be with a 5k warm-up by default
+        return TrainConfig(**{"warmup_steps": 5_000, **kw})
+
+    monkeypatch.setattr(naming, "TrainConfig", other_defaults)
+    assert naming.variant_label(other_defaults(), ablation.varied) == "defaults (warmup_steps=5000)"
+    assert naming.variant_label(other_defaults(warmup_steps=0), ablation.varied) == "warmup_steps=0"
+
+
+def test_layout_attributes_replace_name_checks(tmp_path, monkeypatch):
+    # versus tables show the report's Table 1 numbers; figure1's per-cell table its outcomes
+    assert {n for n, e in EXPERIMENTS.items() if e.versus} == {"table1", "figure2", "td3repo"}
+    assert all(e.report_returns is not None for e in EXPERIMENTS.values() if e.versus)
+    assert {n for n, e in EXPERIMENTS.items() if e.report_outcomes} == {"figure1"}
+    assert set(EXPERIMENTS["figure1"].report_outcomes) == set(EXPERIMENTS["figure1"].schedules)
+    # an experiment sharing another's runs has the same grid, and reproducing that one writes both
+    for e in EXPERIMENTS.values():
+        if e.runs_of is not None:
+            assert EXPERIMENTS[e.runs_of].configs(seeds=range(5)) == e.configs(seeds=range(5))
+    written = []
+    monkeypatch.setattr(running_module, "run_configs", lambda configs, out_dir, **kw: [])
+    monkeypatch.setattr(running_module, "write_outputs", lambda name, out_dir, runs: written.append(name))
+    for name, expected in [("table1", ["table1", "figure2"]), ("all", ["table1", "figure1", "figure2"]),
+                           ("figure2", ["figure2"]), ("ablation", ["ablation"])]:
+        written.clear()
+        reproduce(name, out_dir=tmp_path, progress=False)
+        assert written == expected
+    # a layout that cannot be drawn is refused where the experiment is declared
+    with pytest.raises(ValueError, match="curves must be one of"):
+        Experiment("x", "x", envs=(PENDULUM,), curves="seed")  # type: ignore[arg-type]
+    with pytest.raises(ValueError, match="variants"):
+        Experiment("x", "x", envs=(PENDULUM,), variants=((("alpha", 0.0),),))  # curves would collide
+    with pytest.raises(ValueError, match="versus"):
+        Experiment("x", "x", envs=(PENDULUM,), report_returns={})
+
+
+def test_table_note_states_each_experiments_own_protocol():
+    from ddpg_lib.experiments.reporting import table_note
+
+    assert "10-episode mean" in table_note(EXPERIMENTS["table1"]) and "~50 noisy" in table_note(EXPERIMENTS["table1"])
+    assert "~20 noisy" in table_note(EXPERIMENTS["td3repo_onebyone"])  # its runs are 40k steps
+
+
+@pytest.mark.parametrize("call", [lambda: experiment_configs("table2"), lambda: get_experiment("table2"),
+                                  lambda: reproduce("table2"), lambda: write_outputs("table2", "results")])
+def test_unknown_experiment_is_one_clear_value_error(call):
+    with pytest.raises(ValueError) as err:
+        call()
+    message = str(err.value)
+    assert message.startswith("unknown experiment 'table2'; choose from ")
+    assert all(repr(name) in message for name in EXPERIMENTS) and "'all'" in message
+
+
+def test_field_roles_have_one_home():
+    names = {f.name for f in dataclasses.fields(TrainConfig)}
+    assert set(FIELD_ROLES) <= names  # a renamed field cannot silently fall back to "setting"
+    assert set(FIELD_ROLES.values()) == {"grid", "seed", "budget", "execution"}
+    assert set(BUDGET_FIELDS) == {k for k, role in FIELD_ROLES.items() if role != "grid"}
+    # quick mode changes budget fields only, so quick runs fall into the same cells as full ones
+    assert set(running_module.QUICK_BUDGET) <= set(BUDGET_FIELDS)
+    # execution fields are in no run id; a budget field is tagged
+    config = TrainConfig(device="cuda", torch_threads=4, checkpoint_every=0)
+    assert run_id(config) == run_id(TrainConfig())
+    assert "total_steps-40000" in run_id(TrainConfig(total_steps=40_000))

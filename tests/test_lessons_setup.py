@@ -16,7 +16,7 @@ import ddpg_lib
 from ddpg_lib import TrainConfig, make_env, train
 from ddpg_lib.bootstrap import REPO_SLUG, colab_badge, colab_url, set_repo, task_env
 from ddpg_lib.envs import pole_lean
-from ddpg_lib.evaluate import evaluate_episodes
+from ddpg_lib.evaluation import evaluate_episodes
 from ddpg_lib.paths import RESULTS_ENV, find_results_dir
 from ddpg_lib.results import RunResult
 

@@ -103,9 +103,8 @@ def our_losses(config: TrainConfig, batches: list[dict]) -> tuple[DDPG, list[tup
                       reward=b["reward"][:, 0].astype(np.float32), next_obs=b["next_obs"].astype(np.float32),
                       done=b["done"][:, 0].astype(np.float32), weights=np.ones(B, np.float32),
                       indices=np.arange(B))
-        agent.update(batch)
-        critic_loss, actor_loss, _ = agent.last_losses
-        losses.append((critic_loss.item(), actor_loss.item()))
+        stats = agent.update(batch)
+        losses.append((stats.critic_loss, stats.actor_loss))
     return start, losses
 
 

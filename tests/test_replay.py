@@ -9,6 +9,7 @@ from hypothesis import strategies as st
 from scipy import stats
 
 from ddpg_lib import Batch, PrioritizedReplayBuffer, ReplayBuffer
+from ddpg_lib.replay import _priority_kernel, is_weights, sampling_probabilities
 
 OBS, ACT = 3, 2
 SIGNIFICANCE = 1e-3  # chi-square tests reject at p < 0.001
@@ -157,6 +158,31 @@ def test_is_weights_match_formula(td, alpha, beta):
     assert np.all(batch.weights <= 1.0 + 1e-6)
 
 
+@settings(max_examples=40, deadline=None)
+@given(st.lists(st.floats(-50, 50, allow_nan=False), min_size=1, max_size=40),
+       st.floats(0.0, 1.0), st.floats(0.0, 1.0), st.sampled_from([1e-6, 1e-2]))
+def test_buffer_follows_the_public_per_formulas(td, alpha, beta, eps):
+    """Stored priorities are the numerators of P(i), and the batch weights are is_weights(P, beta)."""
+    n = len(td)
+    buf = PrioritizedReplayBuffer(n, OBS, ACT, alpha=alpha, eps=eps, seed=0)
+    fill(buf, n)
+    buf.update_priorities(np.arange(n), td)
+    probs = sampling_probabilities(td, alpha, eps)
+    np.testing.assert_allclose(buf.priorities() / buf.priorities().sum(), probs, rtol=1e-12)
+    batch = buf.sample(16, beta=beta)
+    np.testing.assert_allclose(batch.weights, is_weights(probs, beta)[batch.indices], rtol=1e-5)
+
+
+def test_per_formulas_on_a_small_case_and_in_the_widgets():
+    from ddpg_lib import widgets
+
+    assert widgets.sampling_probabilities is sampling_probabilities and widgets.is_weights is is_weights
+    probs = sampling_probabilities([1.0, 3.0], alpha=1.0, eps=0.0)
+    np.testing.assert_allclose(probs, [0.25, 0.75])
+    np.testing.assert_allclose(is_weights(probs, 1.0), [1.0, 1 / 3])  # (N P)^-1 = [2, 2/3], / max
+    np.testing.assert_allclose(is_weights(probs, 0.0), [1.0, 1.0])
+
+
 def test_beta_zero_gives_unit_weights():
     buf = PrioritizedReplayBuffer(20, OBS, ACT, seed=0)
     fill(buf, 20)
@@ -268,6 +294,39 @@ def test_bad_calls_raise_and_leave_state_intact(cls):
         assert_same_state(before, snapshot(buf))
 
 
+@settings(max_examples=100, deadline=None)
+@given(st.lists(st.integers(-2, 6), max_size=8), st.data())
+def test_both_buffers_refuse_the_same_priority_arguments_with_the_same_error(indices, data):
+    """The prioritized buffer checks in its compiled pass what validation.indexed_values checks for
+    the uniform one: both accept, or both raise the same error, and a refusal changes nothing."""
+    td = data.draw(st.lists(st.sampled_from([0.5, -2.0, np.nan, np.inf]), min_size=len(indices),
+                            max_size=len(indices)))
+    outcomes = []
+    for cls in (ReplayBuffer, PrioritizedReplayBuffer):
+        buf = cls(8, OBS, ACT, seed=0)
+        fill(buf, 5)
+        before = snapshot(buf)
+        try:
+            buf.update_priorities(indices, td)
+            outcomes.append(None)
+        except (IndexError, ValueError) as err:
+            outcomes.append((type(err), str(err)))
+            assert_same_state(before, snapshot(buf))
+    assert outcomes[0] == outcomes[1]
+    ok = all(0 <= i < 5 for i in indices) and bool(np.all(np.isfinite(td)))
+    assert (outcomes[0] is None) == ok
+
+
+def test_priority_kernel_interpreted_equals_compiled():
+    rng = np.random.default_rng(0)
+    idx, td = rng.integers(0, 10, 50), rng.standard_normal(50) * 10
+    out_c, out_p = np.empty(50), np.empty(50)
+    assert _priority_kernel(idx, 10, td, 0.6, 1e-6, out_c) == _priority_kernel.py_func(idx, 10, td, 0.6, 1e-6, out_p)
+    np.testing.assert_array_equal(out_c, out_p)
+    idx[-1] = 9
+    assert _priority_kernel(idx, 9, td, 0.6, 1e-6, out_c) == (False, 0.0)  # slot 9 is not filled
+
+
 def test_index_errors_are_value_errors_too():
     buf = PrioritizedReplayBuffer(4, OBS, ACT, seed=0)
     fill(buf, 2)
@@ -305,6 +364,25 @@ def test_load_state_dict_checks_before_changing_anything(cls):
     with pytest.raises(ValueError, match="capacity"):
         b.load_state_dict(cls(5, OBS, ACT).state_dict())
     assert_same_state(before, snapshot(b))
+
+
+def test_add_refuses_a_priority_total_that_would_overflow_and_changes_nothing():
+    buf = PrioritizedReplayBuffer(4, OBS, ACT, alpha=1.0, eps=1e-6, seed=0)
+    fill(buf, 1)
+    buf.update_priorities([0], [1e308])  # accepted: 1 + 1e308 is finite; max_priority is now 1e308
+    before = snapshot(buf)
+    with pytest.raises(ValueError, match="overflows float64"):
+        fill(buf, 1, start=1)  # a second 1e308 would make the total inf
+    assert_same_state(before, snapshot(buf))
+    assert len(buf) == 1 and np.isfinite(buf.tree.total)
+
+
+def test_index_error_names_the_buffer_length():
+    buf = ReplayBuffer(8, OBS, ACT, seed=0)
+    fill(buf, 3)
+    message = r"indices must lie in \[0, len\(buffer\)\) = \[0, 3\), got values from 1 to 5"
+    with pytest.raises(IndexError, match=message):
+        buf.update_priorities([1, 5], [0.0, 0.0])
 
 
 def test_load_state_dict_refuses_other_alpha():

@@ -8,7 +8,8 @@ from hypothesis import given, settings
 from hypothesis import strategies as st
 
 from ddpg_lib import SumTree
-from ddpg_lib.sum_tree import _find_kernel, _update_kernel
+from ddpg_lib.replay import is_weights
+from ddpg_lib.sum_tree import OutOfRangeError, _find_kernel, _stratified_kernel, _update_kernel
 
 
 def naive_find(leaves: np.ndarray, s: np.ndarray) -> np.ndarray:
@@ -77,6 +78,110 @@ def test_interpreted_kernels_equal_compiled(ops):
         s = np.linspace(0, compiled.total, 17)
         np.testing.assert_array_equal(_find_kernel(compiled._tree, compiled._size, s),
                                       _find_kernel.py_func(compiled._tree, compiled._size, s))
+        u = np.linspace(0, 1, 9, endpoint=False)
+        for a, b in zip(_stratified_kernel(compiled._tree, compiled._size, u, compiled.total, 0.4),
+                        _stratified_kernel.py_func(compiled._tree, compiled._size, u, compiled.total, 0.4)):
+            np.testing.assert_array_equal(a, b)
+
+
+@settings(max_examples=100, deadline=None)
+@given(tree_ops())
+def test_update_unchecked_matches_naive_model(ops):
+    """The trusted write is ``update`` without the checks: same leaves, total and min."""
+    capacity, batches = ops
+    checked, trusted = SumTree(capacity), SumTree(capacity)
+    model = np.zeros(capacity)
+    for idx, vals in batches:
+        checked.update(idx, vals)
+        trusted.update_unchecked(np.array(idx, dtype=np.int64), np.array(vals, dtype=np.float64))
+        for i, v in zip(idx, vals):
+            model[i] = v
+        np.testing.assert_array_equal(trusted.leaves(), model)
+        assert (trusted.total, trusted.min) == (checked.total, checked.min)
+        np.testing.assert_allclose(trusted.total, model.sum(), rtol=1e-12, atol=1e-12)
+
+
+@st.composite
+def stratified_cases(draw):
+    capacity = draw(st.sampled_from([1, 2, 3, 5, 8, 13, 64, 100]))
+    sane = st.one_of(st.just(0.0), st.floats(1e-3, 1e3))  # a range where the float64 reference is exact enough
+    leaves = np.array(draw(st.lists(sane, min_size=capacity, max_size=capacity)))
+    if not leaves.any():
+        leaves[draw(st.integers(0, capacity - 1))] = 1.0
+    uniforms = np.array(draw(st.lists(st.floats(0.0, 1.0, exclude_max=True), min_size=1, max_size=40)))
+    fraction = draw(st.sampled_from([1.0, 1.0, 0.5, 0.999, 1e-3]))  # total, or less (as skip_newest does)
+    return leaves, uniforms, fraction, draw(st.floats(0.0, 1.0))
+
+
+@settings(max_examples=200, deadline=None)
+@given(stratified_cases())
+def test_sample_stratified_matches_brute_force(case):
+    """Stratum k of B draws s_k = (k + u_k) * total / B, returns the leaf of s_k, weighted by
+    w_i = (N P(i))^-beta / max_j (N P(j))^-beta over the N non-empty leaves, P(i) = leaf_i / sum."""
+    leaves, uniforms, fraction, beta = case
+    tree = SumTree(leaves.size)
+    tree.update(np.arange(leaves.size), leaves)
+    total = tree.total * fraction
+    idx, weights = tree.sample_stratified(uniforms, total, beta)
+    b = uniforms.size
+    s = np.minimum((np.arange(b) + uniforms) * (total / b), total)
+    assert idx.dtype == np.int64 and weights.dtype == np.float32 and idx.shape == weights.shape == (b,)
+    assert np.all(leaves[idx] > 0), "sample_stratified returned an empty leaf"
+    filled = np.flatnonzero(leaves)
+    w = np.zeros(leaves.size)
+    w[filled] = is_weights(leaves[filled] / leaves[filled].sum(), beta)
+    np.testing.assert_allclose(weights, w[idx], rtol=1e-5)
+    cums = np.cumsum(leaves)
+    far = np.min(np.abs(s[:, None] - cums[None, :]), axis=1) > 1e-9 * max(1.0, tree.total)
+    np.testing.assert_array_equal(idx[far], naive_find(leaves, s)[far])
+    np.testing.assert_array_equal(idx, tree.find(s))  # the same descent as find
+    if fraction == 1.0:
+        np.testing.assert_array_equal(idx, tree.sample_stratified(uniforms)[0])  # total by default
+
+
+def test_sample_stratified_is_stratified():
+    """With equal leaves and one draw per leaf, every leaf comes out exactly once, at any u."""
+    tree = SumTree(16)
+    tree.update(np.arange(16), np.ones(16))
+    for u in (0.0, 0.5, 0.999):
+        assert tree.sample_stratified(np.full(16, u))[0].tolist() == list(range(16))
+
+
+@pytest.mark.parametrize("uniforms", [[-3.0, 0.5], [1.5, 7.0], [np.nan, 0.2], [-np.inf, np.inf]])
+def test_sample_stratified_never_returns_an_empty_leaf_even_for_bad_draws(uniforms):
+    tree = SumTree(10)
+    tree.update([2, 5, 6], [1.0, 0.0, 3.0])  # leaves 0, 1, 3, 4, 5, 7, 8, 9 are empty
+    idx, weights = tree.sample_stratified(np.array(uniforms), beta=1.0)
+    assert set(idx.tolist()) <= {2, 6} and np.all((weights == 1.0) | (weights == np.float32(1 / 3)))
+
+
+@pytest.mark.parametrize("write", ["update", "update_unchecked"])
+def test_a_write_whose_total_would_overflow_is_refused_and_changes_nothing(write):
+    tree = SumTree(4)
+    tree.update([0, 1], [1e308, 1.0])
+    before = (tree.leaves(), tree.total, tree.min)
+    with pytest.raises(ValueError, match="overflows float64"):
+        getattr(tree, write)(np.array([2, 3]), np.array([1e308, 1e308]))
+    np.testing.assert_array_equal(tree.leaves(), before[0])
+    assert (tree.total, tree.min) == before[1:]
+    # The bound is conservative: old total + new values, the overwritten leaf not subtracted.
+    with pytest.raises(ValueError, match="overflows float64"):
+        tree.update_unchecked(np.array([0]), np.array([1.7e308]))
+    tree.update_unchecked(np.array([0]), np.array([7e307]))
+    assert tree.total == 7e307 + 1.0
+
+
+def test_getitem_one_leaf_or_an_array_of_them():
+    tree = SumTree(5)
+    tree.update([0, 3], [2.0, 4.0])
+    assert tree[3] == 4.0 and type(tree[3]) is float and type(tree[np.int64(0)]) is float
+    np.testing.assert_array_equal(tree[[3, 0, 1]], [4.0, 2.0, 0.0])
+    assert tree[np.array([[0, 3]])].shape == (1, 2)
+    for bad in (5, -1, [0, 5]):
+        with pytest.raises(OutOfRangeError, match=r"indices must lie in \[0, 5\)"):
+            tree[bad]
+    with pytest.raises(TypeError, match="integers"):
+        tree[1.0]
 
 
 def test_large_tree_2_pow_20():

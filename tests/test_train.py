@@ -11,7 +11,7 @@ import pytest
 
 from ddpg_lib import RunResult, TrainConfig, train
 
-train_module = importlib.import_module("ddpg_lib.train")
+train_module = importlib.import_module("ddpg_lib.training")
 
 
 def tiny(**kw) -> TrainConfig:
@@ -94,12 +94,12 @@ def test_resume_from_a_periodic_checkpoint(tmp_path):
             shutil.copy(path.with_suffix(".ckpt"), saved)
 
     reference = train(config, run_path=path, progress=False, callback=keep_checkpoint)
-    resumed = train(config, resume=saved, progress=False)
+    resumed = train(config, resume=True, checkpoint_path=saved, progress=False)
     assert_same_run(reference, resumed)
 
 
 def test_resume_checks(tmp_path):
-    with pytest.raises(FileNotFoundError, match="no checkpoint"):
+    with pytest.raises(TypeError, match="resume must be True or False.*checkpoint_path"):
         train(tiny(), resume=tmp_path / "missing.ckpt", progress=False)
     path = tmp_path / "run.json"
 
@@ -142,7 +142,8 @@ def test_only_terminated_is_stored_as_done_truncation_bootstraps(monkeypatch):
     monkeypatch.setattr(train_module, "make_env",
                         lambda env_id, seed=None: gym.wrappers.TimeLimit(AlternatingEnd(flags), 3))
     real_make_buffer = train_module.make_buffer
-    monkeypatch.setattr(train_module, "make_buffer", lambda *a: buffers.append(real_make_buffer(*a)) or buffers[-1])
+    monkeypatch.setattr(train_module, "make_buffer",
+                        lambda *a, **k: buffers.append(real_make_buffer(*a, **k)) or buffers[-1])
     config = tiny(total_steps=40, eval_every=40, warmup_steps=10, learning_starts=5)
     train(config, progress=False)
     buf = buffers[0]
@@ -153,8 +154,8 @@ def test_only_terminated_is_stored_as_done_truncation_bootstraps(monkeypatch):
 
 def test_best_actor_is_saved_and_reproduces_its_evaluation(tmp_path):
     from ddpg_lib import evaluate, make_env
-    from ddpg_lib.evaluate import SETUP_STREAM, episode_seed
     from ddpg_lib.policy import actor_path_for, load_policy
+    from ddpg_lib.seeding import SETUP_STREAM, episode_seed
 
     config = tiny(env_id="InvertedPendulum-v5", eval_every=60, eval_episodes=2)
     path = tmp_path / "run.json"
@@ -210,3 +211,19 @@ def test_ctrl_c_in_the_middle_of_a_step_still_resumes_exactly(tmp_path, monkeypa
         assert signal.getsignal(signal.SIGINT) is signal.default_int_handler  # train restored it
     finally:
         signal.signal(signal.SIGINT, previous)
+
+
+def test_independent_rngs_give_the_agent_and_the_buffer_streams_of_their_own():
+    """By default (every committed run) the agent's and the buffer's generators are the same stream:
+    the buffer's first draws are the agent's first draws. With ``independent_rngs`` the buffer's
+    first 1,000 draws appear nowhere among the agent's first 200,000, so neither reads the other's."""
+    from ddpg_lib.seeding import generator_seeds
+
+    agent, buffer = (np.random.default_rng(s) for s in generator_seeds(7, independent=False))
+    assert agent.random(1_000).tolist() == buffer.random(1_000).tolist()
+    agent, buffer = (np.random.default_rng(s) for s in generator_seeds(7, independent=True))
+    assert np.intersect1d(agent.random(200_000), buffer.random(1_000)).size == 0
+    again = [np.random.default_rng(s).random(3).tolist() for s in generator_seeds(7, independent=True)]
+    assert again[1] == np.random.default_rng(generator_seeds(7, True)[1]).random(3).tolist()  # reproducible
+    with pytest.raises(TypeError, match="independent_rngs must be True or False"):
+        TrainConfig(independent_rngs="yes")

@@ -1,0 +1,112 @@
+"""Names of runs and of grid cells, and the one table of what each config field is to them.
+
+A run file is named after what sets its run apart (:func:`run_id`), so that runs shared by several
+experiments are found and run once; a grid cell gathers the runs that differ only in their seed or
+budget (:func:`cell_key`) and is labelled from the fields its experiment varies (:func:`cell_label`).
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import hashlib
+import os
+from pathlib import Path
+from typing import Any
+
+from ddpg_lib.config import PRESETS, TrainConfig
+from ddpg_lib.experiments.grids import Experiment
+
+# What each TrainConfig field is to a run's name and to its grid cell. Every field not listed is a
+# "setting": it changes what a run learns, is tagged in the run id where it differs from its default,
+# and sets a cell apart.
+FIELD_ROLES: dict[str, str] = {
+    # named in every run id, by position; part of the cell
+    "env_id": "grid", "algo": "grid", "beta_schedule": "grid",
+    # named in every run id, by position; a replicate within the cell
+    "seed": "seed",
+    # how long a run is and how it is measured: tagged where not default; not part of the cell
+    "total_steps": "budget", "eval_every": "budget", "eval_episodes": "budget", "log_every": "budget",
+    # how a run is executed, not what it computes: in neither the run id, the cell, nor is_done's comparison
+    "checkpoint_every": "execution", "torch_threads": "execution", "device": "execution",
+}
+
+
+def fields_with(*roles: str) -> tuple[str, ...]:
+    """The TrainConfig fields whose role (``FIELD_ROLES``, else ``setting``) is one of ``roles``."""
+    return tuple(f.name for f in dataclasses.fields(TrainConfig) if FIELD_ROLES.get(f.name, "setting") in roles)
+
+
+POSITIONAL_FIELDS = fields_with("grid", "seed")  # in every run id, never as a tag
+EXECUTION_FIELDS = fields_with("execution")  # in no run id
+BUDGET_FIELDS = fields_with("seed", "budget", "execution")  # runs differing only in these share a cell
+
+MAX_TAGS_LENGTH = 120  # longer tag lists are shortened to a digest: file names stay under 255 bytes
+ALGO_LABELS = {"ddpg": "DDPG", "ddpg_per": "DDPG + PER"}
+
+
+def run_id(config: TrainConfig) -> str:
+    """``<env>__<algo>[__beta-<schedule>][__<field>-<value>...]__seed<k>``, tags for non-defaults.
+
+    A config that has every value of a preset is tagged ``preset-<name>`` instead of those fields;
+    a tag list longer than ``MAX_TAGS_LENGTH`` characters becomes ``tags-<digest>`` (the run file
+    holds the full config either way).
+    """
+    defaults = TrainConfig()
+    parts = [config.env_id, config.algo]
+    if config.algo == "ddpg_per":
+        parts.append("beta-" + config.beta_schedule.replace(":", "_"))
+    preset_fields: set[str] = set()
+    for name, values in PRESETS.items():
+        if all(getattr(config, k) == v for k, v in values.items()):
+            parts.append(f"preset-{name}")
+            preset_fields |= set(values)
+    untagged = set(POSITIONAL_FIELDS + EXECUTION_FIELDS) | preset_fields
+    tags = [f"{f.name}-{getattr(config, f.name)}" for f in dataclasses.fields(TrainConfig)
+            if f.name not in untagged and getattr(config, f.name) != getattr(defaults, f.name)]
+    if len("__".join(tags)) > MAX_TAGS_LENGTH:
+        tags = ["tags-" + hashlib.sha1("__".join(tags).encode()).hexdigest()[:12]]
+    return "__".join(parts + tags + [f"seed{config.seed}"])
+
+
+def run_path(config: TrainConfig, out_dir: str | os.PathLike) -> Path:
+    """Where the run file of ``config`` lives in results folder ``out_dir``: ``runs/<run_id>.json``."""
+    return Path(out_dir) / "runs" / f"{run_id(config)}.json"
+
+
+def cell_key(config: dict[str, Any]) -> tuple:
+    """What a run's cell is (a config dict without its ``BUDGET_FIELDS``), comparable across runs."""
+    return tuple(sorted((k, v) for k, v in config.items() if k not in BUDGET_FIELDS))
+
+
+def short_env(env_id: str) -> str:
+    """``HopperBulletEnv-v0`` -> ``Hopper``; ``Hopper-v5`` -> ``Hopper (MuJoCo)``."""
+    return env_id.replace("BulletEnv-v0", "").replace("-v5", " (MuJoCo)")
+
+
+def cell_label(config: TrainConfig, experiment: Experiment) -> tuple[str, str]:
+    """(panel, curve) labels of the cell of ``config`` in ``experiment``, after its ``curves``."""
+    env = short_env(config.env_id)
+    if experiment.curves == "beta":
+        return env, f"beta {config.beta_schedule.replace(':', ' ')}"
+    if experiment.curves == "variant":
+        return f"{env}, {ALGO_LABELS[config.algo]}", variant_label(config, experiment.varied)
+    return env, ALGO_LABELS[config.algo]
+
+
+def variant_label(config: TrainConfig, fields: tuple[str, ...]) -> str:
+    """The ``fields`` that ``config`` changes from the defaults, as ``field=value, ...``.
+
+    Where it changes none: ``defaults``, with the default values of those fields that are numbers
+    (a switch or a named choice reads as its default, which ``defaults`` already says), e.g.
+    ``defaults (warmup_steps=10000)``.
+    """
+    defaults = TrainConfig()
+    changed = [f"{k}={getattr(config, k)}" for k in fields if getattr(config, k) != getattr(defaults, k)]
+    if changed:
+        return ", ".join(changed)
+    shown = [f"{k}={getattr(defaults, k)}" for k in fields if _is_number(getattr(defaults, k))]
+    return f"defaults ({', '.join(shown)})" if shown else "defaults"
+
+
+def _is_number(value: object) -> bool:
+    return isinstance(value, (int, float)) and not isinstance(value, bool)

@@ -1,0 +1,239 @@
+"""Tables and figures of the experiments, from run files alone.
+
+Runs are loaded (:func:`load_runs`), gathered into the cells of an experiment (:func:`group_runs`),
+summarised one row per cell or per task (:func:`table_rows`) and written as a figure (PNG + SVG) and
+a table (Markdown + CSV) under ``<out>/<name>/`` (:func:`write_outputs`); :func:`report` rebuilds
+them all. Nothing here trains.
+"""
+
+from __future__ import annotations
+
+import math
+import os
+import sys
+from collections.abc import Sequence
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from ddpg_lib.config import TrainConfig
+from ddpg_lib.experiments.grids import DEFAULT_SEEDS, EXPERIMENTS, Experiment, get_experiment
+from ddpg_lib.experiments.naming import ALGO_LABELS, cell_key, cell_label, short_env
+from ddpg_lib.quick import quick_mode
+from ddpg_lib.results import RunResult
+
+Groups = list[tuple[TrainConfig, list[RunResult]]]
+
+
+def load_runs(out_dir: str | os.PathLike) -> list[RunResult]:
+    """Every complete run file under ``<out_dir>/runs`` (or in ``out_dir`` itself where it has no
+    ``runs/``, as ``train``'s output folder); unreadable ones are skipped and named on stderr."""
+    runs = []
+    folder = Path(out_dir, "runs") if Path(out_dir, "runs").is_dir() else Path(out_dir)  # or run files themselves
+    for path in sorted(folder.glob("*.json")):
+        try:
+            run = RunResult.load(path)
+        except ValueError as err:  # one damaged file must not stop a report of the others
+            print(f"skipping {err}", file=sys.stderr)
+            continue
+        if run.status == "complete":
+            run.config = TrainConfig.from_dict(run.config).to_dict()  # fields added since take their defaults
+            runs.append(run)
+    return runs
+
+
+def group_runs(experiment: Experiment, runs: Sequence[RunResult]) -> Groups:
+    """Runs of each cell (template config with seed 0) of ``experiment``, sorted by seed.
+
+    A cell takes the runs of the experiment's own length where it has any (the same settings also
+    run at other lengths in other experiments); in quick mode, whose runs are all shortened, those of
+    any length otherwise. Where a cell's runs differ in length, the most common evaluation schedule
+    is kept.
+    """
+    groups: Groups = []
+    for template in experiment.configs(seeds=[0]):
+        key = cell_key(template.to_dict())
+        members = [r for r in runs if cell_key(r.config) == key]
+        own_length = [r for r in members if r.config["total_steps"] == experiment.total_steps]
+        if own_length or not quick_mode():
+            members = own_length
+        if members:
+            schedules = [tuple(r.eval_steps) for r in members]
+            common = max(set(schedules), key=schedules.count)
+            members = sorted((r for r in members if tuple(r.eval_steps) == common), key=lambda r: r.seed)
+        groups.append((template, members))
+    return groups
+
+
+def _fmt(mean: float, std: float) -> str:
+    """``mean ± std`` to one decimal."""
+    return f"{mean:.1f} ± {std:.1f}"
+
+
+def _fmt_values(values: np.ndarray) -> str:
+    """Mean ± sample std (ddof=1; 0 for a single value)."""
+    return _fmt(values.mean(), values.std(ddof=1) if values.size > 1 else 0.0)
+
+
+def _summary(runs: Sequence[RunResult], prefix: str = "") -> dict[str, str]:
+    """``max`` (mean ± std over seeds of each run's best evaluation), its 95% bootstrap CI, and ``final``."""
+    from ddpg_lib.stats import summarize
+
+    s = summarize(np.array([r.best for r in runs]))
+    return {f"{prefix}max": _fmt(s.mean, s.std), f"{prefix}max 95% CI": f"[{s.ci_low:.1f}, {s.ci_high:.1f}]",
+            f"{prefix}final": _fmt_values(np.array([r.final for r in runs]))}
+
+
+def table_rows(experiment: Experiment, groups: Groups) -> list[dict[str, Any]]:
+    """One row per cell with runs, or for a ``versus`` experiment one row per task with both algorithms."""
+    if experiment.versus:
+        rows = [_versus_row(experiment, env_id, {c.algo: runs for c, runs in groups if c.env_id == env_id})
+                for env_id in experiment.envs]
+        return [row for row in rows if row is not None]
+    return [_cell_row(experiment, template, runs) for template, runs in groups if runs]
+
+
+def _versus_row(experiment: Experiment, env_id: str, cells: dict[str, list[RunResult]]) -> dict[str, Any] | None:
+    """DDPG beside DDPG + PER on one task (None unless both have runs): each one's summary and the
+    report's number, then the difference of their maxima with its CI, Welch's p and P(PER > DDPG)."""
+    from ddpg_lib.stats import bootstrap_diff_ci, probability_of_improvement, welch_p_value
+
+    algos = ("ddpg", "ddpg_per")
+    if not all(cells.get(a) for a in algos):
+        return None
+    row: dict[str, Any] = {"environment": short_env(env_id)}
+    for algo in algos:
+        row.update(_summary(cells[algo], prefix=f"{ALGO_LABELS[algo]} "))
+        if experiment.report_returns is not None:
+            reported = experiment.report_returns.get(env_id, {}).get(algo)
+            row[f"report {ALGO_LABELS[algo]}"] = _fmt(*reported) if reported else "-"
+    ddpg, per = (np.array([r.best for r in cells[a]]) for a in algos)
+    lo, hi = bootstrap_diff_ci(ddpg, per)
+    row["PER − DDPG max, 95% CI"] = f"{per.mean() - ddpg.mean():+.1f} [{lo:+.1f}, {hi:+.1f}]"
+    p = welch_p_value(ddpg, per)
+    row["Welch p"] = "-" if p != p else f"{p:.3f}"
+    row["P(PER > DDPG)"] = f"{probability_of_improvement(ddpg, per):.2f}"
+    row["seeds"] = f"{len(cells['ddpg'])} / {len(cells['ddpg_per'])}"
+    return row
+
+
+def _cell_row(experiment: Experiment, template: TrainConfig, runs: list[RunResult]) -> dict[str, Any]:
+    """One cell's labels, summary and seed count, and the report's outcome where the experiment has one."""
+    panel, curve = cell_label(template, experiment)
+    row: dict[str, Any] = {"task": panel, "setting": curve, **_summary(runs), "seeds": len(runs)}
+    if experiment.report_outcomes is not None:
+        row["report"] = experiment.report_outcomes.get(template.beta_schedule, "-")
+    return row
+
+
+def _row_key(row: dict[str, Any]) -> tuple:
+    """What a table row is about: its task in a versus table, its task and setting otherwise."""
+    return (row["environment"],) if "environment" in row else (row["task"], row["setting"])
+
+
+def _with_all_seed_rows(rows: Sequence[dict[str, Any]], all_rows: Sequence[dict[str, Any]]) -> list[dict[str, Any]]:
+    """``rows`` (seeds 0-2), each followed by its row over every seed where that one has more runs;
+    the extra row's label says so."""
+    extra = {_row_key(r): r for r in all_rows}
+    out: list[dict[str, Any]] = []
+    for row in rows:
+        out.append(row)
+        more = extra.pop(_row_key(row), None)
+        if more is not None and more["seeds"] != row["seeds"]:
+            out.append(_label_all_seeds(more))
+    out += [_label_all_seeds(r) for r in extra.values()]  # cells with no run on seeds 0-2
+    return out
+
+
+def _label_all_seeds(row: dict[str, Any]) -> dict[str, Any]:
+    """A copy of ``row`` whose label ends in ``, all seeds``."""
+    row = dict(row)
+    label = "environment" if "environment" in row else "setting"
+    row[label] = f"{row[label]}, all seeds"
+    return row
+
+
+def markdown_table(rows: Sequence[dict[str, Any]]) -> str:
+    """``rows`` as a Markdown table, its columns those of the first row."""
+    if not rows:
+        return "(no complete runs)\n"
+    cols = list(rows[0])
+    lines = ["| " + " | ".join(cols) + " |", "|" + "|".join("---" for _ in cols) + "|"]
+    lines += ["| " + " | ".join(str(r.get(c, "")) for c in cols) + " |" for r in rows]
+    return "\n".join(lines) + "\n"
+
+
+def table_note(experiment: Experiment) -> str:
+    """What a table's columns mean, with the evaluation protocol of the experiment's own runs."""
+    config = experiment.configs(seeds=[0])[0]
+    evaluations = math.ceil(config.total_steps / config.eval_every)
+    return (f"max: the maximum over evaluations of the {config.eval_episodes}-episode mean return, mean ± std "
+            f"over seeds (the report's metric; biased upward, since it is the max of ~{evaluations} noisy "
+            "evaluations). final: the last evaluation. CIs: 95% percentile bootstrap over seeds "
+            "(scipy.stats.bootstrap). P(PER > DDPG): the chance that a DDPG + PER run's max beats a DDPG "
+            "run's (ties count half).\n")
+
+
+def write_outputs(name: str, out_dir: str | os.PathLike, runs: Sequence[RunResult] | None = None,
+                  verbose: bool = True) -> Path | None:
+    """Figure (PNG + SVG) and table (Markdown + CSV) of one experiment under ``<out_dir>/<name>/``,
+    from ``runs`` (default: those in ``out_dir``); None, writing nothing, where it has no runs.
+
+    The figure and the main rows use the protocol's seeds 0-2, as the report did; cells with more
+    seeds get a second row over all of them.
+    """
+    experiment = get_experiment(name)
+    runs = load_runs(out_dir) if runs is None else runs
+    all_groups = group_runs(experiment, runs)
+    if not any(members for _, members in all_groups):
+        return None
+    groups = group_runs(experiment, [r for r in runs if r.seed in DEFAULT_SEEDS])
+    if not any(members for _, members in groups):
+        groups = all_groups
+    folder = Path(out_dir) / name
+    folder.mkdir(parents=True, exist_ok=True)
+    _write_figure(experiment, groups, folder)
+    rows = _with_all_seed_rows(table_rows(experiment, groups), table_rows(experiment, all_groups))
+    _write_table(experiment, rows, folder)
+    if verbose:
+        print(f"\n{experiment.description}\n" + markdown_table(rows) + f"-> {folder}/")
+    return folder
+
+
+def _write_figure(experiment: Experiment, groups: Groups, folder: Path) -> None:
+    """``figure.png`` and ``figure.svg``: a panel per panel label, a curve per cell."""
+    import matplotlib.pyplot as plt
+
+    from ddpg_lib.plotting import plot_groups
+
+    panels: dict[str, dict[str, list[RunResult]]] = {}
+    for template, members in groups:
+        panel, curve = cell_label(template, experiment)
+        panels.setdefault(panel, {})[curve] = members
+    fig = plot_groups(panels, title=experiment.description)
+    for ext in ("png", "svg"):
+        fig.savefig(folder / f"figure.{ext}", dpi=110, bbox_inches="tight")
+    plt.close(fig)
+
+
+def _write_table(experiment: Experiment, rows: Sequence[dict[str, Any]], folder: Path) -> None:
+    """``table.md`` (heading, table, note) and ``table.csv`` (the rows alone)."""
+    import csv
+
+    text = f"# {experiment.description}\n\n" + markdown_table(rows) + "\n" + table_note(experiment)
+    (folder / "table.md").write_text(text)
+    with open(folder / "table.csv", "w", newline="") as f:
+        if rows:
+            writer = csv.DictWriter(f, fieldnames=list(rows[0]))
+            writer.writeheader()
+            writer.writerows(rows)
+
+
+def report(out_dir: str | os.PathLike = "results") -> list[Path]:
+    """Rebuild every experiment's tables and figures from the run files in ``out_dir`` alone."""
+    runs = load_runs(out_dir)
+    if not runs:
+        raise ValueError(f"no complete run files in {Path(out_dir) / 'runs'} or {Path(out_dir)}")
+    written = [write_outputs(name, out_dir, runs) for name in EXPERIMENTS]
+    return [p for p in written if p is not None]
