@@ -69,7 +69,7 @@ def matmul_gflops(repeats: int) -> float:
 
 
 def update_ms(repeats: int) -> float:
-    """Median ms of one update (plus its priority update) at Hopper's sizes, after a warm-up."""
+    """Median ms of one update at Hopper's sizes, after a warm-up (the priority update is not timed)."""
     torch.manual_seed(0)
     agent = DDPG(15, 3, -np.ones(3), np.ones(3), TrainConfig(device="cpu"))
     buf = PrioritizedReplayBuffer(100_000, 15, 3, seed=0)
@@ -81,7 +81,7 @@ def update_ms(repeats: int) -> float:
     for k in range(2_000 + repeats):  # 2,000 warm-up updates: past the point where denormals used to bite
         batch = buf.sample(64, beta=0.4)
         t0 = time.perf_counter()
-        td = agent.update(batch)
+        td = agent.update(batch).td_errors
         if k >= 2_000:
             times.append(time.perf_counter() - t0)
         buf.update_priorities(batch.indices, td)

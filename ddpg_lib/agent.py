@@ -175,7 +175,7 @@ class DDPG:
             return torch.as_tensor(x, device=self.device)
 
         return (t(batch.obs), t(self.scale.to_unit(batch.action)), t(batch.reward).unsqueeze(1),
-                t(batch.next_obs), t(batch.done).unsqueeze(1), t(batch.weights).unsqueeze(1))
+                t(batch.next_obs), t(batch.terminated).unsqueeze(1), t(batch.weights).unsqueeze(1))
 
     # -- persistence -------------------------------------------------------------------------------
     def state_dict(self) -> dict[str, Any]:
@@ -208,7 +208,7 @@ def _check_finite_loss(critic_loss: torch.Tensor) -> None:
 
 def _check_finite_batch(batch: Batch) -> None:
     """Raise ``ValueError`` naming the first field of ``batch`` that holds NaN or infinity."""
-    for name in ("obs", "action", "reward", "next_obs", "done", "weights"):
+    for name in ("obs", "action", "reward", "next_obs", "terminated", "weights"):
         if not np.isfinite(getattr(batch, name)).all():
             raise ValueError(f"batch.{name} holds NaN or infinite values; the agent was not updated")
 

@@ -64,3 +64,45 @@ def best_evaluation_behaviour(run: RunResult) -> Behaviour | None:
     k = run.best_index
     parts = {name: values[k] for name, values in run.eval_reward_parts.items()}
     return describe(run.eval_returns[k], run.eval_lengths[k], run.eval_distances[k], parts)
+
+
+def behaviour_rows(runs: list[RunResult]) -> list[dict[str, object]]:
+    """One row per run with the measurements (Hopper's, in practice): what its best evaluation's
+    policy does, with the reward split into its parts (the alive bonus first)."""
+    rows = []
+    for run in sorted(runs, key=lambda r: (r.config["env_id"], r.config["algo"], _setting(r), r.seed)):
+        found = best_evaluation_behaviour(run)
+        if found is None:
+            continue
+        parts = ", ".join(f"{name} {value:+.1f}" for name, value in found.reward_parts.items())
+        rows.append({"task": run.config["env_id"], "algo": run.config["algo"], "setting": _setting(run),
+                     "seed": run.seed, "best": round(run.best, 1), "step": run.eval_steps[run.best_index],
+                     "behaviour": found.label, "length": round(found.mean_length),
+                     "forward (m)": round(found.mean_distance, 2), "reward parts": parts})
+    return rows
+
+
+def _setting(run: RunResult) -> str:
+    """What sets the run apart from the defaults, besides task, algorithm and seed: ``preset td3-repo``,
+    ``batch_norm=True``, ... or ``defaults``."""
+    from ddpg_lib.config import PRESETS, TrainConfig
+    from ddpg_lib.experiments.naming import fields_with
+
+    defaults = TrainConfig().to_dict()
+    changed = {k: run.config[k] for k in fields_with("setting") if k in run.config and run.config[k] != defaults[k]}
+    labels = []
+    for name, values in PRESETS.items():
+        if all(changed.get(k) == v for k, v in values.items()):
+            labels.append(f"preset {name}")
+            changed = {k: v for k, v in changed.items() if k not in values}
+    labels += [f"{k}={v}" for k, v in changed.items()]
+    return ", ".join(labels) or "defaults"
+
+
+def behaviour_counts(rows: list[dict[str, object]]) -> dict[tuple[str, str], dict[str, int]]:
+    """``{(algo, setting): {class: number of runs}}`` over ``rows``."""
+    counts: dict[tuple[str, str], dict[str, int]] = {}
+    for row in rows:
+        cell = counts.setdefault((str(row["algo"]), str(row["setting"])), dict.fromkeys(CLASSES, 0))
+        cell[str(row["behaviour"])] += 1
+    return counts

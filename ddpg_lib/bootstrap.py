@@ -73,11 +73,10 @@ def task_env(task: str, simulator: str | None = None, build_pybullet: bool = Fal
     ``mujoco``. ``build_pybullet=True`` allows building PyBullet from source where it has no wheel
     (Python >= 3.12: several minutes).
     """
-    if task not in TASKS:
-        raise ValueError(f"task must be one of {sorted(TASKS)}, got {task!r}")
-    choice = simulator or os.environ.get(SIMULATOR_ENV) or "auto"
-    if choice not in SIMULATORS:
-        raise ValueError(f"simulator must be one of {list(SIMULATORS)}, got {choice!r}")
+    from ddpg_lib.validation import choice as check_choice
+
+    check_choice("task", task, sorted(TASKS))
+    choice = check_choice("simulator", simulator or os.environ.get(SIMULATOR_ENV) or "auto", list(SIMULATORS))
     pybullet_id, mujoco_id = TASKS[task]
     if choice != "mujoco" and _pybullet_ready(allow_build=build_pybullet or choice == "pybullet"):
         return pybullet_id

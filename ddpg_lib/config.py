@@ -7,9 +7,10 @@ report; the CLI (``python -m ddpg_lib train --help``) exposes every field as a f
 from __future__ import annotations
 
 import dataclasses
-import math
 from dataclasses import dataclass
 from typing import Any
+
+from ddpg_lib.validation import choice, integer, number, strict_flag
 
 ALGOS = ("ddpg", "ddpg_per")
 NOISES = ("gaussian", "ou")
@@ -21,6 +22,14 @@ MAX_SEED = 2**32 - 1
 MAX_STEPS = 10**9
 MAX_BATCH = 65_536
 MAX_BUFFER = 100_000_000
+INTEGER_RANGES = {"seed": (0, MAX_SEED), "learning_starts": (0, MAX_STEPS), "warmup_steps": (0, MAX_STEPS),
+                  "checkpoint_every": (0, MAX_STEPS), "total_steps": (1, MAX_STEPS), "eval_every": (1, MAX_STEPS),
+                  "eval_episodes": (1, MAX_STEPS), "log_every": (1, MAX_STEPS), "batch_size": (1, MAX_BATCH),
+                  "buffer_size": (1, MAX_BUFFER), "torch_threads": (1, 1024)}
+NUMBER_BOUNDS = {"gamma": dict(ge=0.0, le=1.0), "tau": dict(gt=0.0, le=1.0), "actor_lr": dict(gt=0.0, le=1.0),
+                 "critic_lr": dict(gt=0.0, le=1.0), "eps": dict(gt=0.0, le=1.0),
+                 "critic_weight_decay": dict(ge=0.0, le=1.0), "noise_std": dict(ge=0.0, le=100.0),
+                 "ou_theta": dict(ge=0.0, le=100.0), "ou_sigma": dict(ge=0.0, le=100.0), "alpha": dict(ge=0.0, le=10.0)}
 
 
 @dataclass(frozen=True)
@@ -113,31 +122,15 @@ class TrainConfig:
         from ddpg_lib.schedules import parse_schedule
 
         check_env_id(self.env_id)
-        _choice("algo", self.algo, ALGOS)
-        _choice("noise", self.noise, NOISES)
-        _choice("device", self.device, DEVICES)
-        _choice("final_init", self.final_init, FINAL_INITS)
-        _int_in("seed", self.seed, 0, MAX_SEED)
-        for name in ("learning_starts", "warmup_steps", "checkpoint_every"):
-            _int_in(name, getattr(self, name), 0, MAX_STEPS)
-        for name in ("total_steps", "eval_every", "eval_episodes", "log_every"):
-            _int_in(name, getattr(self, name), 1, MAX_STEPS)
-        _int_in("batch_size", self.batch_size, 1, MAX_BATCH)
-        _int_in("buffer_size", self.buffer_size, 1, MAX_BUFFER)
-        _int_in("torch_threads", self.torch_threads, 1, 1024)
-        _number_in("gamma", self.gamma, 0.0, 1.0)
-        _number_in("tau", self.tau, 0.0, 1.0, low_open=True)
-        for name in ("actor_lr", "critic_lr"):
-            _number_in(name, getattr(self, name), 0.0, 1.0, low_open=True)
-        _number_in("eps", self.eps, 0.0, 1.0, low_open=True)
-        _number_in("critic_weight_decay", self.critic_weight_decay, 0.0, 1.0)
-        for name in ("noise_std", "ou_theta", "ou_sigma"):
-            _number_in(name, getattr(self, name), 0.0, 100.0)
-        _number_in("alpha", self.alpha, 0.0, 10.0)
+        for name, allowed in (("algo", ALGOS), ("noise", NOISES), ("device", DEVICES), ("final_init", FINAL_INITS)):
+            choice(name, getattr(self, name), allowed)
+        for name, (low, high) in INTEGER_RANGES.items():
+            integer(name, getattr(self, name), low, high)
+        for name, bounds in NUMBER_BOUNDS.items():
+            number(name, getattr(self, name), **bounds)
         for name in ("batch_norm", "critic_decay_biases", "updates_during_warmup", "per_skip_newest",
                      "eval_repeat_starts", "independent_rngs"):
-            if not isinstance(getattr(self, name), bool):
-                raise TypeError(f"{name} must be True or False, got {getattr(self, name)!r}")
+            strict_flag(name, getattr(self, name))
         parse_schedule(self.beta_schedule)
 
     def to_dict(self) -> dict[str, Any]:
@@ -165,7 +158,7 @@ PRESETS: dict[str, dict[str, Any]] = {
 
 def with_preset(preset: str, **fields: Any) -> TrainConfig:
     """``TrainConfig`` with the preset's values, then ``fields`` on top (explicit fields win)."""
-    _choice("preset", preset, tuple(PRESETS))
+    choice("preset", preset, tuple(PRESETS))
     return TrainConfig(**{**PRESETS[preset], **fields})
 
 
@@ -182,22 +175,3 @@ def field_docs() -> dict[str, str]:
         if isinstance(node, ast.AnnAssign) and isinstance(nxt, ast.Expr) and isinstance(nxt.value, ast.Constant):
             docs[node.target.id] = str(nxt.value.value)  # type: ignore[union-attr]
     return docs
-
-
-def _choice(name: str, value: Any, allowed: tuple[str, ...]) -> None:
-    if value not in allowed:
-        raise ValueError(f"{name} must be one of {list(allowed)}, got {value!r}")
-
-
-def _int_in(name: str, value: Any, low: int, high: int) -> None:
-    if isinstance(value, bool) or not isinstance(value, int) or not low <= value <= high:
-        raise ValueError(f"{name} must be an integer in [{low}, {high}], got {value!r}")
-
-
-def _number_in(name: str, value: Any, low: float, high: float, low_open: bool = False) -> None:
-    if isinstance(value, bool) or not isinstance(value, (int, float)):
-        raise TypeError(f"{name} must be a number, got {value!r}")
-    too_low = value <= low if low_open else value < low
-    if too_low or value > high or not math.isfinite(value):
-        bracket = "(" if low_open else "["
-        raise ValueError(f"{name} must lie in {bracket}{low}, {high}], got {value!r}")

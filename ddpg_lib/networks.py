@@ -20,6 +20,8 @@ import math
 import torch
 from torch import nn
 
+from ddpg_lib.validation import choice
+
 HIDDEN = (400, 300)
 FINAL_INIT = 3e-3
 
@@ -41,12 +43,9 @@ def final_uniform_(layer: nn.Linear) -> nn.Linear:
 
 def output_layer(in_features: int, out_features: int, final_init: str) -> nn.Linear:
     """The last layer: ``small`` init (the paper's U(-3e-3, 3e-3)) or PyTorch's ``torch`` default."""
+    choice("final_init", final_init, ("small", "torch"))
     layer = nn.Linear(in_features, out_features)
-    if final_init == "small":
-        return final_uniform_(layer)
-    if final_init == "torch":
-        return layer
-    raise ValueError(f"final_init must be one of ['small', 'torch'], got {final_init!r}")
+    return final_uniform_(layer) if final_init == "small" else layer
 
 
 def _norm(width: int, enabled: bool) -> nn.Module:

@@ -63,8 +63,8 @@ def is_weights(probs: ArrayLike, beta: float) -> np.ndarray:
 class Batch:
     """A minibatch of transitions; row ``k`` of every array belongs to the same transition.
 
-    ``done`` is the ``terminated`` flag (1.0 for a true terminal state, 0.0 otherwise, including time
-    limits), ``weights`` the importance-sampling weights (all ones for uniform replay) and
+    ``terminated`` is 1.0 for a true terminal state and 0.0 otherwise (a time limit included: it
+    still bootstraps), ``weights`` the importance-sampling weights (all ones for uniform replay) and
     ``indices`` the buffer slots, to hand back to ``update_priorities``.
     """
 
@@ -72,7 +72,7 @@ class Batch:
     action: np.ndarray  # (B, act_dim) float32
     reward: np.ndarray  # (B,) float32
     next_obs: np.ndarray  # (B, obs_dim) float32
-    done: np.ndarray  # (B,) float32
+    terminated: np.ndarray  # (B,) float32
     weights: np.ndarray  # (B,) float32
     indices: np.ndarray  # (B,) int64
 
@@ -95,7 +95,7 @@ class ReplayBuffer:
         self.obs_dim = positive_int("obs_dim", obs_dim)
         self.act_dim = positive_int("act_dim", act_dim)
         self.rng = np.random.default_rng(seed)
-        # One row per transition, [obs | action | reward | next_obs | done], so that a minibatch is a
+        # One row per transition, [obs | action | reward | next_obs | terminated], so that a minibatch is a
         # single gather; the named fields below are views into it.
         o, a = self.obs_dim, self.act_dim
         self._storage = np.zeros((self.capacity, 2 * o + a + 2), dtype=np.float32)
@@ -103,7 +103,7 @@ class ReplayBuffer:
         self.action = self._storage[:, o:o + a]
         self.reward = self._storage[:, o + a]
         self.next_obs = self._storage[:, o + a + 1:2 * o + a + 1]
-        self.done = self._storage[:, 2 * o + a + 1]
+        self.terminated = self._storage[:, 2 * o + a + 1]
         self._next = 0  # slot the next transition goes to
         self._size = 0
 
@@ -133,14 +133,15 @@ class ReplayBuffer:
             "capacity": self.capacity, "next": self._next, "size": n,
             "obs": self.obs[:n].copy(), "action": self.action[:n].copy(),
             "reward": self.reward[:n].copy(), "next_obs": self.next_obs[:n].copy(),
-            "done": self.done[:n].copy(), "rng": self.rng.bit_generator.state,
+            "terminated": self.terminated[:n].copy(), "rng": self.rng.bit_generator.state,
         }
 
     def load_state_dict(self, state: dict[str, Any]) -> None:
         """Restore what :meth:`state_dict` returned (same capacity and dimensions); checked first."""
+        state = _current_state_keys(state)
         self._check_state(state)
         n = int(state["size"])
-        for name in ("obs", "action", "reward", "next_obs", "done"):
+        for name in ("obs", "action", "reward", "next_obs", "terminated"):
             getattr(self, name)[:n] = state[name]
         self._size, self._next = n, int(state["next"])
         self.rng.bit_generator.state = state["rng"]
@@ -152,7 +153,7 @@ class ReplayBuffer:
         if not 0 <= n <= self.capacity or not 0 <= int(state["next"]) < self.capacity:
             raise ValueError(f"state has size {n} and next slot {state['next']} for capacity {self.capacity}")
         shapes = {"obs": (n, self.obs_dim), "action": (n, self.act_dim), "reward": (n,),
-                  "next_obs": (n, self.obs_dim), "done": (n,)}
+                  "next_obs": (n, self.obs_dim), "terminated": (n,)}
         for name, shape in shapes.items():
             if np.shape(state[name]) != shape:
                 raise ValueError(f"state[{name!r}] has shape {np.shape(state[name])}, expected {shape}")
@@ -173,7 +174,7 @@ class ReplayBuffer:
         self.action[slot] = action
         self.reward[slot] = reward
         self.next_obs[slot] = next_obs
-        self.done[slot] = 1.0 if terminated else 0.0
+        self.terminated[slot] = 1.0 if terminated else 0.0
         self._next = (slot + 1) % self.capacity
         self._size = min(self._size + 1, self.capacity)
         return slot
@@ -182,7 +183,7 @@ class ReplayBuffer:
         rows = self._storage.take(idx, axis=0)
         o, a = self.obs_dim, self.act_dim
         return Batch(obs=rows[:, :o], action=rows[:, o:o + a], reward=rows[:, o + a],
-                     next_obs=rows[:, o + a + 1:2 * o + a + 1], done=rows[:, 2 * o + a + 1],
+                     next_obs=rows[:, o + a + 1:2 * o + a + 1], terminated=rows[:, 2 * o + a + 1],
                      weights=weights, indices=idx)
 
     def _check_sample_args(self, batch_size: Any, beta: Any) -> tuple[int, float]:
@@ -197,6 +198,13 @@ class ReplayBuffer:
     def _check_priority_args(self, indices: ArrayLike, td_errors: ArrayLike) -> tuple[np.ndarray, np.ndarray]:
         """``indices`` as int64 slots in ``[0, len(self))`` and ``td_errors`` as finite float64, one per index."""
         return indexed_values(indices, td_errors, self._size, names=_PRIORITY_ARGS, upper_name="len(buffer)")
+
+
+def _current_state_keys(state: dict[str, Any]) -> dict[str, Any]:
+    """Checkpoints written before the terminal flag's rename hold it as ``done``."""
+    if "done" in state and "terminated" not in state:
+        return {**{k: v for k, v in state.items() if k != "done"}, "terminated": state["done"]}
+    return state
 
 
 @jit
@@ -297,6 +305,7 @@ class PrioritizedReplayBuffer(ReplayBuffer):
         return state
 
     def load_state_dict(self, state: dict[str, Any]) -> None:
+        state = _current_state_keys(state)
         self._check_state(state)
         if (float(state["alpha"]), float(state["eps"])) != (self.alpha, self.eps):
             raise ValueError(f"state has alpha={state['alpha']}, eps={state['eps']}; "

@@ -5,7 +5,7 @@ Introduced in ``notebooks/02_ddpg_pendulum``. Per step ``t`` (0-based):
 1. act: uniformly at random while ``t < warmup_steps``, else ``mu(s) + noise``, clipped;
 2. store ``(s, a, r, s', terminated)``; only ``terminated`` will mask the bootstrap;
 3. after the warm-up, once the buffer holds ``learning_starts`` transitions: sample a batch (PER with
-   ``beta = schedule(t)``), ``delta = agent.update(batch)``, ``update_priorities(indices, delta)``;
+   ``beta = schedule(t)``), ``stats = agent.update(batch)``, ``update_priorities(indices, stats.td_errors)``;
 4. every ``eval_every`` steps, and at the end: ``eval_episodes`` noiseless episodes on a separate env
    (returns, lengths, forward distances and reward parts are recorded).
 

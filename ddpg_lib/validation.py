@@ -95,7 +95,7 @@ def _short(x: float) -> str:
 
 def flag(name: str, value: Any) -> bool:
     """``value`` as a ``bool`` if it is ``True`` or ``False`` (numpy's too, or a number equal to 0 or
-    1, as a float32 ``done`` array holds them), else ``TypeError``."""
+    1, as a float32 ``terminated`` array holds them), else ``TypeError``."""
     if value is True or value is False:
         return value
     if isinstance(value, (np.bool_, numbers.Real)) and value in (0, 1):
@@ -229,3 +229,24 @@ def _all_in_range_and_finite(idx: np.ndarray, upper: int, x: np.ndarray, low: fl
         if idx[k] < 0 or idx[k] >= upper or not (np.isfinite(x[k]) and x[k] >= low):
             return False
     return True
+
+
+def integer(name: str, value: Any, low: int, high: int) -> int:
+    """``value`` as an ``int`` if it is an integer in ``[low, high]`` (``bool`` refused), else ``ValueError``."""
+    if isinstance(value, (bool, np.bool_)) or not isinstance(value, (int, np.integer)) or not low <= value <= high:
+        raise ValueError(f"{name} must be an integer in [{low}, {high}], got {value!r}")
+    return int(value)
+
+
+def choice(name: str, value: Any, allowed: tuple[str, ...] | list[str]) -> str:
+    """``value`` if it is one of ``allowed``, else ``ValueError`` listing them."""
+    if value not in allowed:
+        raise ValueError(f"{name} must be one of {list(allowed)}, got {value!r}")
+    return value
+
+
+def strict_flag(name: str, value: Any) -> bool:
+    """``value`` if it is exactly ``True`` or ``False`` (a config switch: no 0 / 1), else ``TypeError``."""
+    if not isinstance(value, bool):
+        raise TypeError(f"{name} must be True or False, got {value!r}")
+    return value

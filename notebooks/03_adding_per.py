@@ -109,7 +109,7 @@ snapshots = {}
 def snapshot(step, agent, buffer):
     if step in snapshot_steps:
         n = len(buffer)
-        snapshots[step] = dict(priority=buffer.priorities().copy(), done=buffer.done[:n].copy(),
+        snapshots[step] = dict(priority=buffer.priorities().copy(), terminated=buffer.terminated[:n].copy(),
                                obs=buffer.obs[:n].copy(), reward=buffer.reward[:n].copy())
 
 
@@ -139,7 +139,7 @@ p = snap["priority"]
 top = p >= np.quantile(p, 0.99)
 lean = pole_lean(PENDULUM, snap["obs"])
 print(f"{'':24s}{'top 1%':>10s}{'all':>10s}")
-print(f"{'terminal fraction':24s}{snap['done'][top].mean():10.3f}{snap['done'].mean():10.3f}")
+print(f"{'terminal fraction':24s}{snap['terminated'][top].mean():10.3f}{snap['terminated'].mean():10.3f}")
 print(f"{'mean |lean|':24s}{lean[top].mean():10.3f}{lean.mean():10.3f}")
 print(f"{'newest 10% of buffer':24s}{(np.flatnonzero(top) >= 0.9 * p.size).mean():10.3f}{0.1:10.3f}")
 
@@ -208,12 +208,12 @@ display(Markdown(markdown_table([r for r in table_rows(EXPERIMENTS["table1"], gr
 # </details>
 #
 # 2. Plot the fraction of the priority mass held by terminal transitions as training goes on.
-#    *Hint:* a callback can compute `buffer.priorities()[buffer.done[:len(buffer)] == 1].sum() / buffer.priorities().sum()`.
+#    *Hint:* a callback can compute `buffer.priorities()[buffer.terminated[:len(buffer)] == 1].sum() / buffer.priorities().sum()`.
 #
 # <details><summary>Solution</summary>
 #
 #    Record that ratio every 1,000 steps in a callback and plot it against the step, beside the
-#    terminal fraction `buffer.done[:len(buffer)].mean()`. In the trapped runs the terminal share of
+#    terminal fraction `buffer.terminated[:len(buffer)].mean()`. In the trapped runs the terminal share of
 #    the mass is two to three times their share of the transitions (10–18% against 4–7% on seed 0):
 #    the critic is shown falls far more often than they happen.
 #

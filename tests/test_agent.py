@@ -15,14 +15,15 @@ from ddpg_lib.agent import textbook_update
 OBS, ACT, B = 15, 3, 64
 
 
-def make_batch(rng: np.random.Generator, n: int = B, done: float | None = None, weights=None,
+def make_batch(rng: np.random.Generator, n: int = B, terminated: float | None = None, weights=None,
                low: float = -1.0, high: float = 1.0) -> Batch:
     return Batch(
         obs=rng.standard_normal((n, OBS)).astype(np.float32),
         action=rng.uniform(low, high, (n, ACT)).astype(np.float32),
         reward=rng.standard_normal(n).astype(np.float32),
         next_obs=rng.standard_normal((n, OBS)).astype(np.float32),
-        done=(rng.random(n) < 0.3).astype(np.float32) if done is None else np.full(n, done, np.float32),
+        terminated=((rng.random(n) < 0.3).astype(np.float32) if terminated is None
+                    else np.full(n, terminated, np.float32)),
         weights=np.ones(n, np.float32) if weights is None else np.asarray(weights, np.float32),
         indices=np.arange(n),
     )
@@ -106,7 +107,7 @@ def expected_td(agent: DDPG, batch: Batch, scale: float = 1.0) -> np.ndarray:
     with torch.no_grad():
         s, a = torch.from_numpy(batch.obs), torch.from_numpy(batch.action) / scale
         s2 = torch.from_numpy(batch.next_obs)
-        r, d = torch.from_numpy(batch.reward)[:, None], torch.from_numpy(batch.done)[:, None]
+        r, d = torch.from_numpy(batch.reward)[:, None], torch.from_numpy(batch.terminated)[:, None]
         y = r + 0.99 * (1 - d) * critic_t(s2, actor_t(s2))
         return (y - critic(s, a)).squeeze(1).numpy()
 
@@ -121,7 +122,7 @@ def test_update_returns_td_error_of_bellman_target():
 
 def test_terminal_transitions_do_not_bootstrap():
     agent = make_agent()
-    batch = make_batch(np.random.default_rng(1), done=1.0)
+    batch = make_batch(np.random.default_rng(1), terminated=1.0)
     with torch.no_grad():
         q = agent.critic(torch.from_numpy(batch.obs), torch.from_numpy(batch.action)).squeeze(1).numpy()
     td = agent.update(batch).td_errors

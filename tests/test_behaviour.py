@@ -45,3 +45,35 @@ def test_best_evaluation_behaviour_of_a_run(tmp_path):
     old = RunResult(config=config.to_dict())
     old.add_evaluation(100, np.array([5.0, 6.0]))
     assert best_evaluation_behaviour(old) is None  # written before the measurements existed
+
+
+def _hopper_run(seed: int, lengths: list[list[int]], distances: list[list[float]], **config) -> RunResult:
+    """A synthetic Hopper run file: one evaluation per row, returns equal to the lengths."""
+    run = RunResult(config=TrainConfig(env_id="HopperBulletEnv-v0", seed=seed, **config).to_dict())
+    for k, (n, d) in enumerate(zip(lengths, distances)):
+        run.add_evaluation(2_000 * (k + 1), np.asarray(n, float), np.asarray(n), np.asarray(d),
+                           {"alive": np.asarray(n, float)})
+    run.status = "complete"
+    return run
+
+
+def test_behaviour_table_classifies_each_runs_best_evaluation(tmp_path):
+    from ddpg_lib.behaviour import behaviour_counts, behaviour_rows
+    from ddpg_lib.config import with_preset
+    from ddpg_lib.experiments.reporting import write_behaviour_table
+
+    standing = _hopper_run(0, [[100, 100], [1000, 1000]], [[2.0, 2.0], [0.4, 0.5]])  # best: the 2nd evaluation
+    hopping = _hopper_run(1, [[400, 600]], [[1.5, 1.2]], algo="ddpg_per")
+    preset = RunResult(config=with_preset("td3-repo", env_id="HopperBulletEnv-v0", seed=2).to_dict())
+    preset.add_evaluation(2_000, np.array([30.0]), np.array([30]), np.array([0.1]), {})
+    pendulum = RunResult(config=TrainConfig().to_dict())
+    pendulum.add_evaluation(2_000, np.array([1000.0]), np.array([1000]), np.array([np.nan]), {})
+    rows = behaviour_rows([hopping, pendulum, preset, standing])
+    assert [(r["algo"], r["setting"], r["seed"], r["behaviour"]) for r in rows] == [
+        ("ddpg", "defaults", 0, "standing"), ("ddpg", "preset td3-repo", 2, "falling"),
+        ("ddpg_per", "defaults", 1, "hopping")]
+    assert rows[0]["step"] == 4_000 and rows[0]["forward (m)"] == 0.45 and rows[0]["reward parts"] == "alive +1000.0"
+    assert behaviour_counts(rows)[("ddpg", "defaults")] == {"hopping": 0, "standing": 1, "falling": 0}
+    text = write_behaviour_table(tmp_path, [standing, hopping, preset]).read_text()
+    assert "| DDPG + PER | defaults | 1 | 0 | 0 | 1 |" in text and "at least 1 m forward" in text
+    assert write_behaviour_table(tmp_path, [pendulum]) is None  # no run with the measurements

@@ -90,7 +90,7 @@ def test_skip_existing_and_resume_interrupted(tmp_path, monkeypatch):
     def no_training(*args, **kwargs):
         raise AssertionError("a finished run was trained again")
 
-    monkeypatch.setattr(running_module, "_run_one", no_training)
+    monkeypatch.setattr(running_module, "run_one", no_training)
     run_configs(configs, tmp_path, jobs=2, progress=False)
 
 

@@ -101,7 +101,7 @@ def our_losses(config: TrainConfig, batches: list[dict]) -> tuple[DDPG, list[tup
     for b in batches:
         batch = Batch(obs=b["obs"].astype(np.float32), action=b["action"].astype(np.float32),
                       reward=b["reward"][:, 0].astype(np.float32), next_obs=b["next_obs"].astype(np.float32),
-                      done=b["done"][:, 0].astype(np.float32), weights=np.ones(B, np.float32),
+                      terminated=b["done"][:, 0].astype(np.float32), weights=np.ones(B, np.float32),
                       indices=np.arange(B))
         stats = agent.update(batch)
         losses.append((stats.critic_loss, stats.actor_loss))

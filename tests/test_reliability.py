@@ -85,7 +85,7 @@ def _batch(n=16, obs_dim=3, act_dim=1, **bad) -> Batch:
                   action=rng.uniform(-1, 1, (n, act_dim)).astype(np.float32),
                   reward=rng.standard_normal(n).astype(np.float32),
                   next_obs=rng.standard_normal((n, obs_dim)).astype(np.float32),
-                  done=np.zeros(n, np.float32), weights=np.ones(n, np.float32), indices=np.arange(n))
+                  terminated=np.zeros(n, np.float32), weights=np.ones(n, np.float32), indices=np.arange(n))
     for name, value in bad.items():
         fields[name] = fields[name].copy()
         fields[name].flat[0] = value
@@ -99,7 +99,7 @@ def _params(agent: DDPG) -> list[torch.Tensor]:
 
 @pytest.mark.parametrize("name,value", [("reward", np.nan), ("reward", np.inf), ("weights", np.nan),
                                         ("obs", np.inf), ("obs", np.nan), ("next_obs", np.inf),
-                                        ("action", np.nan), ("done", np.nan)])
+                                        ("action", np.nan), ("terminated", np.nan)])
 def test_update_refuses_a_non_finite_batch_and_leaves_the_agent_as_it_was(name, value):
     agent = DDPG(3, 1, [-1.0], [1.0], TrainConfig())
     before = _params(agent)

@@ -44,13 +44,13 @@ def test_fields_round_trip_and_dtypes(cls):
     np.testing.assert_array_equal(batch.obs, np.repeat(k[:, None], OBS, 1))
     np.testing.assert_array_equal(batch.action, -np.repeat(k[:, None], ACT, 1))
     np.testing.assert_array_equal(batch.next_obs, np.repeat(k[:, None] + 1, OBS, 1))
-    np.testing.assert_array_equal(batch.done, (k % 7 == 0).astype(np.float32))
+    np.testing.assert_array_equal(batch.terminated, (k % 7 == 0).astype(np.float32))
     np.testing.assert_array_equal(batch.indices, k.astype(np.int64))  # slot k holds transition k
-    for arr in (batch.obs, batch.action, batch.reward, batch.next_obs, batch.done, batch.weights):
+    for arr in (batch.obs, batch.action, batch.reward, batch.next_obs, batch.terminated, batch.weights):
         assert arr.dtype == np.float32
     assert batch.indices.dtype == np.int64
     assert batch.obs.shape == (32, OBS) and batch.action.shape == (32, ACT)
-    assert batch.reward.shape == batch.done.shape == batch.weights.shape == (32,)
+    assert batch.reward.shape == batch.terminated.shape == batch.weights.shape == (32,)
 
 
 @pytest.mark.parametrize("cls", [ReplayBuffer, PrioritizedReplayBuffer])
@@ -390,3 +390,22 @@ def test_load_state_dict_refuses_other_alpha():
     fill(a, 3)
     with pytest.raises(ValueError, match="alpha"):
         PrioritizedReplayBuffer(6, OBS, ACT, alpha=0.5).load_state_dict(a.state_dict())
+
+
+@pytest.mark.parametrize("prioritized", [False, True])
+def test_a_checkpoint_from_before_the_rename_of_done_still_loads(prioritized):
+    """Buffers saved before ``done`` became ``terminated`` hold the flag under its old key."""
+    kind = PrioritizedReplayBuffer if prioritized else ReplayBuffer
+
+    def make():
+        return kind(8, 2, 1, seed=0)
+
+    old = make()
+    for k in range(5):
+        old.add([k, k], [0.5], 1.0, [k + 1, k + 1], terminated=k == 3)
+    state = old.state_dict()
+    state["done"] = state.pop("terminated")
+    new = make()
+    new.load_state_dict(state)
+    np.testing.assert_array_equal(new.terminated[:5], [0, 0, 0, 1, 0])
+    assert new.sample(4).indices.tolist() == old.sample(4).indices.tolist()

@@ -148,8 +148,8 @@ def test_only_terminated_is_stored_as_done_truncation_bootstraps(monkeypatch):
     train(config, progress=False)
     buf = buffers[0]
     train_flags = flags[:40]  # evaluation steps on the second env come after
-    np.testing.assert_array_equal(buf.done[:40], np.asarray(train_flags, np.float32))
-    assert 0 < buf.done[:40].sum() < 40  # both kinds of episode end occurred
+    np.testing.assert_array_equal(buf.terminated[:40], np.asarray(train_flags, np.float32))
+    assert 0 < buf.terminated[:40].sum() < 40  # both kinds of episode end occurred
 
 
 def test_best_actor_is_saved_and_reproduces_its_evaluation(tmp_path):

@@ -9,7 +9,18 @@ from hypothesis import given, settings
 from hypothesis import strategies as st
 from hypothesis.extra import numpy as hnp
 
-from ddpg_lib.validation import OutOfRangeError, finite_array, finite_vector, flag, index_array, number, positive_int
+from ddpg_lib.validation import (
+    OutOfRangeError,
+    choice,
+    finite_array,
+    finite_vector,
+    flag,
+    index_array,
+    integer,
+    number,
+    positive_int,
+    strict_flag,
+)
 
 
 # -- positive_int -----------------------------------------------------------------------------------
@@ -171,3 +182,29 @@ def test_index_array_accepts_exactly_the_indices_in_range(idx, upper):
     else:
         with pytest.raises(OutOfRangeError, match=r"i must lie in"):
             index_array("i", idx, upper)
+
+
+# -- integer, choice, strict_flag (the config's checks) ----------------------------------------------
+@pytest.mark.parametrize("value", [0, 5, 10, np.int64(7)])
+def test_integer_accepts_integers_in_range(value):
+    out = integer("seed", value, 0, 10)
+    assert type(out) is int and out == value
+
+
+@pytest.mark.parametrize("value", [-1, 11, 2.0, "3", None, True, np.bool_(False)])
+def test_integer_refuses_the_rest_by_name(value):
+    with pytest.raises(ValueError, match=r"seed must be an integer in \[0, 10\], got"):
+        integer("seed", value, 0, 10)
+
+
+def test_choice_names_the_allowed_values():
+    assert choice("algo", "ddpg", ("ddpg", "ddpg_per")) == "ddpg"
+    with pytest.raises(ValueError, match=r"algo must be one of \['ddpg', 'ddpg_per'\], got 'td3'"):
+        choice("algo", "td3", ("ddpg", "ddpg_per"))
+
+
+@pytest.mark.parametrize("value", [1, 0, np.bool_(True), "yes", None])
+def test_strict_flag_takes_only_true_or_false(value):
+    assert strict_flag("batch_norm", True) is True and strict_flag("batch_norm", False) is False
+    with pytest.raises(TypeError, match="batch_norm must be True or False, got"):
+        strict_flag("batch_norm", value)

@@ -49,14 +49,13 @@ from ddpg_lib.experiments.reporting import (
     table_rows,
     write_outputs,
 )
-from ddpg_lib.experiments.running import GridIncomplete, _run_one, is_done, reproduce, run_configs
+from ddpg_lib.experiments.running import GridIncomplete, is_done, reproduce, run_configs, run_one
 
 __all__ = [
     "ALGO_LABELS", "ALL", "BUDGET_FIELDS", "DEFAULT_SEEDS", "EXPERIMENTS", "FIELD_ROLES", "FIGURE1_SCHEDULES",
     "HOPPER", "MAX_TAGS_LENGTH", "PENDULUM", "REPORT_FIGURE1", "REPORT_TABLE1", "TD3_REPO", "TD3_REPO_TRAINING",
     "Experiment", "GridIncomplete", "Groups", "cell_key", "cell_label", "experiment_configs", "experiment_names",
     "fields_with", "get_experiment", "group_runs", "is_done", "load_runs", "markdown_table", "report",
-    "reproduce", "run_configs", "run_id", "run_path", "short_env", "table_rows", "variant_label",
+    "reproduce", "run_configs", "run_id", "run_one", "run_path", "short_env", "table_rows", "variant_label",
     "write_outputs",
-    "_run_one",  # private, but a running background script imports it from here
 ]

@@ -236,4 +236,26 @@ def report(out_dir: str | os.PathLike = "results") -> list[Path]:
     if not runs:
         raise ValueError(f"no complete run files in {Path(out_dir) / 'runs'} or {Path(out_dir)}")
     written = [write_outputs(name, out_dir, runs) for name in EXPERIMENTS]
+    written.append(write_behaviour_table(out_dir, runs))
     return [p for p in written if p is not None]
+
+
+def write_behaviour_table(out_dir: str | os.PathLike, runs: Sequence[RunResult]) -> Path | None:
+    """``<out_dir>/behaviour/table.md``: what the best policy of every run with the measurements does
+    (hopping, standing or falling, :mod:`ddpg_lib.behaviour`), and how many runs of each kind there are."""
+    from ddpg_lib.behaviour import CLASSES, EPISODE_STEPS, HOP_METRES, STAND_FRACTION, behaviour_counts, behaviour_rows
+
+    rows = behaviour_rows(list(runs))
+    if not rows:
+        return None
+    counts = [{"algo": ALGO_LABELS[algo], "setting": setting, **cell, "runs": sum(cell.values())}
+              for (algo, setting), cell in behaviour_counts(rows).items()]
+    note = (f"The best evaluation's episodes of each run: *hopping* if the torso moved at least {HOP_METRES:g} m "
+            f"forward, else *standing* if the episode lasted at least {STAND_FRACTION * EPISODE_STEPS:.0f} of "
+            f"{EPISODE_STEPS} steps, else *falling*; a run's class is its episodes' majority. Columns "
+            f"{', '.join(CLASSES)}: number of runs. Lengths, distances and reward parts are means over the "
+            "evaluation's episodes. Runs written before these measurements are left out.\n")
+    path = Path(out_dir) / "behaviour" / "table.md"
+    path.parent.mkdir(parents=True, exist_ok=True)
+    path.write_text(markdown_table(counts) + "\n" + note + "\n" + markdown_table(rows))
+    return path

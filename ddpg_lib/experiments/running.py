@@ -42,7 +42,7 @@ def _computed(config: dict[str, Any]) -> dict[str, Any]:
     return {k: v for k, v in full.items() if k not in EXECUTION_FIELDS}
 
 
-def _run_one(args: tuple[TrainConfig, str]) -> bool:
+def run_one(args: tuple[TrainConfig, str]) -> bool:
     """Train one run unless another process holds its lock or has finished it; True if this one trained it."""
     from ddpg_lib import train
     from ddpg_lib.locks import run_lock
@@ -105,11 +105,11 @@ def _run_in_processes(todo: Sequence[TrainConfig], out_dir: str | os.PathLike, j
     work = [(c, str(out_dir)) for c in todo]
     if jobs == 1:
         for item in work:
-            ran.append(_run_one(item))
+            ran.append(run_one(item))
             bar.update(1)
     elif work:
         with mp.get_context("spawn").Pool(jobs, maxtasksperchild=1) as pool:
-            for mine in pool.imap_unordered(_run_one, work):
+            for mine in pool.imap_unordered(run_one, work):
                 ran.append(mine)
                 bar.update(1)
     bar.close()
