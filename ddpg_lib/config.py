@@ -156,6 +156,11 @@ PRESETS: dict[str, dict[str, Any]] = {
 }
 
 
+def presets_of(config: TrainConfig) -> list[str]:
+    """The names of the presets whose every value ``config`` has."""
+    return [name for name, values in PRESETS.items() if all(getattr(config, k) == v for k, v in values.items())]
+
+
 def with_preset(preset: str, **fields: Any) -> TrainConfig:
     """``TrainConfig`` with the preset's values, then ``fields`` on top (explicit fields win)."""
     choice("preset", preset, tuple(PRESETS))

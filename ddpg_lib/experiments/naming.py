@@ -13,7 +13,7 @@ import os
 from pathlib import Path
 from typing import Any
 
-from ddpg_lib.config import PRESETS, TrainConfig
+from ddpg_lib.config import PRESETS, TrainConfig, presets_of
 from ddpg_lib.experiments.grids import Experiment
 
 # What each TrainConfig field is to a run's name and to its grid cell. Every field not listed is a
@@ -56,10 +56,9 @@ def run_id(config: TrainConfig) -> str:
     if config.algo == "ddpg_per":
         parts.append("beta-" + config.beta_schedule.replace(":", "_"))
     preset_fields: set[str] = set()
-    for name, values in PRESETS.items():
-        if all(getattr(config, k) == v for k, v in values.items()):
-            parts.append(f"preset-{name}")
-            preset_fields |= set(values)
+    for name in presets_of(config):
+        parts.append(f"preset-{name}")
+        preset_fields |= set(PRESETS[name])
     untagged = set(POSITIONAL_FIELDS + EXECUTION_FIELDS) | preset_fields
     tags = [f"{f.name}-{getattr(config, f.name)}" for f in dataclasses.fields(TrainConfig)
             if f.name not in untagged and getattr(config, f.name) != getattr(defaults, f.name)]
@@ -106,6 +105,18 @@ def variant_label(config: TrainConfig, fields: tuple[str, ...]) -> str:
         return ", ".join(changed)
     shown = [f"{k}={getattr(defaults, k)}" for k in fields if _is_number(getattr(defaults, k))]
     return f"defaults ({', '.join(shown)})" if shown else "defaults"
+
+
+def setting_label(config: TrainConfig) -> str:
+    """What sets a run apart besides task, algorithm, beta schedule and seed: ``preset td3-repo``,
+    ``batch_norm=True``, ... or ``defaults``. Budget and execution fields are left out."""
+    defaults = TrainConfig()
+    changed = {k: getattr(config, k) for k in fields_with("setting") if getattr(config, k) != getattr(defaults, k)}
+    labels = []
+    for name in presets_of(config):
+        labels.append(f"preset {name}")
+        changed = {k: v for k, v in changed.items() if k not in PRESETS[name]}
+    return ", ".join(labels + [f"{k}={v}" for k, v in changed.items()]) or "defaults"
 
 
 def _is_number(value: object) -> bool:

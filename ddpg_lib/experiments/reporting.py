@@ -17,9 +17,10 @@ from typing import Any
 
 import numpy as np
 
+from ddpg_lib.behaviour import CLASSES as BEHAVIOURS
 from ddpg_lib.config import TrainConfig
 from ddpg_lib.experiments.grids import DEFAULT_SEEDS, EXPERIMENTS, Experiment, get_experiment
-from ddpg_lib.experiments.naming import ALGO_LABELS, cell_key, cell_label, short_env
+from ddpg_lib.experiments.naming import ALGO_LABELS, cell_key, cell_label, setting_label, short_env
 from ddpg_lib.quick import quick_mode
 from ddpg_lib.results import RunResult
 
@@ -243,9 +244,9 @@ def report(out_dir: str | os.PathLike = "results") -> list[Path]:
 def write_behaviour_table(out_dir: str | os.PathLike, runs: Sequence[RunResult]) -> Path | None:
     """``<out_dir>/behaviour/table.md``: what the best policy of every run with the measurements does
     (hopping, standing or falling, :mod:`ddpg_lib.behaviour`), and how many runs of each kind there are."""
-    from ddpg_lib.behaviour import CLASSES, EPISODE_STEPS, HOP_METRES, STAND_FRACTION, behaviour_counts, behaviour_rows
+    from ddpg_lib.behaviour import EPISODE_STEPS, HOP_METRES, STAND_FRACTION
 
-    rows = behaviour_rows(list(runs))
+    rows = behaviour_rows(runs)
     if not rows:
         return None
     counts = [{"algo": ALGO_LABELS[algo], "setting": setting, **cell, "runs": sum(cell.values())}
@@ -253,9 +254,37 @@ def write_behaviour_table(out_dir: str | os.PathLike, runs: Sequence[RunResult])
     note = (f"The best evaluation's episodes of each run: *hopping* if the torso moved at least {HOP_METRES:g} m "
             f"forward, else *standing* if the episode lasted at least {STAND_FRACTION * EPISODE_STEPS:.0f} of "
             f"{EPISODE_STEPS} steps, else *falling*; a run's class is its episodes' majority. Columns "
-            f"{', '.join(CLASSES)}: number of runs. Lengths, distances and reward parts are means over the "
+            f"{', '.join(BEHAVIOURS)}: number of runs. Lengths, distances and reward parts are means over the "
             "evaluation's episodes. Runs written before these measurements are left out.\n")
     path = Path(out_dir) / "behaviour" / "table.md"
     path.parent.mkdir(parents=True, exist_ok=True)
     path.write_text(markdown_table(counts) + "\n" + note + "\n" + markdown_table(rows))
     return path
+
+
+def behaviour_rows(runs: Sequence[RunResult]) -> list[dict[str, object]]:
+    """One row per run with the measurements (Hopper's, in practice): what the policy of its best
+    evaluation does (:func:`ddpg_lib.behaviour.best_evaluation_behaviour`), with the reward parts."""
+    from ddpg_lib.behaviour import best_evaluation_behaviour
+
+    rows = []
+    for run in runs:
+        found = best_evaluation_behaviour(run)
+        if found is None:
+            continue
+        parts = ", ".join(f"{name} {value:+.1f}" for name, value in found.reward_parts.items())
+        rows.append({"task": run.config["env_id"], "algo": run.config["algo"],
+                     "setting": setting_label(TrainConfig.from_dict(run.config)), "seed": run.seed,
+                     "best": round(run.best, 1), "step": run.eval_steps[run.best_index],
+                     "behaviour": found.label, "length": round(found.mean_length),
+                     "forward (m)": round(found.mean_distance, 2), "reward parts": parts})
+    return sorted(rows, key=lambda r: (r["task"], r["algo"], r["setting"], r["seed"]))
+
+
+def behaviour_counts(rows: Sequence[dict[str, object]]) -> dict[tuple[str, str], dict[str, int]]:
+    """``{(algo, setting): {class: number of runs}}`` over :func:`behaviour_rows`."""
+    counts: dict[tuple[str, str], dict[str, int]] = {}
+    for row in rows:
+        cell = counts.setdefault((str(row["algo"]), str(row["setting"])), dict.fromkeys(BEHAVIOURS, 0))
+        cell[str(row["behaviour"])] += 1
+    return counts
