@@ -4,7 +4,8 @@ Introduced in ``notebooks/02_ddpg_pendulum``; the importance-sampling weights in
 ``notebooks/03_adding_per``. One call of :meth:`DDPG.update` does, in this order:
 
 1. Bellman target   y_i = r_i + gamma * (1 - terminated_i) * Q'(s'_i, mu'(s'_i))
-2. critic step on   L_Q = mean_i  w_i * (y_i - Q(s_i, a_i))^2        (w_i = 1 for uniform replay)
+2. critic step on   L_Q = mean_i  w_i * (y_i - Q(s_i, a_i))^2        (w_i = 1 for uniform replay;
+                                                                      LAP and PAL: :mod:`ddpg_lib.losses`)
 3. actor step on    L_mu = -mean_i Q(s_i, mu(s_i))                    (the deterministic policy gradient)
 4. soft updates     theta' <- tau * theta + (1 - tau) * theta'        (both target networks)
 
@@ -27,6 +28,7 @@ from numpy.typing import ArrayLike
 
 from ddpg_lib.action_scale import ActionScale
 from ddpg_lib.config import TrainConfig
+from ddpg_lib.losses import critic_loss_for
 from ddpg_lib.networks import Actor, Critic
 from ddpg_lib.noise import GaussianNoise, OrnsteinUhlenbeckNoise
 from ddpg_lib.replay import Batch
@@ -94,6 +96,7 @@ class DDPG:
         groups = [{"params": weights, "weight_decay": config.critic_weight_decay},
                   {"params": others, "weight_decay": 0.0}]
         self.critic_opt = torch.optim.Adam([g for g in groups if g["params"]], lr=config.critic_lr, fused=fused)
+        self.critic_loss = critic_loss_for(config)  # (td_errors, weights) -> the loss of config.algo
         self._actor_params = list(self.actor.parameters())
         self._online = self._actor_params + list(self.critic.parameters())
         self._targets = list(self.actor_target.parameters()) + list(self.critic_target.parameters())
@@ -145,10 +148,10 @@ class DDPG:
                 next_q = self.critic_target(next_obs, self.actor_target(next_obs))
                 y = reward + cfg.gamma * (1.0 - terminated) * next_q
 
-            # 2. Critic: importance-weighted squared TD error.
+            # 2. Critic: importance-weighted squared TD error (LAP: Huber, PAL: its own loss).
             q = self.critic(obs, action)
             td_error = y - q
-            critic_loss = (weights * td_error.pow(2)).mean()
+            critic_loss = self.critic_loss(td_error, weights)
             _check_finite_loss(critic_loss)
             self.critic_opt.zero_grad(set_to_none=True)
             critic_loss.backward()
@@ -222,9 +225,9 @@ def textbook_update(agent: DDPG, batch: Batch) -> UpdateStats:
     obs, action, reward, next_obs, terminated, weights = agent._to_tensors(batch)
     with torch.no_grad():  # 1. y = r + gamma * (1 - d) * Q'(s', mu'(s'))
         y = reward + cfg.gamma * (1.0 - terminated) * agent.critic_target(next_obs, agent.actor_target(next_obs))
-    q = agent.critic(obs, action)  # 2. critic step on mean w * (y - Q(s, a))^2
+    q = agent.critic(obs, action)  # 2. critic step on mean w * (y - Q(s, a))^2 (LAP, PAL: their loss)
     td_error = y - q
-    critic_loss = (weights * td_error ** 2).mean()
+    critic_loss = agent.critic_loss(td_error, weights)
     agent.critic_opt.zero_grad()
     critic_loss.backward()
     agent.critic_opt.step()

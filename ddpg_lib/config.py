@@ -12,7 +12,10 @@ from typing import Any
 
 from ddpg_lib.validation import choice, integer, number, strict_flag
 
-ALGOS = ("ddpg", "ddpg_per")
+ALGOS = ("ddpg", "ddpg_per", "ddpg_lap", "ddpg_pal")
+# LAP and PAL refuse a beta schedule: they have no importance weights by design (plain DDPG accepts and
+# ignores one, as it always has).
+UNWEIGHTED_ALGOS = ("ddpg_lap", "ddpg_pal")
 NOISES = ("gaussian", "ou")
 DEVICES = ("auto", "cpu", "cuda")
 FINAL_INITS = ("small", "torch")
@@ -29,7 +32,8 @@ INTEGER_RANGES = {"seed": (0, MAX_SEED), "learning_starts": (0, MAX_STEPS), "war
 NUMBER_BOUNDS = {"gamma": dict(ge=0.0, le=1.0), "tau": dict(gt=0.0, le=1.0), "actor_lr": dict(gt=0.0, le=1.0),
                  "critic_lr": dict(gt=0.0, le=1.0), "eps": dict(gt=0.0, le=1.0),
                  "critic_weight_decay": dict(ge=0.0, le=1.0), "noise_std": dict(ge=0.0, le=100.0),
-                 "ou_theta": dict(ge=0.0, le=100.0), "ou_sigma": dict(ge=0.0, le=100.0), "alpha": dict(ge=0.0, le=10.0)}
+                 "ou_theta": dict(ge=0.0, le=100.0), "ou_sigma": dict(ge=0.0, le=100.0), "alpha": dict(ge=0.0, le=10.0),
+                 "lap_alpha": dict(ge=0.0, le=10.0), "lap_min_priority": dict(gt=0.0, le=1e6)}
 
 
 @dataclass(frozen=True)
@@ -43,7 +47,9 @@ class TrainConfig:
     env_id: str = "InvertedPendulumBulletEnv-v0"
     """Environment id: a PyBullet id (``HopperBulletEnv-v0``, ...) or a MuJoCo one (``Hopper-v5``, ...)."""
     algo: str = "ddpg"
-    """``ddpg`` (uniform replay) or ``ddpg_per`` (proportional prioritized replay)."""
+    """``ddpg`` (uniform replay), ``ddpg_per`` (proportional prioritized replay), ``ddpg_lap``
+    (loss-adjusted prioritized replay: Huber loss, priorities max(|delta|, 1)^0.4) or ``ddpg_pal``
+    (uniform replay with the loss of LAP's expected gradient); LAP and PAL: Fujimoto et al., 2020."""
     seed: int = 0
     """Seeds network initialisation, exploration noise, environment resets and replay sampling."""
     total_steps: int = 100_000
@@ -80,7 +86,12 @@ class TrainConfig:
     eps: float = 1e-6
     """PER: added to |delta| so that no transition has zero priority."""
     beta_schedule: str = "constant:0"
-    """PER importance-sampling exponent over the run: ``constant:B`` or ``linear:B0:B1``."""
+    """PER importance-sampling exponent over the run: ``constant:B`` or ``linear:B0:B1`` (``ddpg_per``
+    only; the other algorithms have no importance weights)."""
+    lap_alpha: float = 0.4
+    """LAP and PAL: the exponent of the priority max(|delta|, lap_min_priority)^lap_alpha."""
+    lap_min_priority: float = 1.0
+    """LAP and PAL: the priority floor kappa, which is also the Huber loss's threshold."""
     learning_starts: int = 64
     """Updates begin once the buffer holds this many transitions (default: one batch)."""
     warmup_steps: int = 10_000
@@ -131,7 +142,10 @@ class TrainConfig:
         for name in ("batch_norm", "critic_decay_biases", "updates_during_warmup", "per_skip_newest",
                      "eval_repeat_starts", "independent_rngs"):
             strict_flag(name, getattr(self, name))
-        parse_schedule(self.beta_schedule)
+        schedule = parse_schedule(self.beta_schedule)
+        if self.algo in UNWEIGHTED_ALGOS and (schedule.start, schedule.end) != (0.0, 0.0):
+            raise ValueError(f"beta_schedule={self.beta_schedule!r} needs algo='ddpg_per': {self.algo} has no "
+                             "importance-sampling weights; leave beta_schedule at 'constant:0'")
 
     def to_dict(self) -> dict[str, Any]:
         return dataclasses.asdict(self)

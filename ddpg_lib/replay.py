@@ -1,4 +1,4 @@
-"""Uniform and proportional prioritized experience replay.
+"""Uniform, proportional prioritized and loss-adjusted prioritized experience replay.
 
 Introduced in ``notebooks/03_adding_per``. Both buffers store transitions in preallocated float32
 arrays and overwrite the oldest one when full (FIFO). :class:`PrioritizedReplayBuffer` follows the
@@ -12,6 +12,9 @@ without its bug of never sampling the newest slot:
 * the importance-sampling weight of sample ``i`` is
   ``w_i = (N * P(i))**(-beta) / max_j (N * P(j))**(-beta)`` with ``P(i) = p_i**alpha / sum_k p_k**alpha``
   and the max over the whole buffer, which simplifies to ``(min_k p_k**alpha / p_i**alpha)**beta``.
+
+:class:`LossAdjustedReplayBuffer` is LAP's (``notebooks/06_lap_pal``): the same tree and sampling,
+priorities ``max(|delta|, kappa)^alpha`` (:func:`lap_priorities`), no importance weights.
 
 The two formulas, for a whole set of TD errors at once, are :func:`sampling_probabilities` and
 :func:`is_weights` (the lessons' widgets plot them); the buffer computes the same quantities
@@ -41,6 +44,18 @@ def sampling_probabilities(td_errors: ArrayLike, alpha: float, eps: float = 1e-6
     """
     p = (np.abs(np.asarray(td_errors, dtype=np.float64)) + eps) ** alpha
     return p / p.sum()
+
+
+def lap_priorities(td_errors: ArrayLike, alpha: float = 0.4, min_priority: float = 1.0) -> np.ndarray:
+    """Loss-adjusted prioritisation (LAP; Fujimoto et al., 2020):
+
+        p_i = max(|delta_i|, kappa)^alpha,   P(i) = p_i / sum_k p_k,   kappa = ``min_priority``.
+
+    Every error within ``kappa`` (the Huber loss's quadratic region) gets the same priority
+    ``kappa^alpha``, so LAP samples those uniformly and prioritises only the errors its loss treats
+    as L1. Returns the ``p_i``, what :class:`LossAdjustedReplayBuffer` stores.
+    """
+    return np.maximum(np.abs(np.asarray(td_errors, dtype=np.float64)), min_priority) ** alpha
 
 
 def is_weights(probs: ArrayLike, beta: float) -> np.ndarray:
@@ -208,18 +223,19 @@ def _current_state_keys(state: dict[str, Any]) -> dict[str, Any]:
 
 
 @jit
-def _priority_kernel(idx: np.ndarray, n_filled: int, td: np.ndarray, alpha: float, eps: float,
+def _priority_kernel(idx: np.ndarray, n_filled: int, td: np.ndarray, alpha: float, eps: float, floor: float,
                      out: np.ndarray) -> tuple[bool, float]:
     """Check and compute in one pass. If every index lies in ``[0, n_filled)`` and every TD error is
-    finite, write ``out[k] = p_k**alpha`` with ``p_k = |delta_k| + eps`` (the numerators of
-    :func:`sampling_probabilities`) and return ``(True, max_k p_k)``; else return ``(False, 0.0)``,
-    and :func:`ddpg_lib.validation.indexed_values` names the bad argument.
+    finite, write ``out[k] = p_k**alpha`` with ``p_k = max(|delta_k| + eps, floor)`` and return
+    ``(True, max_k p_k)``; else return ``(False, 0.0)``, and :func:`ddpg_lib.validation.indexed_values`
+    names the bad argument. PER has ``floor = 0`` (the numerators of :func:`sampling_probabilities`),
+    LAP ``eps = 0`` and ``floor = kappa`` (:func:`lap_priorities`).
     """
     largest = 0.0
     for k in range(td.shape[0]):
         if idx[k] < 0 or idx[k] >= n_filled or not np.isfinite(td[k]):
             return False, 0.0
-        p = abs(td[k]) + eps
+        p = max(abs(td[k]) + eps, floor)
         largest = max(largest, p)
         out[k] = p ** alpha
     return True, largest
@@ -247,6 +263,7 @@ class PrioritizedReplayBuffer(ReplayBuffer):
         self.alpha, self.eps, self.skip_newest = alpha, eps, flag("skip_newest", skip_newest)
         self.tree = SumTree(self.capacity)
         self.max_priority = 1.0  # largest p = |delta| + eps seen so far (raw, before ** alpha)
+        self._floor = 0.0  # p = max(|delta| + eps, floor); LAP raises it to kappa
         self._slot = np.zeros(1, dtype=np.int64)
         self._value = np.zeros(1, dtype=np.float64)
 
@@ -283,7 +300,7 @@ class PrioritizedReplayBuffer(ReplayBuffer):
         if idx.size == 0:
             return
         values = np.empty(idx.size, dtype=np.float64)
-        checked, largest = _priority_kernel(idx, self._size, td, self.alpha, self.eps, values)
+        checked, largest = _priority_kernel(idx, self._size, td, self.alpha, self.eps, self._floor, values)
         if not checked:  # an index or a TD error is bad: the full check raises the error that names it
             self._check_priority_args(idx, td)
             raise AssertionError("_priority_kernel refused arguments that validation accepts")  # pragma: no cover
@@ -315,3 +332,39 @@ class PrioritizedReplayBuffer(ReplayBuffer):
         super().load_state_dict(state)
         self.tree = tree
         self.max_priority = float(state["max_priority"])
+
+
+class LossAdjustedReplayBuffer(PrioritizedReplayBuffer):
+    """LAP's buffer (Fujimoto et al., 2020): the prioritized buffer's sum tree and stratified sampling,
+    with priorities ``max(|delta|, kappa)^alpha`` (:func:`lap_priorities`) and no importance weights.
+
+    Args:
+        capacity, obs_dim, act_dim, seed: as for :class:`PrioritizedReplayBuffer`.
+        alpha: exponent of the priority, ``>= 0`` (LAP's 0.4 by default).
+        min_priority: ``kappa > 0``, the floor of ``|delta|``; also the Huber threshold of LAP's loss.
+
+    A new transition gets the largest priority seen so far (``kappa^alpha`` before any update);
+    ``update_priorities`` stores ``max(|delta_i|, kappa)^alpha`` (checked first, the last write to a
+    repeated index wins); ``sample`` returns weights of one whatever ``beta`` is (validated, unused).
+    """
+
+    def __init__(self, capacity: int, obs_dim: int, act_dim: int, alpha: float = 0.4,
+                 min_priority: float = 1.0, seed: int | None = None) -> None:
+        min_priority = number("min_priority", min_priority, gt=0.0)
+        super().__init__(capacity, obs_dim, act_dim, alpha=alpha, seed=seed)
+        self.eps, self._floor = 0.0, min_priority
+        self.min_priority = self.max_priority = min_priority
+
+    def sample(self, batch_size: int, beta: float = 0.0) -> Batch:
+        """Stratified sample with ``P(i) = p_i / sum_k p_k``; weights all ones (LAP has none)."""
+        self._check_sample_args(batch_size, beta)
+        return super().sample(batch_size, beta=0.0)
+
+    def state_dict(self) -> dict[str, Any]:
+        return {**super().state_dict(), "min_priority": self.min_priority}
+
+    def load_state_dict(self, state: dict[str, Any]) -> None:
+        if float(state.get("min_priority", float("nan"))) != self.min_priority:
+            raise ValueError(f"state has min_priority={state.get('min_priority')}; "
+                             f"buffer has min_priority={self.min_priority}")
+        super().load_state_dict(state)

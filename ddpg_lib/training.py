@@ -38,7 +38,7 @@ from ddpg_lib.evaluation import evaluate_episodes
 from ddpg_lib.interrupts import DeferredInterrupt
 from ddpg_lib.policy import actor_path_for, save_actor
 from ddpg_lib.progress import progress_bar
-from ddpg_lib.replay import PrioritizedReplayBuffer, ReplayBuffer
+from ddpg_lib.replay import LossAdjustedReplayBuffer, PrioritizedReplayBuffer, ReplayBuffer
 from ddpg_lib.results import RunResult
 from ddpg_lib.schedules import parse_schedule
 from ddpg_lib.seeding import SETUP_STREAM, TRAIN_STREAM, GeneratorSeed, episode_seed, generator_seeds
@@ -52,12 +52,15 @@ def checkpoint_path_for(run_path: str | os.PathLike) -> Path:
 
 
 def make_buffer(config: TrainConfig, obs_dim: int, act_dim: int, seed: GeneratorSeed | None = None) -> ReplayBuffer:
-    """The uniform buffer for ``ddpg``, the prioritized one for ``ddpg_per``; ``seed`` seeds its
-    generator (default: ``config.seed``)."""
+    """The prioritized buffer for ``ddpg_per``, the loss-adjusted one for ``ddpg_lap``, the uniform one
+    for ``ddpg`` and ``ddpg_pal``; ``seed`` seeds its generator (default: ``config.seed``)."""
     seed = config.seed if seed is None else seed
     if config.algo == "ddpg_per":
         return PrioritizedReplayBuffer(config.buffer_size, obs_dim, act_dim, alpha=config.alpha,
                                        eps=config.eps, seed=seed, skip_newest=config.per_skip_newest)
+    if config.algo == "ddpg_lap":
+        return LossAdjustedReplayBuffer(config.buffer_size, obs_dim, act_dim, alpha=config.lap_alpha,
+                                        min_priority=config.lap_min_priority, seed=seed)
     return ReplayBuffer(config.buffer_size, obs_dim, act_dim, seed=seed)
 
 

@@ -111,8 +111,8 @@ def test_report_table_numbers_match_a_hand_computation(tmp_path, capsys, monkeyp
                 config = TrainConfig(env_id=env_id, algo=algo, seed=seed)
                 fake_run(config, [b / 4, b, b / 2]).save(run_path(config, tmp_path))
     written = report(tmp_path)
-    # the ablation's default cell is the same Hopper runs, so it is written too
-    assert {p.name for p in written} == {"table1", "figure2", "figure1", "ablation"}
+    # the ablation's default cell and the lap grid's DDPG and PER cells are the same runs: written too
+    assert {p.name for p in written} == {"table1", "figure2", "figure1", "ablation", "lap"}
     for name in ("table1", "figure2"):
         for f in ("figure.png", "figure.svg", "table.md", "table.csv"):
             assert (tmp_path / name / f).stat().st_size > 0
@@ -131,6 +131,13 @@ def test_report_table_numbers_match_a_hand_computation(tmp_path, capsys, monkeyp
     # figure1 finds only the constant-0 cell (the DDPG+PER pendulum runs)
     f1 = list(csv.DictReader(open(tmp_path / "figure1" / "table.csv")))
     assert [r["setting"] for r in f1] == ["beta constant 0"] and f1[0]["report"] == "succeeded"
+    # the lap table compares every cell with DDPG's, with the statistics of Table 1
+    lap = [r for r in csv.DictReader(open(tmp_path / "lap" / "table.csv")) if r["task"] == "Hopper"]
+    assert [r["setting"] for r in lap] == ["DDPG", "DDPG + PER"]
+    assert lap[0]["this − DDPG max, 95% CI"] == lap[0]["Welch p"] == lap[0]["P(this > DDPG)"] == "-"
+    assert lap[1]["this − DDPG max, 95% CI"] == hopper["PER − DDPG max, 95% CI"]
+    assert (lap[1]["Welch p"], lap[1]["P(this > DDPG)"]) == (hopper["Welch p"], hopper["P(PER > DDPG)"])
+    assert lap[1]["max"] == hopper["DDPG + PER max"] and lap[1]["seeds"] == "3"
     # the CLI does the same
     assert main(["report", str(tmp_path)]) == 0
 
@@ -195,7 +202,7 @@ def test_quick_reproduce_end_to_end(tmp_path, monkeypatch, capsys):
                                             "beta linear 0 0.1"]
     assert (tmp_path / "figure1" / "figure.png").exists()
     assert "beta linear 0 0.1" in capsys.readouterr().out
-    assert set(EXPERIMENTS) == {"table1", "figure2", "figure1", "ablation", "alpha0", "td3repo", "td3repo_onebyone"}
+    assert set(EXPERIMENTS) == {"table1", "figure2", "figure1", "ablation", "alpha0", "lap", "td3repo", "td3repo_onebyone"}
     with pytest.raises(ValueError, match="no complete run files"):
         report(tmp_path / "empty")
 

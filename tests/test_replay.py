@@ -321,10 +321,12 @@ def test_priority_kernel_interpreted_equals_compiled():
     rng = np.random.default_rng(0)
     idx, td = rng.integers(0, 10, 50), rng.standard_normal(50) * 10
     out_c, out_p = np.empty(50), np.empty(50)
-    assert _priority_kernel(idx, 10, td, 0.6, 1e-6, out_c) == _priority_kernel.py_func(idx, 10, td, 0.6, 1e-6, out_p)
-    np.testing.assert_array_equal(out_c, out_p)
+    for eps, floor in ((1e-6, 0.0), (0.0, 1.0)):  # PER's rule and LAP's
+        compiled = _priority_kernel(idx, 10, td, 0.6, eps, floor, out_c)
+        assert compiled == _priority_kernel.py_func(idx, 10, td, 0.6, eps, floor, out_p)
+        np.testing.assert_array_equal(out_c, out_p)
     idx[-1] = 9
-    assert _priority_kernel(idx, 9, td, 0.6, 1e-6, out_c) == (False, 0.0)  # slot 9 is not filled
+    assert _priority_kernel(idx, 9, td, 0.6, 1e-6, 0.0, out_c) == (False, 0.0)  # slot 9 is not filled
 
 
 def test_index_errors_are_value_errors_too():

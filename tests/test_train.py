@@ -28,9 +28,10 @@ def assert_same_run(a: RunResult, b: RunResult) -> None:
 
 
 @pytest.mark.parametrize("env_id", ["InvertedPendulumBulletEnv-v0", "HopperBulletEnv-v0", "InvertedPendulum-v5"])
-@pytest.mark.parametrize("algo", ["ddpg", "ddpg_per"])
+@pytest.mark.parametrize("algo", ["ddpg", "ddpg_per", "ddpg_lap", "ddpg_pal"])
 def test_smoke_training_writes_a_complete_run_file(tmp_path, env_id, algo):
-    config = tiny(env_id=env_id, algo=algo, beta_schedule="linear:0:1")
+    weighted = algo in ("ddpg", "ddpg_per")  # LAP and PAL refuse a beta schedule
+    config = tiny(env_id=env_id, algo=algo, beta_schedule="linear:0:1" if weighted else "constant:0")
     path = tmp_path / "run.json"
     run = train(config, run_path=path, progress=False)
     assert run.status == "complete" and run.eval_steps == [120, 240]
@@ -38,7 +39,7 @@ def test_smoke_training_writes_a_complete_run_file(tmp_path, env_id, algo):
     assert run.log["step"] == [60, 120, 180, 240]
     assert np.isnan(run.log["critic_loss"][0])  # warm-up: no updates yet
     assert np.all(np.isfinite(run.log["critic_loss"][2:]))
-    assert run.log["beta"][-1] == pytest.approx(239 / 240)
+    assert run.log["beta"][-1] == pytest.approx(239 / 240 if weighted else 0.0)
     assert sum(run.log["episodes"]) >= 1
     loaded = RunResult.load(path)
     assert loaded.config == config.to_dict() and loaded.best == run.best

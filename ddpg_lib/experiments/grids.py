@@ -59,6 +59,9 @@ class Experiment:
     """The report's outcome per beta schedule, shown beside each cell of a per-cell table."""
     runs_of: str | None = None
     """Another experiment with the same grid: reproducing that one writes this one's outputs too."""
+    baseline: str | None = None
+    """An algorithm of the grid that a per-cell table compares every other cell with, on the same task
+    (the difference of their maxima with its CI, Welch's p and the probability of improvement)."""
 
     def __post_init__(self) -> None:
         """Refuse a layout that cannot be drawn: an unknown ``curves``, cells whose curves would
@@ -71,6 +74,8 @@ class Experiment:
             raise ValueError(f"{self.name}: report_returns go in a versus table")
         if self.report_outcomes is not None and self.versus:
             raise ValueError(f"{self.name}: report_outcomes go in a per-cell table")
+        if self.baseline is not None and (self.versus or self.baseline not in self.algos):
+            raise ValueError(f"{self.name}: a baseline is one of the algorithms {list(self.algos)} of a per-cell table")
 
     @property
     def varied(self) -> tuple[str, ...]:
@@ -122,6 +127,8 @@ EXPERIMENTS: dict[str, Experiment] = {e.name: e for e in [
                variants=((("warmup_steps", 0),), (), (("batch_norm", True),))),
     Experiment("alpha0", "Control: DDPG+PER with alpha 0 (the same buffer, no prioritisation) on the pendulum",
                envs=(PENDULUM,), algos=("ddpg_per",), variants=((("alpha", 0.0),),), curves="variant"),
+    Experiment("lap", "Beyond the report: LAP and PAL (Fujimoto et al., 2020) beside DDPG and DDPG+PER (beta 0)",
+               envs=(PENDULUM, HOPPER), algos=("ddpg", "ddpg_per", "ddpg_lap", "ddpg_pal"), baseline="ddpg"),
     Experiment("td3repo", "Table 1 under the td3-repo preset (the report's likely code path)",
                envs=(PENDULUM, HOPPER), variants=(TD3_REPO,), curves="variant", versus=True,
                report_returns=REPORT_TABLE1),

@@ -41,7 +41,7 @@ EXECUTION_FIELDS = fields_with("execution")  # in no run id
 BUDGET_FIELDS = fields_with("seed", "budget", "execution")  # runs differing only in these share a cell
 
 MAX_TAGS_LENGTH = 120  # longer tag lists are shortened to a digest: file names stay under 255 bytes
-ALGO_LABELS = {"ddpg": "DDPG", "ddpg_per": "DDPG + PER"}
+ALGO_LABELS = {"ddpg": "DDPG", "ddpg_per": "DDPG + PER", "ddpg_lap": "DDPG + LAP", "ddpg_pal": "DDPG + PAL"}
 
 
 def run_id(config: TrainConfig) -> str:

@@ -92,14 +92,25 @@ def table_rows(experiment: Experiment, groups: Groups) -> list[dict[str, Any]]:
         rows = [_versus_row(experiment, env_id, {c.algo: runs for c, runs in groups if c.env_id == env_id})
                 for env_id in experiment.envs]
         return [row for row in rows if row is not None]
-    return [_cell_row(experiment, template, runs) for template, runs in groups if runs]
+    rows = []
+    for template, runs in groups:
+        if runs:
+            baseline = _baseline_runs(experiment, template, groups)
+            rows.append(_cell_row(experiment, template, runs, baseline))
+    return rows
+
+
+def _baseline_runs(experiment: Experiment, template: TrainConfig, groups: Groups) -> list[RunResult] | None:
+    """The runs of the baseline algorithm's cell on the task of ``template`` (None where the experiment has no
+    baseline or ``template`` is that cell)."""
+    if experiment.baseline is None or template.algo == experiment.baseline:
+        return None
+    return next((runs for c, runs in groups if c.env_id == template.env_id and c.algo == experiment.baseline), None)
 
 
 def _versus_row(experiment: Experiment, env_id: str, cells: dict[str, list[RunResult]]) -> dict[str, Any] | None:
     """DDPG beside DDPG + PER on one task (None unless both have runs): each one's summary and the
     report's number, then the difference of their maxima with its CI, Welch's p and P(PER > DDPG)."""
-    from ddpg_lib.stats import bootstrap_diff_ci, probability_of_improvement, welch_p_value
-
     algos = ("ddpg", "ddpg_per")
     if not all(cells.get(a) for a in algos):
         return None
@@ -109,22 +120,40 @@ def _versus_row(experiment: Experiment, env_id: str, cells: dict[str, list[RunRe
         if experiment.report_returns is not None:
             reported = experiment.report_returns.get(env_id, {}).get(algo)
             row[f"report {ALGO_LABELS[algo]}"] = _fmt(*reported) if reported else "-"
-    ddpg, per = (np.array([r.best for r in cells[a]]) for a in algos)
-    lo, hi = bootstrap_diff_ci(ddpg, per)
-    row["PER − DDPG max, 95% CI"] = f"{per.mean() - ddpg.mean():+.1f} [{lo:+.1f}, {hi:+.1f}]"
-    p = welch_p_value(ddpg, per)
-    row["Welch p"] = "-" if p != p else f"{p:.3f}"
-    row["P(PER > DDPG)"] = f"{probability_of_improvement(ddpg, per):.2f}"
+    row.update(_comparison(cells["ddpg"], cells["ddpg_per"], "PER", "DDPG"))
     row["seeds"] = f"{len(cells['ddpg'])} / {len(cells['ddpg_per'])}"
     return row
 
 
-def _cell_row(experiment: Experiment, template: TrainConfig, runs: list[RunResult]) -> dict[str, Any]:
-    """One cell's labels, summary and seed count, and the report's outcome where the experiment has one."""
+def _comparison(baseline: Sequence[RunResult] | None, runs: Sequence[RunResult], ours: str,
+                theirs: str) -> dict[str, str]:
+    """How the maxima of ``runs`` (``ours``) compare with those of ``baseline`` (``theirs``): the difference
+    of the means with its 95% bootstrap CI, Welch's p, and the probability that a run of ``runs`` beats
+    one of ``baseline``; ``-`` throughout where there is no baseline."""
+    from ddpg_lib.stats import bootstrap_diff_ci, probability_of_improvement, welch_p_value
+
+    keys = (f"{ours} − {theirs} max, 95% CI", "Welch p", f"P({ours} > {theirs})")
+    if not baseline:
+        return dict.fromkeys(keys, "-")
+    base, mine = (np.array([r.best for r in group]) for group in (baseline, runs))
+    lo, hi = bootstrap_diff_ci(base, mine)
+    p = welch_p_value(base, mine)
+    values = (f"{mine.mean() - base.mean():+.1f} [{lo:+.1f}, {hi:+.1f}]", "-" if p != p else f"{p:.3f}",
+              f"{probability_of_improvement(base, mine):.2f}")
+    return dict(zip(keys, values))
+
+
+def _cell_row(experiment: Experiment, template: TrainConfig, runs: list[RunResult],
+              baseline: list[RunResult] | None = None) -> dict[str, Any]:
+    """One cell's labels, summary and seed count, the report's outcome where the experiment has one, and
+    where it has a baseline, the comparison with the ``baseline`` runs (``-`` in the baseline's own row)."""
     panel, curve = cell_label(template, experiment)
-    row: dict[str, Any] = {"task": panel, "setting": curve, **_summary(runs), "seeds": len(runs)}
+    row: dict[str, Any] = {"task": panel, "setting": curve, **_summary(runs)}
     if experiment.report_outcomes is not None:
         row["report"] = experiment.report_outcomes.get(template.beta_schedule, "-")
+    if experiment.baseline is not None:
+        row.update(_comparison(baseline, runs, "this", ALGO_LABELS[experiment.baseline]))
+    row["seeds"] = len(runs)
     return row
 
 
