@@ -15,5 +15,5 @@ from ddpg_lib.training import train
 
 __version__ = "0.1.0"
 
-__all__ = ["DDPG", "Actor", "Batch", "Critic", "LossAdjustedReplayBuffer", "PrioritizedReplayBuffer", "ReplayBuffer", "RunResult",
-           "SumTree", "TrainConfig", "__version__", "evaluate", "make_env", "train"]
+__all__ = ["DDPG", "Actor", "Batch", "Critic", "LossAdjustedReplayBuffer", "PrioritizedReplayBuffer", "ReplayBuffer",
+           "RunResult", "SumTree", "TrainConfig", "__version__", "evaluate", "make_env", "train"]

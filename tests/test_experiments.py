@@ -202,7 +202,8 @@ def test_quick_reproduce_end_to_end(tmp_path, monkeypatch, capsys):
                                             "beta linear 0 0.1"]
     assert (tmp_path / "figure1" / "figure.png").exists()
     assert "beta linear 0 0.1" in capsys.readouterr().out
-    assert set(EXPERIMENTS) == {"table1", "figure2", "figure1", "ablation", "alpha0", "lap", "td3repo", "td3repo_onebyone"}
+    assert set(EXPERIMENTS) == {"table1", "figure2", "figure1", "ablation", "alpha0", "lap", "td3repo",
+                                "td3repo_onebyone"}
     with pytest.raises(ValueError, match="no complete run files"):
         report(tmp_path / "empty")
 
