@@ -1,4 +1,5 @@
-"""Learning-curve plots of one run or of a group of seeds (mean and a +-1 std band, as in Figure 2)."""
+"""Learning-curve plots: one run, a group of seeds as a mean with a +-1 std band (as in Figure 2), or
+every seed of a group as its own curve with a marker at its maximum (what Table 1 takes)."""
 
 from __future__ import annotations
 
@@ -54,6 +55,33 @@ def plot_groups(panels: Mapping[str, Mapping[str, Sequence[RunResult]]], title: 
         ax.grid(alpha=0.3)
         if ax.get_legend_handles_labels()[0]:
             ax.legend(loc="best", fontsize=8)
+    if title:
+        fig.suptitle(title)
+    fig.tight_layout()
+    return fig
+
+
+def plot_seeds(panels: Mapping[str, Mapping[str, Sequence[RunResult]]], title: str = "") -> plt.Figure:
+    """One panel per key of ``panels``; in each, every run of a group as a thin curve in the group's colour
+    with a marker at its best evaluation (Table 1's number is the mean of these maxima), and the group's
+    mean curve in bold (whose own maximum is lower whenever the seeds peak at different times)."""
+    fig, axes = plt.subplots(1, len(panels), figsize=(6.2 * len(panels), 4.2), squeeze=False)
+    for ax, (panel, groups) in zip(axes[0], panels.items()):
+        for k, (label, runs) in enumerate(groups.items()):
+            if not runs:
+                continue
+            colour = f"C{k}"
+            for run in runs:
+                ax.plot(run.eval_steps, run.eval_means, color=colour, lw=0.8, alpha=0.45)
+                ax.plot(run.eval_steps[run.best_index], run.best, marker="*", ms=9, color=colour, mec="black", mew=0.5)
+            steps, mean, _ = curve_band(runs)
+            mean_of_maxima = np.mean([r.best for r in runs])
+            ax.plot(steps, mean, color=colour, lw=2.2,
+                    label=f"{label}: mean of {len(runs)} (★ each seed's max, mean {mean_of_maxima:.0f})")
+        ax.set(title=panel, xlabel="environment steps", ylabel="average evaluation return")
+        ax.grid(alpha=0.3)
+        if ax.get_legend_handles_labels()[0]:
+            ax.legend(loc="best", fontsize=7)
     if title:
         fig.suptitle(title)
     fig.tight_layout()

@@ -45,8 +45,8 @@ pytestmark = pytest.mark.skipif(os.environ.get("DDPG_LIB_COLAB_SIM") != "1",
 
 
 def test_every_lesson_is_simulated():
-    assert len(LESSONS) == 5, LESSONS
-    assert WITH_SIMULATOR == ["02_ddpg_pendulum", "03_adding_per", "05_hopper_comparison"]
+    assert len(LESSONS) == 6, LESSONS
+    assert WITH_SIMULATOR == ["02_ddpg_pendulum", "03_adding_per", "05_hopper_comparison", "06_lap_pal"]
 
 
 @pytest.fixture(scope="module")

@@ -42,6 +42,8 @@ from ddpg_lib.experiments.naming import (
 )
 from ddpg_lib.experiments.reporting import (
     Groups,
+    behaviour_counts,
+    behaviour_rows,
     group_runs,
     load_runs,
     markdown_table,
@@ -54,8 +56,8 @@ from ddpg_lib.experiments.running import GridIncomplete, is_done, reproduce, run
 __all__ = [
     "ALGO_LABELS", "ALL", "BUDGET_FIELDS", "DEFAULT_SEEDS", "EXPERIMENTS", "FIELD_ROLES", "FIGURE1_SCHEDULES",
     "HOPPER", "MAX_TAGS_LENGTH", "PENDULUM", "REPORT_FIGURE1", "REPORT_TABLE1", "TD3_REPO", "TD3_REPO_TRAINING",
-    "Experiment", "GridIncomplete", "Groups", "cell_key", "cell_label", "experiment_configs", "experiment_names",
-    "fields_with", "get_experiment", "group_runs", "is_done", "load_runs", "markdown_table", "report",
-    "reproduce", "run_configs", "run_id", "run_one", "run_path", "short_env", "table_rows", "variant_label",
-    "write_outputs",
+    "Experiment", "GridIncomplete", "Groups", "behaviour_counts", "behaviour_rows", "cell_key", "cell_label",
+    "experiment_configs", "experiment_names", "fields_with", "get_experiment", "group_runs", "is_done",
+    "load_runs", "markdown_table", "report", "reproduce", "run_configs", "run_id", "run_one", "run_path",
+    "short_env", "table_rows", "variant_label", "write_outputs",
 ]
