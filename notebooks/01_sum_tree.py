@@ -24,6 +24,7 @@
 #
 # - see why uniform sampling is easy and proportional sampling is not;
 # - build a small sum tree in plain Python, step by step, and draw it;
+# - follow `find(s)` down the tree, level by level, with a slider over $s$;
 # - check its sampling frequencies against the exact probabilities;
 # - measure naive $O(N)$ sampling against the tree's $O(\log N)$;
 # - compute importance-sampling weights, and feel $\alpha$ and $\beta$ with two sliders.
@@ -114,15 +115,20 @@ class TinySumTree:
             self.nodes[node] = self.nodes[2 * node] + self.nodes[2 * node + 1]
 
     def find(self, s):
-        node = 1
+        return self.descent(s)[-1][0] - self.capacity
+
+    def descent(self, s):
+        """The nodes that find(s) visits, each with the s it carries there: [(1, s), ..., (leaf, s')]."""
+        node, path = 1, [(1, s)]
         while node < self.capacity:                   # descend one level at a time
             left = 2 * node
             if s < self.nodes[left]:
-                node = left
+                node = left                           # s falls in the left subtree's mass
             else:
-                s -= self.nodes[left]
+                s -= self.nodes[left]                 # skip the left subtree's mass, go right
                 node = left + 1
-        return node - self.capacity
+            path.append((node, s))
+        return path
 
 
 tiny = TinySumTree(8)
@@ -132,25 +138,53 @@ print(f"root = {tiny.nodes[1]:.3f}, sum of leaves = {priorities.sum():.3f}")
 
 
 # %%
-def draw_tree(nodes, capacity, ax):
+def draw_tree(nodes, capacity, ax, path=()):
+    """Every node's value; the nodes on ``path`` (from ``descent``) in red, with the s they carry."""
     depth = int(np.log2(capacity))
+    carried = dict(path)
     for node in range(1, 2 * capacity):
         level = int(np.log2(node))
         x = (node - 2**level + 0.5) / 2**level
         y = depth - level
-        ax.text(x, y, f"{nodes[node]:.2f}", ha="center", va="center",
-                bbox=dict(boxstyle="round", fc="lightyellow" if node >= capacity else "lightblue"))
+        colour = "salmon" if node in carried else "lightyellow" if node >= capacity else "lightblue"
+        ax.text(x, y, f"{nodes[node]:.2f}", ha="center", va="center", bbox=dict(boxstyle="round", fc=colour))
+        if node in carried:
+            ax.text(x, y - 0.38, f"s = {carried[node]:.2f}", ha="center", va="center", fontsize=8, color="darkred")
         if node > 1:
             parent = node // 2
             px = (parent - 2 ** (level - 1) + 0.5) / 2 ** (level - 1)
-            ax.plot([x, px], [y + 0.15, y + 0.85], color="gray", lw=1)
-    ax.set_ylim(-0.4, depth + 0.4)
+            on_path = node in carried and parent in carried
+            ax.plot([x, px], [y + 0.15, y + 0.85], color="red" if on_path else "gray", lw=2.5 if on_path else 1)
+    ax.set_ylim(-0.6, depth + 0.4)
     ax.set_axis_off()
-    ax.set_title("a sum tree: leaves (yellow) are priorities, every parent is the sum of its children")
 
 
 fig, ax = plt.subplots(figsize=(10, 3.5))
 draw_tree(tiny.nodes, tiny.capacity, ax)
+ax.set_title("a sum tree: leaves (yellow) are priorities, every parent is the sum of its children");
+
+# %% [markdown]
+# **Follow one draw.** `find(s)` starts at the root with $s$. At each node it compares $s$ with the
+# left child's sum: smaller, and the leaf lies in the left subtree; otherwise the left subtree's mass
+# is skipped — subtract it — and the descent goes right. Each red node below carries the $s$ left over
+# on arrival; the leaf it reaches satisfies $\sum_{k<i} p_k \le s < \sum_{k \le i} p_k$ for the $s$ it
+# started with. Drag the slider, the fraction $s / \text{total}$ (in a static viewer you see 0.4).
+
+# %%
+from ddpg_lib.widgets import SliderPlot
+
+cumulative = np.concatenate([[0.0], np.cumsum(priorities)])
+
+
+def draw_descent(fig, fraction):
+    s = fraction * tiny.nodes[1]
+    leaf = tiny.find(s)
+    ax = fig.subplots()
+    draw_tree(tiny.nodes, tiny.capacity, ax, tiny.descent(s))
+    ax.set_title(f"find(s = {s:.2f}) reaches leaf {leaf}: {cumulative[leaf]:.2f} ≤ s < {cumulative[leaf + 1]:.2f}")
+
+
+SliderPlot(draw_descent, {"fraction": (0.0, 0.999, 0.01, 0.4)}, figsize=(10, 3.8))
 
 # %% [markdown]
 # Sampling frequencies against the exact probabilities $p_i / \sum_k p_k$:
@@ -309,3 +343,86 @@ beta_widget(td_errors, alpha=0.6)
 #    `tests/test_replay.py` has such a test, and `per_skip_newest=True` reproduces the bug on purpose.
 #
 # </details>
+#
+# 4. Write `find` yourself, for the flat list `nodes` of a tree with `capacity` leaves (a power of
+#    two; node 1 is the root, node $i$ has children $2i$ and $2i + 1$). The cell below checks it
+#    against `TinySumTree.find` on 2,000 random prefix sums. *Hint:* one loop, while `node < capacity`.
+#
+# <details><summary>Solution</summary>
+#
+# ```python
+# def my_find(nodes, capacity, s):
+#     node = 1
+#     while node < capacity:
+#         left = 2 * node
+#         if s < nodes[left]:
+#             node = left
+#         else:
+#             s -= nodes[left]
+#             node = left + 1
+#     return node - capacity
+# ```
+#
+# </details>
+
+# %%
+def my_find(nodes, capacity, s):
+    """Return the leaf index (0 .. capacity - 1) whose prefix-sum interval holds s."""
+    raise NotImplementedError  # replace this line with your descent
+
+
+def check_find(find):
+    draws = np.random.default_rng(1).random(2_000) * tiny.nodes[1]
+    try:
+        got = [find(tiny.nodes, tiny.capacity, s) for s in draws]
+    except NotImplementedError:
+        return print("Exercise 4: write my_find, then rerun this cell.")
+    wrong = [s for s, leaf in zip(draws, got) if leaf != tiny.find(s)]
+    assert not wrong, f"my_find disagrees with TinySumTree.find, e.g. at s = {wrong[0]:.3f}"
+    print("Correct: my_find agrees with TinySumTree.find on 2,000 prefix sums.")
+
+
+check_find(my_find)
+
+# %% [markdown]
+# 5. Write `update` yourself: set leaf `i` to `value` in `nodes` and repair every ancestor, recomputing
+#    each from its two children. The cell checks that after 500 random updates every internal node is the
+#    sum of its children and the root the sum of the leaves. *Hint:* the leaf of `i` is node `i + capacity`;
+#    its parent is `node // 2`.
+#
+# <details><summary>Solution</summary>
+#
+# ```python
+# def my_update(nodes, capacity, i, value):
+#     node = i + capacity
+#     nodes[node] = value
+#     while node > 1:
+#         node //= 2
+#         nodes[node] = nodes[2 * node] + nodes[2 * node + 1]
+# ```
+#
+# </details>
+
+# %%
+def my_update(nodes, capacity, i, value):
+    """Write value into leaf i of the flat tree `nodes` and recompute its ancestors."""
+    raise NotImplementedError  # replace this line with your walk up the tree
+
+
+def check_update(update, capacity=16, n_updates=500):
+    nodes, leaves, draws = [0.0] * (2 * capacity), np.zeros(capacity), np.random.default_rng(2)
+    try:
+        for _ in range(n_updates):
+            i, value = int(draws.integers(capacity)), float(draws.exponential())
+            update(nodes, capacity, i, value)
+            leaves[i] = value
+    except NotImplementedError:
+        return print("Exercise 5: write my_update, then rerun this cell.")
+    assert np.allclose(nodes[capacity:], leaves), "a leaf holds the wrong value"
+    for node in range(1, capacity):
+        assert np.isclose(nodes[node], nodes[2 * node] + nodes[2 * node + 1]), f"node {node} is not the sum of its children"
+    assert np.isclose(nodes[1], leaves.sum())
+    print(f"Correct: after {n_updates} updates every parent is the sum of its children.")
+
+
+check_update(my_update)

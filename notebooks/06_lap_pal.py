@@ -374,8 +374,11 @@ else:
 #
 # Without the division PAL's expected gradient is $\frac1N\sum_i p_i\,\partial H/\partial\delta_i =
 # \lambda \sum_i P(i)\,\partial H/\partial\delta_i$, LAP's times $\lambda = \frac1N\sum_j p_j$:
-# `factor = lap_priorities(td).mean()`, about 1.4 for errors of standard deviation 3 (most exceed 1).
-# An undivided PAL would take ~40% larger steps than LAP: not the same algorithm.
+# about 1.4 for errors of standard deviation 3 (most exceed 1): an undivided PAL would take ~40%
+# larger steps than LAP, which makes it another algorithm.
+# ```python
+# factor = lap_priorities(td).mean()
+# ```
 #
 # </details>
 
