@@ -65,7 +65,7 @@ def plot_seeds(panels: Mapping[str, Mapping[str, Sequence[RunResult]]], title: s
     """One panel per key of ``panels``; in each, every run of a group as a thin curve in the group's colour
     with a marker at its best evaluation (Table 1's number is the mean of these maxima), and the group's
     mean curve in bold (whose own maximum is lower whenever the seeds peak at different times)."""
-    fig, axes = plt.subplots(1, len(panels), figsize=(6.2 * len(panels), 4.2), squeeze=False)
+    fig, axes = plt.subplots(1, len(panels), figsize=(6.2 * len(panels), 4.8), squeeze=False)
     for ax, (panel, groups) in zip(axes[0], panels.items()):
         for k, (label, runs) in enumerate(groups.items()):
             if not runs:
@@ -80,8 +80,8 @@ def plot_seeds(panels: Mapping[str, Mapping[str, Sequence[RunResult]]], title: s
                     label=f"{label}: mean of {len(runs)} (★ each seed's max, mean {mean_of_maxima:.0f})")
         ax.set(title=panel, xlabel="environment steps", ylabel="average evaluation return")
         ax.grid(alpha=0.3)
-        if ax.get_legend_handles_labels()[0]:
-            ax.legend(loc="best", fontsize=7)
+        if ax.get_legend_handles_labels()[0]:  # below the axes: no curve or star hides behind it
+            ax.legend(loc="upper center", bbox_to_anchor=(0.5, -0.16), fontsize=7, ncol=1, frameon=False)
     if title:
         fig.suptitle(title)
     fig.tight_layout()

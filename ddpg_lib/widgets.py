@@ -113,4 +113,4 @@ def schedule_widget(total_steps: int = 100_000) -> SliderPlot:
         ax.set(xlabel="environment step", ylabel="β", ylim=(-0.02, 1.02), title="β schedules over one run")
         ax.legend(fontsize=8, loc="center right")
 
-    return SliderPlot(draw, {"beta_start": (0.0, 1.0, 0.05, 0.0), "beta_end": (0.0, 1.0, 0.05, 0.1)})
+    return SliderPlot(draw, {"beta_start": (0.0, 1.0, 0.05, 0.2), "beta_end": (0.0, 1.0, 0.05, 0.8)})

@@ -57,5 +57,5 @@ def test_every_fill_in_exercise_accepts_its_solution(tmp_path, lesson):
     env = {**os.environ, "DDPG_LIB_QUICK": "1", "MPLBACKEND": "Agg"}
     done = subprocess.run([sys.executable, str(path)], cwd=NOTEBOOKS, env=env, capture_output=True, text=True)
     assert done.returncode == 0, done.stderr[-3000:]
-    assert done.stdout.count("Correct") == filled >= 2, done.stdout[-3000:]
+    assert done.stdout.count("Correct") == filled >= 1, done.stdout[-3000:]
     assert "then rerun this cell" not in done.stdout

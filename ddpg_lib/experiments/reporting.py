@@ -148,12 +148,11 @@ def _cell_row(experiment: Experiment, template: TrainConfig, runs: list[RunResul
     """One cell's labels, summary and seed count, the report's outcome where the experiment has one, and
     where it has a baseline, the comparison with the ``baseline`` runs (``-`` in the baseline's own row)."""
     panel, curve = cell_label(template, experiment)
-    row: dict[str, Any] = {"task": panel, "setting": curve, **_summary(runs)}
+    row: dict[str, Any] = {"task": panel, "setting": curve, **_summary(runs), "seeds": len(runs)}
     if experiment.report_outcomes is not None:
         row["report"] = experiment.report_outcomes.get(template.beta_schedule, "-")
     if experiment.baseline is not None:
         row.update(_comparison(baseline, runs, "this", ALGO_LABELS[experiment.baseline]))
-    row["seeds"] = len(runs)
     return row
 
 
