@@ -54,6 +54,7 @@ prepare_notebook()
 # %%
 from pathlib import Path
 
+import numpy as np
 from IPython.display import Markdown, display
 
 from ddpg_lib import TrainConfig, train
@@ -61,17 +62,20 @@ from ddpg_lib.bootstrap import task_env
 from ddpg_lib.experiments import (
     EXPERIMENTS,
     HOPPER,
+    behaviour_counts,
+    behaviour_rows,
     group_runs,
     load_runs,
     markdown_table,
     run_path,
+    setting_label,
     table_rows,
 )
 from ddpg_lib.paths import find_results_dir
-from ddpg_lib.plotting import plot_groups
+from ddpg_lib.plotting import plot_seeds
 from ddpg_lib.policy import actor_path_for, load_policy
 from ddpg_lib.quick import quick_run, reduce_in_quick
-from ddpg_lib.render import animate
+from ddpg_lib.render import animate, animate_side_by_side
 
 # %% [markdown]
 # ## Table 1 and Figure 2, from the committed runs
@@ -92,12 +96,32 @@ first_three = group_runs(experiment, [r for r in runs if r.seed < 3])
 display(Markdown("**Seeds 0–2, as in the report** (the report's own numbers are in the *report* columns):\n\n"
                  + markdown_table(table_rows(experiment, first_three))))
 
+# %% [markdown]
+# Figure 2 as each seed's curve (thin) with a star at its maximum, and the mean over seeds (bold). The
+# report's figure drew the mean curve; its Table 1 is the mean of the stars. The two differ whenever the
+# seeds peak at different times — the next cell computes both.
+
 # %%
 panels = {}
 for c, members in first_three:
     panels.setdefault(c.env_id.replace("BulletEnv-v0", ""), {})[
         "DDPG + PER (β=0)" if c.algo == "ddpg_per" else "DDPG"] = members
-plot_groups(panels, title="Figure 2: mean evaluation return ± 1 std over seeds 0-2");
+plot_seeds(panels, title="Figure 2, seeds 0-2: every seed, ★ at its maximum");
+
+# %%
+lines = []
+for task, curves in panels.items():
+    for label, members in curves.items():
+        if not members:
+            continue
+        mean_curve = np.mean([r.eval_means for r in members], axis=0)
+        peak = int(np.argmax(mean_curve))
+        lines.append(f"- **{task}, {label}**: the mean curve peaks at {mean_curve[peak]:.1f} "
+                     f"(step {members[0].eval_steps[peak]:,}); the seeds' maxima are "
+                     f"{', '.join(f'{r.best:.0f} (step {r.eval_steps[r.best_index]:,})' for r in members)}, "
+                     f"whose mean, {np.mean([r.best for r in members]):.1f}, is the table's.")
+display(Markdown("**Figure 2 against Table 1.** The max of the mean is not the mean of the maxima:\n\n"
+                 + "\n".join(lines)))
 
 # %% [markdown]
 # ## Every seed, with confidence intervals
@@ -114,35 +138,6 @@ for c, members in hopper_only:
     print(f"{c.algo:9s} best per seed:", {r.seed: round(r.best) for r in members})
 
 # %% [markdown]
-# ## The best Hopper policy
-#
-# Each run kept the actor of its best evaluation; here is the best of all Hopper runs, one
-# noiseless episode rendered headless. Those actors are PyBullet's (15 observations). Where this
-# notebook runs on MuJoCo's `Hopper-v5` instead (11 observations, see the setup cell), no committed
-# actor fits it, so the cell trains a short DDPG run on MuJoCo's Hopper and shows that policy; its
-# return is on MuJoCo's scale and is not comparable with the table above.
-
-# %%
-HOPPER_ENV = task_env("hopper")
-hopper_runs = [r for c, m in hopper_only for r in m]
-if HOPPER_ENV == HOPPER and hopper_runs:
-    best_run = max(hopper_runs, key=lambda r: r.best)
-    actor_file = actor_path_for(run_path(TrainConfig.from_dict(best_run.config), results))
-    label = f"{best_run.config['algo']} seed {best_run.seed}: best evaluation {best_run.best:.0f}"
-else:
-    short = TrainConfig(env_id=HOPPER_ENV,
-                        **quick_run(total_steps=30_000, warmup_steps=10_000, eval_every=5_000, eval_episodes=5))
-    short_run = train(short, run_path=Path("runs") / "lesson5_hopper_short.json", overwrite=True)
-    actor_file = actor_path_for(Path("runs") / "lesson5_hopper_short.json")
-    label = f"a short {short.total_steps:,}-step DDPG run on {HOPPER_ENV}: best evaluation {short_run.best:.0f}"
-policy = load_policy(actor_file)
-animation, episode_return = animate(policy, HOPPER_ENV, seed=0, max_steps=reduce_in_quick(1000, 40), every=6,
-                                    scale=0.6)
-if animation is not None:
-    print(f"{label} at step {policy.info['step']}; this episode: return {episode_return:.0f}")
-    display(animation)
-
-# %% [markdown]
 # ## What a Hopper return near 1000 means
 #
 # PyBullet's Hopper pays an *alive bonus* of about 1 for every step the robot has not fallen, plus a
@@ -150,8 +145,67 @@ if animation is not None:
 # episode lasts at most 1000 steps, so **standing still for 1000 steps returns about 1000**. Every
 # evaluation records each episode's length and the torso's forward distance, and the reward split
 # into its parts; `ddpg_lib.behaviour` calls an episode *hopping* if the torso moved at least
-# 1 m forward, *standing* if it moved less but lasted at least 900 steps, and *falling* otherwise.
-# The policy above, over ten more episodes:
+# 1 m forward, *standing* if it moved less but lasted at least 900 steps, and *falling* otherwise, and
+# a run's best policy by the majority of its best evaluation's episodes. The runs that record these
+# measurements (Table 1's seeds 0–2 and the td3-repo preset's, see the README):
+
+# %%
+rows = [row for row in behaviour_rows(runs) if row["task"] == HOPPER]
+counts = [{"algo": algo, "setting": setting, **cell} for (algo, setting), cell in behaviour_counts(rows).items()]
+display(Markdown(markdown_table(counts) + "\n" + markdown_table(
+    [{k: row[k] for k in ("algo", "setting", "seed", "best", "behaviour", "length", "forward (m)", "reward parts")}
+     for row in rows])))
+
+# %% [markdown]
+# ## Standing and hopping, side by side
+#
+# Two committed actors from the same start: on the left the best of all Table 1 Hopper runs, on the
+# right a best policy that moves forward (the first run above classified *hopping*). The camera
+# follows each torso. Those actors are PyBullet's (15 observations). Where this notebook runs on
+# MuJoCo's `Hopper-v5` instead (11 observations, see the setup cell), no committed actor fits it, so
+# the cell trains a short DDPG run on MuJoCo's Hopper and shows that policy alone; its return is on
+# MuJoCo's scale and is not comparable with the tables.
+
+# %%
+HOPPER_ENV = task_env("hopper")
+hopper_runs = [r for c, m in hopper_only for r in m]
+
+
+def actor_of(run):
+    return actor_path_for(run_path(TrainConfig.from_dict(run.config), results))
+
+
+def described(run):
+    return f"{run.config['algo']}, {setting_label(TrainConfig.from_dict(run.config))}, seed {run.seed} (best {run.best:.0f})"
+
+
+if HOPPER_ENV == HOPPER and hopper_runs:
+    best_run = max(hopper_runs, key=lambda r: r.best)
+    policy = load_policy(actor_of(best_run))
+    hopping = {(row["algo"], row["setting"], row["seed"]) for row in rows if row["behaviour"] == "hopping"}
+    movers = [r for r in runs if r.config["env_id"] == HOPPER and actor_of(r).exists()
+              and (r.config["algo"], setting_label(TrainConfig.from_dict(r.config)), r.seed) in hopping]
+    shown = [(policy, described(best_run))] + [(load_policy(actor_of(r)), described(r)) for r in movers[:1]]
+    animation, returns = animate_side_by_side([p for p, _ in shown], [label for _, label in shown], HOPPER_ENV,
+                                              seed=0, max_steps=reduce_in_quick(1000, 40), every=8)
+    if animation is not None:
+        print("this episode: " + "; ".join(f"{label}: return {ret:.0f}" for (_, label), ret in zip(shown, returns)))
+        display(animation)
+else:
+    short = TrainConfig(env_id=HOPPER_ENV,
+                        **quick_run(total_steps=30_000, warmup_steps=10_000, eval_every=5_000, eval_episodes=5))
+    short_run = train(short, run_path=Path("runs") / "lesson5_hopper_short.json", overwrite=True)
+    actor_file = actor_path_for(Path("runs") / "lesson5_hopper_short.json")
+    policy = load_policy(actor_file)
+    print(f"a short {short.total_steps:,}-step DDPG run on {HOPPER_ENV}: best evaluation {short_run.best:.0f}")
+    animation, episode_return = animate(policy, HOPPER_ENV, seed=0, max_steps=reduce_in_quick(1000, 40), every=6,
+                                        scale=0.6)
+    if animation is not None:
+        display(animation)
+
+# %% [markdown]
+# The policy on the left (on MuJoCo: the short run's) over ten more episodes, with its reward split
+# into parts:
 
 # %%
 from ddpg_lib import make_env
@@ -177,17 +231,31 @@ display(Markdown(
 #   evaluations, and runs differ by more than the report's gap. A difference "more than one standard
 #   deviation" apart over 3 seeds is not a significance test; the bootstrap interval of the
 #   difference and Welch's p-value are closer to one.
-# - **Ten seeds show no gap.** Over seeds 0–9 the two maxima are about equal (DDPG 884.9 ± 201.5,
-#   DDPG + PER 856.8 ± 123.5; difference −28.1, 95% interval [−156.3, +120.6]):
-#   the report's 1062 against 827 does not appear. By the final evaluation PER ends higher on
-#   more seeds, but its interval still spans zero.
+# - **Ten seeds** (the cell below writes what they show from the run files).
 # - **The max is optimistic.** Final returns are much lower than maxima for both algorithms; a
 #   claim about the maximum is a claim about the luckiest evaluation.
-# - **Unstated details decide Hopper.** Without a random warm-up, one of three DDPG seeds never
-#   learned (it stayed near 18 for all 100,000 steps), while the three DDPG + PER seeds run that
-#   way reached 1975, 886 and 921 (the README's ablation). Results hinge on
-#   choices the report does not state, and on seeds.
-#
+# - **Unstated details decide Hopper.** The README's ablation (no random warm-up) and the td3-repo
+#   preset change Hopper's numbers by more than the report's gap: results hinge on choices the
+#   report does not state, and on seeds.
+# - **A return near 1000 is standing.** Read every Hopper number above with the behaviour table:
+#   the alive bonus pays for staying up, not for moving.
+
+# %%
+from ddpg_lib.stats import bootstrap_diff_ci
+
+best = {c.algo: np.array([r.best for r in members]) for c, members in hopper_only}
+if all(best.get(a) is not None and best[a].size for a in ("ddpg", "ddpg_per")):
+    row = table_rows(experiment, hopper_only)[0]
+    low, high = bootstrap_diff_ci(best["ddpg"], best["ddpg_per"])
+    verdict = ("spans zero: the report's gap does not appear" if low < 0 < high
+               else "excludes zero: compare its sign with the report's")
+    display(Markdown(
+        f"**{best['ddpg'].size} and {best['ddpg_per'].size} seeds of Hopper**: DDPG {row['DDPG max']}, DDPG + PER "
+        f"{row['DDPG + PER max']} (max, mean ± std; the report: {row['report DDPG']} and {row['report DDPG + PER']}). "
+        f"PER − DDPG {row['PER − DDPG max, 95% CI']}: the interval {verdict}. Final evaluations: DDPG "
+        f"{row['DDPG final']}, DDPG + PER {row['DDPG + PER final']}."))
+
+# %% [markdown]
 # ## Summary
 #
 # - Over ten seeds DDPG and DDPG + PER reach the same Hopper maxima; the report's gap does not
@@ -203,9 +271,9 @@ display(Markdown(
 #
 # <details><summary>Solution</summary>
 #
-#    Filter the runs, regroup, and call `table_rows` as above. On the committed runs, seeds 3–9
-#    give PER − DDPG = −35 with a 95% interval of about [−206, +171]: the same sign as over all
-#    ten seeds, and an interval that spans zero just as widely.
+#    Filter the runs, regroup, and call `table_rows` as above. Compare the sign of "PER − DDPG" and
+#    whether its interval spans zero with the ten-seed row: seven seeds are as unable to tell the
+#    algorithms apart as ten.
 #
 # </details>
 #
@@ -215,9 +283,9 @@ display(Markdown(
 # <details><summary>Solution</summary>
 #
 #    `late = {a: np.array([r.eval_means[-5:].mean() for r in runs]) for a, runs in cells.items()}`,
-#    then `bootstrap_diff_ci(late["ddpg"], late["ddpg_per"])`. On the committed ten seeds the late
-#    means are far below the maxima (DDPG 391 against 885, DDPG + PER 598 against 857); PER ends
-#    higher by 207, with an interval of about [−58, +455]: spanning zero, like the maxima's.
+#    then `bootstrap_diff_ci(late["ddpg"], late["ddpg_per"])`. The late means lie far below the
+#    maxima for both algorithms (DDPG falls further), and the interval of their difference spans
+#    zero, like the maxima's.
 #
 # </details>
 #

@@ -37,6 +37,7 @@ from ddpg_lib.experiments.naming import (
     fields_with,
     run_id,
     run_path,
+    setting_label,
     short_env,
     variant_label,
 )
@@ -59,5 +60,5 @@ __all__ = [
     "Experiment", "GridIncomplete", "Groups", "behaviour_counts", "behaviour_rows", "cell_key", "cell_label",
     "experiment_configs", "experiment_names", "fields_with", "get_experiment", "group_runs", "is_done",
     "load_runs", "markdown_table", "report", "reproduce", "run_configs", "run_id", "run_one", "run_path",
-    "short_env", "table_rows", "variant_label", "write_outputs",
+    "setting_label", "short_env", "table_rows", "variant_label", "write_outputs",
 ]
