@@ -55,13 +55,15 @@ prepare_notebook()
 import inspect
 from pathlib import Path
 
-from IPython.display import display
+import matplotlib.pyplot as plt
+import numpy as np
+from IPython.display import Markdown, display
 
 from ddpg_lib import DDPG, Actor, Critic, TrainConfig, train
 from ddpg_lib.bootstrap import task_env
 from ddpg_lib.experiments import EXPERIMENTS, group_runs, load_runs
 from ddpg_lib.paths import find_results_dir
-from ddpg_lib.plotting import plot_groups, plot_run
+from ddpg_lib.plotting import plot_run, plot_seeds
 from ddpg_lib.policy import actor_path_for, load_policy
 from ddpg_lib.quick import quick_run, reduce_in_quick
 from ddpg_lib.render import animate
@@ -79,6 +81,36 @@ PENDULUM = task_env("pendulum")
 # %%
 print(Actor(5, 1))
 print(Critic(5, 1))
+
+# %% [markdown]
+# Reading the printout: each `Linear(in, out)` is one layer, `ReLU()` and `Tanh()` its activation. The
+# `Identity()` slots are where batch normalisation goes when `batch_norm=True` (the DDPG paper's
+# low-dimensional setup; off in the report's protocol, so they pass the input through). In the critic,
+# `obs_layer` is obs → 400; the second layer is split in two, `joint_obs` (400 → 300) and
+# `joint_action` (1 → 300, no bias), whose sum is one linear layer on the concatenation
+# $[h(s), a]$: $W_h h + W_a a + b$. `out` is 300 → 1. The same networks in the plain form of the text:
+
+# %%
+import torch.nn as nn
+
+plain_actor = nn.Sequential(nn.Linear(5, 400), nn.ReLU(), nn.Linear(400, 300), nn.ReLU(), nn.Linear(300, 1), nn.Tanh())
+print(plain_actor)
+print("parameters:", sum(p.numel() for p in plain_actor.parameters()), "plain,",
+      sum(p.numel() for p in Actor(5, 1).parameters()), "ddpg_lib.Actor")
+
+# %% [markdown]
+# **The critic's L2 weight decay, and why only on weights.** The DDPG paper regularises the critic with
+# L2 decay $10^{-2}$; the report keeps it. Applied to *every* parameter (Adam's `weight_decay`, as
+# sfujim/TD3's DDPG.py does), it also pulls the output layer's bias towards 0. On the pendulum a good
+# policy earns 1 per step, so its values approach $1/(1-\gamma) = 100$, and the decay adds a steady pull
+# of about $10^{-2} \times b$ on the bias that the TD errors must keep undoing: $Q$ is biased low
+# throughout. Our agent decays the weight matrices only:
+
+# %%
+source = inspect.getsource(DDPG.__init__).splitlines()
+start = next(k for k, line in enumerate(source) if "L2 weight decay" in line)
+end = next(k for k, line in enumerate(source) if "self.critic_opt =" in line)
+print("\n".join(source[start:end + 1]))
 
 # %% [markdown]
 # ## One update, four steps
@@ -163,14 +195,77 @@ RERUN = False
 if RERUN:
     from ddpg_lib.experiments import reproduce
     reproduce("table1")
+    reproduce("td3repo")
 runs = load_runs(find_results_dir())
 groups = group_runs(EXPERIMENTS["table1"], runs)
-pendulum = {f"{c.algo}": members for c, members in groups if c.env_id == "InvertedPendulumBulletEnv-v0"}
-for r in pendulum.get("ddpg", []):
+committed = next((members for c, members in groups if c.env_id == "InvertedPendulumBulletEnv-v0" and c.algo == "ddpg"), [])
+for r in committed:
     print(f"seed {r.seed}: best {r.best:.0f}, first reached 1000 at step {r.first_step_reaching(1000)}, "
           f"final {r.final:.0f}")
-if pendulum.get("ddpg"):
-    plot_groups({"InvertedPendulum, committed 100k-step runs": {"DDPG": pendulum["ddpg"]}});
+if committed:
+    plot_seeds({"InvertedPendulum, DDPG, committed 100k-step runs": {"DDPG": committed}});
+
+# %% [markdown]
+# **Why DDPG falls from 1000.** Every committed seed reaches 1000 and then, tens of thousands of steps
+# later, falls back to episodes of ~150 steps. The training log records, per 1,000 steps, the mean
+# $Q(s, a)$ of the sampled batches, the critic loss, and the length of the training episodes:
+
+# %%
+fig, axes = plt.subplots(1, 3, figsize=(14, 3.3))
+for r in committed:
+    steps = np.array(r.log["step"])
+    for ax, key in zip(axes, ("mean_q", "critic_loss", "episode_length_mean")):
+        ax.plot(steps, r.log[key], label=f"seed {r.seed}")
+        ax.set(xlabel="environment steps", title=key)
+axes[0].axhline(100, color="grey", ls=":", label="1 / (1 - γ) = 100")
+for ax in axes:
+    ax.grid(alpha=0.3)
+    ax.legend(fontsize=8)
+fig.tight_layout()
+
+
+def at(run, key, step):
+    """The logged value of ``key`` in the interval that ends at ``step`` (rounded up to the log grid)."""
+    steps = np.array(run.log["step"])
+    return run.log[key][int(np.searchsorted(steps, step))]
+
+
+lines = []
+for r in committed:
+    perfect = [s for s, m in zip(r.eval_steps, r.eval_means) if m >= 1000]
+    after = [s for s, m in zip(r.eval_steps, r.eval_means) if perfect and s > perfect[-1] and m < 500]
+    if not after:
+        continue
+    first, last, fall = perfect[0], perfect[-1], after[0]
+    lines.append(f"- seed {r.seed}: 1000 from step {first:,} (mean Q {at(r, 'mean_q', first):.0f}, critic loss "
+                 f"{at(r, 'critic_loss', first):.1f}), for the last time at step {last:,}; below 500 from step "
+                 f"{fall:,} on (mean Q {at(r, 'mean_q', fall):.0f}, critic loss {at(r, 'critic_loss', fall):.1f}); "
+                 f"at the end mean Q {r.log['mean_q'][-1]:.0f}, critic loss {r.log['critic_loss'][-1]:.1f}.")
+display(Markdown("\n".join(lines)))
+
+# %% [markdown]
+# What the logs show, and what they do not. The fall comes while $Q$ is still climbing towards the
+# value of a perfect policy, $1/(1-\gamma) = 100$: with $\tau = 0.001$ the targets trail by ~1000 updates,
+# and a policy that balances for 1000 steps keeps raising the values the critic must fit, so the critic
+# loss grows several-fold over the run and keeps growing after the fall. Meanwhile the buffer fills with
+# the near-identical states of balancing episodes, and the critic is asked to rank actions in states
+# where every action has looked good. The logs show these together; they do not isolate a single cause,
+# and the report's own curve (its Figure 2) does not show the pendulum after its first 1000.
+#
+# **The decay on biases, measured.** The td3-repo preset (the report's likely code path) decays the
+# critic's biases too, among four other details; its one-at-a-time grid (README) singles that one out:
+
+# %%
+preset = EXPERIMENTS["td3repo"]
+preset_runs = next((m for c, m in group_runs(preset, runs) if c.env_id == "InvertedPendulumBulletEnv-v0"
+                    and c.algo == "ddpg"), [])
+if committed and preset_runs:
+    display(Markdown(
+        f"DDPG on the pendulum, seeds 0–2, best evaluation: our defaults (weights decayed) "
+        f"{', '.join(f'{r.best:.0f}' for r in committed)}; the td3-repo preset (biases decayed too) "
+        f"{', '.join(f'{r.best:.0f}' for r in preset_runs)}. With the bias decayed, the highest values the "
+        f"critic logged were {max(max(r.log['mean_q'][10:]) for r in preset_runs):.0f} against "
+        f"{max(max(r.log['mean_q'][10:]) for r in committed):.0f} with weights only."))
 
 # %% [markdown]
 # ## Summary
@@ -220,3 +315,54 @@ if pendulum.get("ddpg"):
 #    first reach 1000.
 #
 # </details>
+#
+# 4. Write the Bellman target $y_i = r_i + \gamma (1 - d_i)\, Q'(s'_i, \mu'(s'_i))$ of a batch yourself.
+#    The cell below checks it against what `DDPG.update` uses: the TD errors it returns are $y - Q(s, a)$.
+#    *Hint:* `agent.actor_target`, `agent.critic_target` and `agent.config.gamma`; no gradients needed.
+#
+# <details><summary>Solution</summary>
+#
+# ```python
+# def my_target(agent, batch):
+#     with torch.no_grad():
+#         next_obs = torch.as_tensor(batch.next_obs)
+#         next_q = agent.critic_target(next_obs, agent.actor_target(next_obs)).squeeze(1).numpy()
+#     return batch.reward + agent.config.gamma * (1.0 - batch.terminated) * next_q
+# ```
+#
+# </details>
+
+# %%
+import copy
+
+import torch
+
+from ddpg_lib import ReplayBuffer
+
+
+def my_target(agent, batch):
+    """y_i for every transition of ``batch``, as a numpy array of shape (batch size,)."""
+    raise NotImplementedError  # replace this line
+
+
+def check_target(target_fn):
+    rng = np.random.default_rng(0)
+    torch.manual_seed(0)
+    agent = DDPG(5, 1, [-3.0], [3.0], TrainConfig())
+    buffer = ReplayBuffer(256, 5, 1, seed=0)
+    for k in range(256):  # random transitions, every tenth terminal
+        buffer.add(rng.standard_normal(5), rng.uniform(-3, 3, 1), rng.standard_normal(), rng.standard_normal(5), k % 10 == 0)
+    batch = buffer.sample(64)
+    try:
+        mine = np.asarray(target_fn(copy.deepcopy(agent), batch), dtype=np.float64).reshape(-1)
+    except NotImplementedError:
+        return print("Exercise 4: write my_target, then rerun this cell.")
+    with torch.no_grad():
+        q_before = agent.critic(torch.as_tensor(batch.obs), torch.as_tensor(agent.scale.to_unit(batch.action)))
+    expected = agent.update(batch).td_errors + q_before.squeeze(1).numpy()  # delta = y - Q(s, a)
+    assert mine.shape == expected.shape, f"expected {expected.shape[0]} targets, got {mine.shape[0]}"
+    assert np.allclose(mine, expected, atol=1e-4), "compare with r + gamma * (1 - terminated) * Q'(s', mu'(s'))"
+    print("Correct: your targets are the ones DDPG.update regresses on.")
+
+
+check_target(my_target)

@@ -300,3 +300,35 @@ if all(best.get(a) is not None and best[a].size for a in ("ddpg", "ddpg_per")):
 #    hopping, standing or falling. Two seeds make this an anecdote, not a measurement.
 #
 # </details>
+#
+# 4. How much of a standing policy's return is the alive bonus? For every measured best policy that
+#    stands (`rows` above), take its `alive` part over its return; report the smallest such share.
+#    The cell checks your number. *Hint:* the reward parts are in `row["reward parts"]` as text;
+#    `best_evaluation_behaviour(run).reward_parts` has them as numbers.
+#
+# <details><summary>Solution</summary>
+#
+# ```python
+# from ddpg_lib.behaviour import best_evaluation_behaviour
+#
+# standing = [b for b in map(best_evaluation_behaviour, runs) if b is not None and b.label == "standing"]
+# smallest_alive_share = min(b.reward_parts["alive"] / b.mean_return for b in standing)
+# ```
+# Even the smallest share is close to one, and some exceed one (the joint-limit cost eats into the
+# return): the progress term adds a few percent at most, so a standing policy's return is the alive
+# bonus.
+#
+# </details>
+
+# %%
+smallest_alive_share = None  # your answer
+if smallest_alive_share is None:
+    print("Exercise 4: fill in `smallest_alive_share`, then rerun this cell.")
+else:
+    from ddpg_lib.behaviour import best_evaluation_behaviour as _behaviour
+
+    shares = [b.reward_parts["alive"] / b.mean_return for b in map(_behaviour, runs)
+              if b is not None and b.label == "standing"]
+    assert np.isclose(smallest_alive_share, min(shares)), "the minimum over the standing policies"
+    print(f"Correct: at least {smallest_alive_share:.0%} of a standing policy's return is the alive bonus "
+          f"({len(shares)} policies).")
