@@ -150,14 +150,14 @@ for label, fields in variants.items():
 
 # %%
 fig, axes = plt.subplots(1, 5, figsize=(19, 3.3))
-for label, run in live.items():
-    axes[0].plot(run.eval_steps, run.eval_means, marker="o", ms=3, label=label)
-    axes[1].plot(run.log["step"], run.log["episode_length_mean"], label=label)
-    axes[2].plot(run.log["step"], run.log["mean_q"], label=label)
-    axes[3].plot(probes[label]["step"], probes[label]["abs_mu"], label=label)
+for colour, (label, run) in zip(("C0", "C1", "C2"), live.items()):
+    axes[0].plot(run.eval_steps, run.eval_means, marker="o", ms=3, color=colour, label=label)
+    axes[1].plot(run.log["step"], run.log["episode_length_mean"], color=colour, label=label)
+    axes[2].plot(run.log["step"], run.log["mean_q"], color=colour, label=label)
+    axes[3].plot(probes[label]["step"], probes[label]["abs_mu"], color=colour, label=label)
     if probes[label]["terminal_share"]:
-        line, = axes[4].plot(probes[label]["step"], probes[label]["terminal_share"], label=f"{label}: mass")
-        axes[4].plot(probes[label]["step"], probes[label]["terminal_fraction"], ls=":", color=line.get_color(),
+        axes[4].plot(probes[label]["step"], probes[label]["terminal_share"], color=colour, label=f"{label}: mass")
+        axes[4].plot(probes[label]["step"], probes[label]["terminal_fraction"], ls=":", color=colour,
                      label=f"{label}: count")
 titles = ["evaluation return", "training episode length", "mean Q(s, a) of the batches", "|μ(s)|, newest states",
           "terminal transitions' share"]

@@ -67,9 +67,10 @@ def test_same_seed_same_run_and_other_seed_differs():
     assert not np.array_equal(a.log["critic_loss"][2:], c.log["critic_loss"][2:])
 
 
-@pytest.mark.parametrize("algo, stop_at", [("ddpg", 131), ("ddpg_per", 197)])
+@pytest.mark.parametrize("algo, stop_at", [("ddpg", 131), ("ddpg_per", 197), ("ddpg_lap", 163), ("ddpg_pal", 150)])
 def test_interrupted_and_resumed_equals_uninterrupted(tmp_path, algo, stop_at):
-    config = tiny(env_id="HopperBulletEnv-v0", algo=algo, beta_schedule="linear:0:1", noise="ou")
+    schedule = "linear:0:1" if algo in ("ddpg", "ddpg_per") else "constant:0"
+    config = tiny(env_id="HopperBulletEnv-v0", algo=algo, beta_schedule=schedule, noise="ou")
     reference = train(config, progress=False)
     path = tmp_path / "run.json"
 
