@@ -64,3 +64,47 @@ def test_animate_gives_a_gif_or_says_why_not(capsys):
     animation, total = animate(Broken(), "InvertedPendulumBulletEnv-v0", max_steps=5)
     assert animation is None and total is None
     assert "cannot render InvertedPendulumBulletEnv-v0" in capsys.readouterr().out
+
+
+def test_frames_at_a_requested_size_and_side_by_side_with_labels():
+    """``size`` sets PyBullet's render size; ``side_by_side`` joins episodes of different lengths, the
+    shorter holding its last frame, and ``animate_side_by_side`` makes one GIF of them."""
+    from PIL import Image
+
+    from ddpg_lib.render import animate_side_by_side, side_by_side
+
+    frames, _ = rollout_frames(ConstantPolicy(), "InvertedPendulumBulletEnv-v0", max_steps=6, every=2,
+                               size=(160, 120), camera_distance=2.0)
+    assert frames[0].shape == (120, 160, 3) and not is_blank(frames[0])
+    short = [np.full((4, 5, 3), 200, np.uint8)]
+    long = [np.full((4, 6, 3), k * 10, np.uint8) for k in range(3)]
+    combined = side_by_side([short, long], ["", ""])
+    assert len(combined) == 3 and combined[0].shape == (4, 11, 3)
+    for k, frame in enumerate(combined):
+        np.testing.assert_array_equal(frame[:, 5:], long[k])  # no label text fits in 4 pixels: untouched
+        np.testing.assert_array_equal(frame[:, :5], short[0])  # the ended episode holds its last frame
+    gif, returns = animate_side_by_side([ConstantPolicy(), ConstantPolicy()], ["a", "b"],
+                                        "InvertedPendulumBulletEnv-v0", max_steps=6, every=3, size=(160, 120))
+    assert gif is not None and len(returns) == 2 and returns[0] == returns[1] > 0
+    import io
+
+    assert Image.open(io.BytesIO(gif.data)).size == (320, 120)
+
+
+def test_plot_seeds_marks_each_seed_at_its_maximum():
+    import matplotlib
+
+    matplotlib.use("Agg")
+    from ddpg_lib.plotting import plot_seeds
+    from ddpg_lib.results import RunResult
+
+    runs = []
+    for seed, means in enumerate(([1.0, 5.0, 2.0], [1.0, 2.0, 3.0])):
+        run = RunResult(config={"seed": seed})
+        for k, m in enumerate(means):
+            run.add_evaluation(1000 * (k + 1), np.array([m]))
+        runs.append(run)
+    fig = plot_seeds({"panel": {"group": runs}})
+    stars = [tuple(line.get_xydata()[0]) for line in fig.axes[0].lines if line.get_marker() == "*"]
+    assert stars == [(2000.0, 5.0), (3000.0, 3.0)]
+    assert "mean 4)" in fig.axes[0].get_legend().get_texts()[0].get_text()  # mean of the maxima, (5 + 3) / 2
