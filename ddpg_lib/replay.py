@@ -357,7 +357,7 @@ class LossAdjustedReplayBuffer(PrioritizedReplayBuffer):
 
     def sample(self, batch_size: int, beta: float = 0.0) -> Batch:
         """Stratified sample with ``P(i) = p_i / sum_k p_k``; weights all ones (LAP has none)."""
-        self._check_sample_args(batch_size, beta)
+        number("beta", beta, ge=0.0, le=1.0)  # validated, unused; the rest is checked once, by the PER buffer
         return super().sample(batch_size, beta=0.0)
 
     def state_dict(self) -> dict[str, Any]:
