@@ -19,6 +19,7 @@ Inside the agent, actions are in the actor's units, [-1, 1]; ``act`` returns env
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass
 from typing import Any
 
@@ -27,12 +28,13 @@ import torch
 from numpy.typing import ArrayLike
 
 from ddpg_lib.action_scale import ActionScale
+from ddpg_lib.compiled import CompiledUpdate
 from ddpg_lib.config import TrainConfig
 from ddpg_lib.losses import critic_loss_for
 from ddpg_lib.networks import Actor, Critic
 from ddpg_lib.noise import GaussianNoise, OrnsteinUhlenbeckNoise
 from ddpg_lib.replay import Batch
-from ddpg_lib.speedups import flush_denormals, soft_update_, step_on
+from ddpg_lib.speedups import FusedAdamStep, flush_denormals, soft_update_, step_on
 
 
 def resolve_device(device: str) -> torch.device:
@@ -97,8 +99,8 @@ class DDPG:
                   {"params": others, "weight_decay": 0.0}]
         self.critic_opt = torch.optim.Adam([g for g in groups if g["params"]], lr=config.critic_lr, fused=fused)
         self.critic_loss = critic_loss_for(config)  # (td_errors, weights) -> the loss of config.algo
-        self._actor_params = list(self.actor.parameters())
-        self._online = self._actor_params + list(self.critic.parameters())
+        self._actor_step, self._critic_step = FusedAdamStep(self.actor_opt), FusedAdamStep(self.critic_opt)
+        self._online = list(self.actor.parameters()) + list(self.critic.parameters())
         self._targets = list(self.actor_target.parameters()) + list(self.critic_target.parameters())
         # Batch-norm running statistics follow the online networks too (copied, not averaged).
         self._online_buffers = list(self.actor.buffers()) + list(self.critic.buffers())
@@ -110,6 +112,8 @@ class DDPG:
                 act_dim, config.noise_std, self.rng)
         else:
             self.noise = OrnsteinUhlenbeckNoise(act_dim, config.ou_theta, config.ou_sigma, self.rng)
+        # compile_update: the same update with compiled gradient passes (equal to float rounding).
+        self._compiled_update = CompiledUpdate(self) if config.compile_update else None
 
     # -- acting ------------------------------------------------------------------------------------
     def act(self, obs: ArrayLike, explore: bool = True) -> np.ndarray:
@@ -136,8 +140,11 @@ class DDPG:
         """One critic step, one actor step, one soft target update (the four steps above).
 
         The speed tricks live in :mod:`ddpg_lib.speedups`; :func:`textbook_update` is the same update
-        written with none of them, and the tests hold the two equal.
+        written with none of them, and the tests hold the two equal. With ``compile_update`` the same
+        steps run through :class:`ddpg_lib.compiled.CompiledUpdate`.
         """
+        if self._compiled_update is not None:
+            return self._compiled_update(batch)
         _check_finite_batch(batch)
         cfg = self.config
         with flush_denormals():
@@ -152,20 +159,18 @@ class DDPG:
             q = self.critic(obs, action)
             td_error = y - q
             critic_loss = self.critic_loss(td_error, weights)
-            _check_finite_loss(critic_loss)
-            self.critic_opt.zero_grad(set_to_none=True)
-            critic_loss.backward()
-            self.critic_opt.step()
+            critic_loss_value = _check_finite_loss(critic_loss)
+            step_on(self._critic_step, critic_loss)
 
             # 3. Actor: follow dQ/da through the (just updated) critic.
             actor_loss = -self.critic(obs, self.actor(obs)).mean()
-            step_on(self.actor_opt, actor_loss, self._actor_params)
+            step_on(self._actor_step, actor_loss)
 
             # 4. Soft target updates; batch-norm running statistics are copied.
             soft_update_(self._targets, self._online, cfg.tau)
             self._copy_norm_statistics()
             return UpdateStats(td_errors=td_error.detach().squeeze(1).cpu().numpy(),
-                               critic_loss=critic_loss.item(), actor_loss=actor_loss.item(),
+                               critic_loss=critic_loss_value, actor_loss=actor_loss.item(),
                                mean_q=q.detach().mean().item())
 
     def _copy_norm_statistics(self) -> None:
@@ -202,11 +207,13 @@ class DDPG:
             self.noise.state = np.asarray(state["noise_state"])
 
 
-def _check_finite_loss(critic_loss: torch.Tensor) -> None:
-    """Refuse a non-finite loss before any optimiser step, so the agent stays as it was."""
-    if not torch.isfinite(critic_loss):
+def _check_finite_loss(critic_loss: torch.Tensor) -> float:
+    """The loss as a float; refuses a non-finite one before any optimiser step, so the agent stays as it was."""
+    value = critic_loss.item()
+    if not math.isfinite(value):
         raise FloatingPointError("the critic loss is not finite; the networks have diverged (try smaller "
                                  "learning rates); the agent is left as it was before this update")
+    return value
 
 
 def _check_finite_batch(batch: Batch) -> None:

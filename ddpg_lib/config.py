@@ -121,6 +121,10 @@ class TrainConfig:
     device: str = "cpu"
     """``cpu`` (default: at batch 64 with 400-300 networks a GPU's launch overhead outweighs its speed,
     see the README), ``cuda``, or ``auto`` (CUDA when available, else CPU)."""
+    compile_update: bool = False
+    """Run the update's forward and backward passes through ``torch.compile`` (about 1.4x faster
+    updates on a CPU after a first call that compiles for about a minute; needs a C++ compiler there).
+    Equal to the default update to float rounding, not bit for bit, so off by default."""
     torch_threads: int = 1
     """Threads PyTorch may use; 1 lets independent runs share the cores one process each."""
     log_every: int = 1_000
@@ -140,12 +144,15 @@ class TrainConfig:
         for name, bounds in NUMBER_BOUNDS.items():
             number(name, getattr(self, name), **bounds)
         for name in ("batch_norm", "critic_decay_biases", "updates_during_warmup", "per_skip_newest",
-                     "eval_repeat_starts", "independent_rngs"):
+                     "eval_repeat_starts", "independent_rngs", "compile_update"):
             strict_flag(name, getattr(self, name))
         schedule = parse_schedule(self.beta_schedule)
         if self.algo in UNWEIGHTED_ALGOS and (schedule.start, schedule.end) != (0.0, 0.0):
             raise ValueError(f"beta_schedule={self.beta_schedule!r} needs algo='ddpg_per': {self.algo} has no "
                              "importance-sampling weights; leave beta_schedule at 'constant:0'")
+        if self.compile_update and self.batch_norm:
+            raise ValueError("compile_update=True needs batch_norm=False: batch normalisation updates running "
+                             "statistics inside the forward pass, which the compiled update does not carry")
 
     def to_dict(self) -> dict[str, Any]:
         return dataclasses.asdict(self)

@@ -9,6 +9,7 @@ from __future__ import annotations
 
 from collections.abc import Iterator, Sequence
 from contextlib import contextmanager
+from typing import Any
 
 import torch
 
@@ -28,17 +29,69 @@ def flush_denormals() -> Iterator[None]:
         torch.set_flush_denormal(False)
 
 
-def step_on(optimizer: torch.optim.Optimizer, loss: torch.Tensor, params: Sequence[torch.Tensor]) -> None:
-    """One optimiser step on ``loss`` with the gradients of ``params`` only.
+class FusedAdamStep:
+    """``optimizer.step()`` for a fused ``torch.optim.Adam``, without the bookkeeping around its kernel.
+
+    Plain code: ``for p, g in zip(params, grads): p.grad = g`` then ``optimizer.step()``. On every call
+    ``Adam.step`` gathers each parameter's state, regroups the tensors by device and dtype and checks
+    its options (about 0.4 ms per step at Hopper's sizes, on a CPU); the arithmetic is one call of
+    ``torch._fused_adam_`` per parameter group. This makes that same call, with the same arguments,
+    on lists gathered once, so the result is the same bit for bit (``tests/test_speedups.py``).
+
+    ``params`` are the optimizer's parameters in the order of its groups. The first step, which
+    creates Adam's state, and any optimizer this does not cover (not fused, AMSGrad, ...) go through
+    ``optimizer.step()``. The lists are gathered again after ``optimizer.load_state_dict``, which
+    replaces the state.
+    """
+
+    def __init__(self, optimizer: torch.optim.Adam) -> None:
+        self.optimizer = optimizer
+        self.params = [p for group in optimizer.param_groups for p in group["params"]]
+        self._built_for: tuple[Any, Any] | None = None
+        self._groups: list[tuple[int, list[torch.Tensor], list[torch.Tensor], list[torch.Tensor]]] = []
+
+    def __call__(self, grads: Sequence[torch.Tensor]) -> None:
+        """One Adam step with ``grads[i]`` the gradient of ``self.params[i]``."""
+        opt = self.optimizer
+        if self._built_for is None or self._built_for[0] is not opt.state or self._built_for[1] is not opt.param_groups:
+            if not self._gather():
+                for param, grad in zip(self.params, grads):
+                    param.grad = grad
+                opt.step()
+                return
+        start = 0
+        for group, (count, exp_avgs, exp_avg_sqs, steps) in zip(opt.param_groups, self._groups):
+            torch._foreach_add_(steps, 1)
+            torch._fused_adam_(group["params"], list(grads[start:start + count]), exp_avgs, exp_avg_sqs, [], steps,
+                               amsgrad=False, lr=group["lr"], beta1=group["betas"][0], beta2=group["betas"][1],
+                               weight_decay=group["weight_decay"], eps=group["eps"], maximize=False,
+                               grad_scale=None, found_inf=None)
+            start += count
+
+    def _gather(self) -> bool:
+        """Gather each group's state lists; ``False`` if this optimizer must step the plain way."""
+        opt = self.optimizer
+        plain = any(not group.get("fused") or group.get("amsgrad") or group.get("maximize")
+                    or group.get("capturable") or group.get("differentiable") or group.get("decoupled_weight_decay")
+                    or isinstance(group["lr"], torch.Tensor) for group in opt.param_groups)
+        if plain or any(p not in opt.state for p in self.params):
+            self._built_for = None
+            return False
+        self._groups = [(len(group["params"]), [opt.state[p]["exp_avg"] for p in group["params"]],
+                         [opt.state[p]["exp_avg_sq"] for p in group["params"]],
+                         [opt.state[p]["step"] for p in group["params"]]) for group in opt.param_groups]
+        self._built_for = (opt.state, opt.param_groups)
+        return True
+
+
+def step_on(adam_step: FusedAdamStep, loss: torch.Tensor) -> None:
+    """One optimiser step on ``loss`` with the gradients of the optimizer's parameters only.
 
     Plain code: ``optimizer.zero_grad(); loss.backward(); optimizer.step()``. For the actor's loss
     -Q(s, mu(s)) that would also compute the critic's weight gradients, which the actor step never
-    uses; asking autograd for ``params`` alone skips them.
+    uses; asking autograd for the optimizer's parameters alone skips them.
     """
-    grads = torch.autograd.grad(loss, params)
-    for param, grad in zip(params, grads):
-        param.grad = grad
-    optimizer.step()
+    adam_step(torch.autograd.grad(loss, adam_step.params))
 
 
 def soft_update_(targets: list[torch.Tensor], online: list[torch.Tensor], tau: float) -> None:

@@ -1,0 +1,174 @@
+"""The update's speed paths: ``FusedAdamStep`` is ``Adam.step`` bit for bit, and ``compile_update`` is the
+eager update to float rounding, with the same checkpoints, checks and errors."""
+
+from __future__ import annotations
+
+import copy
+
+import numpy as np
+import pytest
+import torch
+from test_agent import make_agent, make_batch
+
+from ddpg_lib import TrainConfig, train
+from ddpg_lib.speedups import FusedAdamStep
+
+
+def two_group_adam(fused: bool = True, amsgrad: bool = False) -> tuple[torch.nn.Module, torch.optim.Adam]:
+    """A small net and an Adam like the critic's: L2 decay on the weight matrices only."""
+    torch.manual_seed(0)
+    net = torch.nn.Sequential(torch.nn.Linear(5, 7), torch.nn.ReLU(), torch.nn.Linear(7, 2))
+    weights = [p for p in net.parameters() if p.ndim >= 2]
+    biases = [p for p in net.parameters() if p.ndim < 2]
+    opt = torch.optim.Adam([{"params": weights, "weight_decay": 1e-2}, {"params": biases, "weight_decay": 0.0}],
+                           lr=1e-2, fused=fused, amsgrad=amsgrad)
+    return net, opt
+
+
+def gradients(net: torch.nn.Module, params: list[torch.Tensor], seed: int) -> tuple[torch.Tensor, ...]:
+    x = torch.randn(16, 5, generator=torch.Generator().manual_seed(seed))
+    return torch.autograd.grad(net(x).pow(2).mean(), params)
+
+
+def plain_step(opt: torch.optim.Adam, params: list[torch.Tensor], grads) -> None:
+    for param, grad in zip(params, grads):
+        param.grad = grad
+    opt.step()
+
+
+@pytest.mark.parametrize("options", [dict(), dict(fused=False), dict(amsgrad=True)])
+def test_fused_adam_step_is_adam_step_bit_for_bit(options):
+    """Same parameters and Adam state after every one of 30 steps, through an lr change and a reload."""
+    net_a, opt_a = two_group_adam(**options)
+    net_b, opt_b = copy.deepcopy((net_a, opt_a))
+    step = FusedAdamStep(opt_b)
+    params_a = [p for g in opt_a.param_groups for p in g["params"]]
+    for k in range(30):
+        if k == 10:  # a learning-rate change is honoured
+            for opt in (opt_a, opt_b):
+                opt.param_groups[0]["lr"] = 3e-3
+        if k == 20:  # a reload replaces Adam's state: the step must follow it, not the old tensors
+            saved = copy.deepcopy(opt_b.state_dict())
+            opt_b.load_state_dict(saved)
+            opt_a.load_state_dict(copy.deepcopy(opt_a.state_dict()))
+        plain_step(opt_a, params_a, gradients(net_a, params_a, k))
+        step(gradients(net_b, step.params, k))
+        for pa, pb in zip(net_a.parameters(), net_b.parameters()):
+            assert torch.equal(pa, pb), f"step {k}"
+        for pa, pb in zip(params_a, step.params):
+            for key in ("exp_avg", "exp_avg_sq", "step"):
+                assert torch.equal(opt_a.state[pa][key], opt_b.state[pb][key]), (k, key)
+
+
+def test_fused_adam_step_takes_the_plain_path_where_it_must():
+    _, fused = two_group_adam()
+    _, plain = two_group_adam(fused=False)
+    _, amsgrad = two_group_adam(amsgrad=True)
+    assert not FusedAdamStep(fused)._gather()  # no state before the first step
+    for opt, direct in ((fused, True), (plain, False), (amsgrad, False)):
+        step = FusedAdamStep(opt)
+        step([torch.ones_like(p) for p in step.params])  # the first step creates the state
+        assert step._gather() is direct
+
+
+def test_update_of_a_reloaded_agent_continues_bit_for_bit():
+    """The agent's own steps follow a reload: load_state_dict mid-run changes nothing."""
+    rng = np.random.default_rng(0)
+    batches = [make_batch(rng) for _ in range(6)]
+    a, b = make_agent(), make_agent()
+    for batch in batches[:3]:
+        a.update(batch)
+        b.update(batch)
+    b.load_state_dict(copy.deepcopy(b.state_dict()))
+    for batch in batches[3:]:
+        assert np.array_equal(a.update(batch).td_errors, b.update(batch).td_errors)
+    for pa, pb in zip(a.critic.parameters(), b.critic.parameters()):
+        assert torch.equal(pa, pb)
+
+
+# -- compile_update ------------------------------------------------------------------------------
+
+@pytest.fixture(scope="module")
+def compiled_and_eager():
+    """An agent with compile_update and one without, both after the same 25 updates (compiles once)."""
+    rng = np.random.default_rng(1)
+    batches = [make_batch(rng) for _ in range(25)]
+    compiled, eager = make_agent(compile_update=True), make_agent()
+    stats = [(compiled.update(batch), eager.update(batch)) for batch in batches]
+    return compiled, eager, stats
+
+
+def test_compiled_update_equals_eager_update_to_rounding(compiled_and_eager):
+    compiled, eager, stats = compiled_and_eager
+    for got, want in stats:
+        np.testing.assert_allclose(got.td_errors, want.td_errors, rtol=1e-4, atol=1e-5)
+        for name in ("critic_loss", "actor_loss", "mean_q"):
+            assert getattr(got, name) == pytest.approx(getattr(want, name), rel=1e-4, abs=1e-6)
+    for net in ("actor", "critic", "actor_target", "critic_target"):
+        for pc, pe in zip(getattr(compiled, net).parameters(), getattr(eager, net).parameters()):
+            torch.testing.assert_close(pc, pe, rtol=1e-4, atol=1e-5)
+    # ... the compiled passes did run (they round differently somewhere) ...
+    assert any(not torch.equal(pc, pe) for pc, pe in zip(compiled.critic.parameters(), eager.critic.parameters()))
+    # ... and it is a real update: 25 steps moved the critic by far more than that tolerance.
+    start = make_agent()
+    moved = max((p - q).abs().max().item() for p, q in zip(compiled.critic.parameters(), start.critic.parameters()))
+    assert moved > 1e-2
+
+
+def test_compiled_update_checkpoints_are_the_eager_ones(compiled_and_eager):
+    """Same modules and optimisers: a compiled agent's state loads into an eager one and back."""
+    compiled, eager, _ = compiled_and_eager
+    state = compiled.state_dict()
+    assert state.keys() == eager.state_dict().keys()
+    other = make_agent()
+    other.load_state_dict(copy.deepcopy(state))
+    for pc, po in zip(compiled.critic.parameters(), other.critic.parameters()):
+        assert torch.equal(pc, po)
+    assert other.critic_opt.state_dict()["state"].keys() == compiled.critic_opt.state_dict()["state"].keys()
+
+
+def test_compiled_update_refuses_bad_input_and_leaves_the_agent_intact(compiled_and_eager):
+    compiled, _, _ = compiled_and_eager
+    before = copy.deepcopy(compiled.state_dict())
+    bad = make_batch(np.random.default_rng(2))
+    bad.reward[3] = np.nan
+    with pytest.raises(ValueError, match="batch.reward holds NaN"):
+        compiled.update(bad)
+    huge = make_batch(np.random.default_rng(3))
+    huge.reward[:] = 3e38
+    with pytest.raises(FloatingPointError, match="not finite"):
+        compiled.update(huge)
+    after = compiled.state_dict()
+    for net in ("actor", "critic", "critic_target"):
+        for key, value in before[net].items():
+            assert torch.equal(value, after[net][key]), (net, key)
+
+
+def test_compile_update_is_validated():
+    with pytest.raises(ValueError, match="compile_update=True needs batch_norm=False"):
+        TrainConfig(compile_update=True, batch_norm=True)
+    with pytest.raises((TypeError, ValueError), match="compile_update"):
+        TrainConfig(compile_update="yes")
+
+
+def test_training_with_compile_update_learns_the_same_way():
+    """A short pendulum run: the compiled run's losses follow the eager run's (same batches, same steps)."""
+    base = dict(total_steps=600, warmup_steps=0, learning_starts=64, eval_every=600, eval_episodes=1,
+                log_every=200, checkpoint_every=0)
+    eager = train(TrainConfig(**base), progress=False)
+    compiled = train(TrainConfig(**base, compile_update=True), progress=False)
+    assert compiled.config["compile_update"] is True
+    np.testing.assert_allclose(compiled.log["critic_loss"], eager.log["critic_loss"], rtol=1e-2)
+    np.testing.assert_allclose(compiled.log["mean_q"], eager.log["mean_q"], rtol=1e-2, atol=1e-4)
+
+
+def test_a_failed_compilation_says_what_to_do():
+    from torch._dynamo.exc import BackendCompilerFailed
+
+    from ddpg_lib.compiled import CompiledUpdate
+
+    def failing_pass(*args):
+        raise BackendCompilerFailed(lambda: None, RuntimeError("no compiler"), None)
+
+    with pytest.raises(RuntimeError, match="needs a working C\\+\\+ compiler. compile_update=False needs none"):
+        CompiledUpdate._call(failing_pass)
