@@ -34,7 +34,7 @@ from ddpg_lib.losses import critic_loss_for
 from ddpg_lib.networks import Actor, Critic
 from ddpg_lib.noise import GaussianNoise, OrnsteinUhlenbeckNoise
 from ddpg_lib.replay import Batch
-from ddpg_lib.speedups import FusedAdamStep, flush_denormals, soft_update_, step_on
+from ddpg_lib.speedups import FusedAdamStep, flush_denormals, forward_layers, layers_of, soft_update_, step_on
 
 
 def resolve_device(device: str) -> torch.device:
@@ -112,6 +112,7 @@ class DDPG:
                 act_dim, config.noise_std, self.rng)
         else:
             self.noise = OrnsteinUhlenbeckNoise(act_dim, config.ou_theta, config.ou_sigma, self.rng)
+        self._actor_layers = layers_of(self.actor.net)
         # compile_update: the same update with compiled gradient passes (equal to float rounding).
         self._compiled_update = CompiledUpdate(self) if config.compile_update else None
 
@@ -123,7 +124,7 @@ class DDPG:
         if self.config.batch_norm:
             self.actor.eval()
         with torch.no_grad():
-            unit = self.actor(obs_t)[0].cpu().numpy()
+            unit = forward_layers(self._actor_layers, obs_t)[0].cpu().numpy()  # = self.actor(obs_t)[0]
         if self.config.batch_norm:
             self.actor.train()
         action = self.scale.to_env(unit)
@@ -216,9 +217,17 @@ def _check_finite_loss(critic_loss: torch.Tensor) -> float:
     return value
 
 
+BATCH_FIELDS = ("obs", "action", "reward", "next_obs", "terminated", "weights")
+
+
 def _check_finite_batch(batch: Batch) -> None:
-    """Raise ``ValueError`` naming the first field of ``batch`` that holds NaN or infinity."""
-    for name in ("obs", "action", "reward", "next_obs", "terminated", "weights"):
+    """Raise ``ValueError`` naming the first field of ``batch`` that holds NaN or infinity.
+
+    A finite sum of the sums proves every value finite (NaN and infinity propagate through sums), so
+    the field-by-field search runs only when the sum is not finite: a bad value, or an overflow."""
+    if math.isfinite(sum(float(getattr(batch, name).sum()) for name in BATCH_FIELDS)):
+        return
+    for name in BATCH_FIELDS:
         if not np.isfinite(getattr(batch, name)).all():
             raise ValueError(f"batch.{name} holds NaN or infinite values; the agent was not updated")
 

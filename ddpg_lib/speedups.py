@@ -36,7 +36,8 @@ class FusedAdamStep:
     ``Adam.step`` gathers each parameter's state, regroups the tensors by device and dtype and checks
     its options (about 0.4 ms per step at Hopper's sizes, on a CPU); the arithmetic is one call of
     ``torch._fused_adam_`` per parameter group. This makes that same call, with the same arguments,
-    on lists gathered once, so the result is the same bit for bit (``tests/test_speedups.py``).
+    on lists gathered once, so the result is the same bit for bit (``tests/test_speedups.py``), and
+    counts the steps of all parameters with one ``add_``.
 
     ``params`` are the optimizer's parameters in the order of its groups. The first step, which
     creates Adam's state, and any optimizer this does not cover (not fused, AMSGrad, ...) go through
@@ -49,6 +50,7 @@ class FusedAdamStep:
         self.params = [p for group in optimizer.param_groups for p in group["params"]]
         self._built_for: tuple[Any, Any] | None = None
         self._groups: list[tuple[int, list[torch.Tensor], list[torch.Tensor], list[torch.Tensor]]] = []
+        self._steps = torch.zeros(0)
 
     def __call__(self, grads: Sequence[torch.Tensor]) -> None:
         """One Adam step with ``grads[i]`` the gradient of ``self.params[i]``."""
@@ -59,9 +61,9 @@ class FusedAdamStep:
                     param.grad = grad
                 opt.step()
                 return
+        self._steps.add_(1)  # every parameter's step count, one tensor (see _gather)
         start = 0
         for group, (count, exp_avgs, exp_avg_sqs, steps) in zip(opt.param_groups, self._groups):
-            torch._foreach_add_(steps, 1)
             torch._fused_adam_(group["params"], list(grads[start:start + count]), exp_avgs, exp_avg_sqs, [], steps,
                                amsgrad=False, lr=group["lr"], beta1=group["betas"][0], beta2=group["betas"][1],
                                weight_decay=group["weight_decay"], eps=group["eps"], maximize=False,
@@ -77,6 +79,11 @@ class FusedAdamStep:
         if plain or any(p not in opt.state for p in self.params):
             self._built_for = None
             return False
+        # Adam keeps one step count per parameter, each a 0-d tensor that ``_foreach_add_`` would
+        # increment one by one; as views of one tensor they take a single ``add_`` (same values).
+        self._steps = torch.stack([opt.state[p]["step"] for p in self.params])
+        for k, p in enumerate(self.params):
+            opt.state[p]["step"] = self._steps[k]
         self._groups = [(len(group["params"]), [opt.state[p]["exp_avg"] for p in group["params"]],
                          [opt.state[p]["exp_avg_sq"] for p in group["params"]],
                          [opt.state[p]["step"] for p in group["params"]]) for group in opt.param_groups]
@@ -92,6 +99,24 @@ def step_on(adam_step: FusedAdamStep, loss: torch.Tensor) -> None:
     uses; asking autograd for the optimizer's parameters alone skips them.
     """
     adam_step(torch.autograd.grad(loss, adam_step.params))
+
+
+def layers_of(net: torch.nn.Sequential) -> list[torch.nn.Module]:
+    """The layers of ``net`` that compute something (``nn.Identity`` left out), for :func:`forward_layers`."""
+    return [layer for layer in net if not isinstance(layer, torch.nn.Identity)]
+
+
+def forward_layers(layers: Sequence[torch.nn.Module], x: torch.Tensor) -> torch.Tensor:
+    """``net(x)`` for the layers of a ``nn.Sequential`` without hooks, calling each ``forward`` directly.
+
+    Plain code: ``net(x)``. For one observation (the action at every environment step) the work is
+    tiny and ``nn.Module.__call__``'s bookkeeping, a few microseconds per layer and nine layers in
+    the actor (three of them ``nn.Identity`` without batch norm), is most of the time; the same
+    layers in the same order give the same result.
+    """
+    for layer in layers:
+        x = layer.forward(x)
+    return x
 
 
 def soft_update_(targets: list[torch.Tensor], online: list[torch.Tensor], tau: float) -> None:

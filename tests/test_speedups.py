@@ -172,3 +172,43 @@ def test_a_failed_compilation_says_what_to_do():
 
     with pytest.raises(RuntimeError, match="needs a working C\\+\\+ compiler. compile_update=False needs none"):
         CompiledUpdate._call(failing_pass)
+
+
+@pytest.mark.parametrize("batch_norm", [False, True])
+def test_forward_layers_is_the_module_forward(batch_norm):
+    from ddpg_lib.speedups import forward_layers, layers_of
+
+    agent = make_agent(batch_norm=batch_norm)
+    agent.actor.eval()
+    obs = torch.randn(5, 15, generator=torch.Generator().manual_seed(0))
+    with torch.no_grad():
+        assert torch.equal(forward_layers(layers_of(agent.actor.net), obs), agent.actor(obs))
+    assert not any(isinstance(layer, torch.nn.Identity) for layer in layers_of(agent.actor.net))
+    assert len(layers_of(agent.actor.net)) == (9 if batch_norm else 6)
+
+
+def test_act_is_the_actor_output_in_environment_units():
+    agent = make_agent(low=-2.0, high=2.0)
+    obs = np.random.default_rng(0).standard_normal(15).astype(np.float32)
+    with torch.no_grad():
+        expected = 2.0 * agent.actor(torch.as_tensor(obs).unsqueeze(0))[0].numpy()
+    np.testing.assert_array_equal(agent.act(obs, explore=False), expected)
+
+
+def test_batch_check_passes_an_overflowing_sum_and_names_a_bad_field():
+    """The sum shortcut must neither refuse large finite values nor hide an infinity."""
+    agent = make_agent()
+    big = make_batch(np.random.default_rng(4))
+    big.obs[:, 0] = 3e38  # finite values whose sum overflows to inf
+    big.next_obs[:, 0] = 3e38
+    from ddpg_lib.agent import _check_finite_batch
+
+    _check_finite_batch(big)  # no error
+    bad = make_batch(np.random.default_rng(5))
+    bad.weights[7] = np.inf
+    with pytest.raises(ValueError, match="batch.weights holds NaN or infinite"):
+        agent.update(bad)
+    cancel = make_batch(np.random.default_rng(6))
+    cancel.obs[0, 0], cancel.obs[0, 1] = np.inf, -np.inf  # sums to NaN, still refused
+    with pytest.raises(ValueError, match="batch.obs holds"):
+        agent.update(cancel)
