@@ -180,11 +180,12 @@ class DDPG:
                 target_buf.copy_(buf)
 
     def _to_tensors(self, batch: Batch) -> tuple[torch.Tensor, ...]:
+        """The batch as tensors on the agent's device; rewards, terminal flags and weights as columns."""
         def t(x: np.ndarray) -> torch.Tensor:
-            return torch.as_tensor(x, device=self.device)
+            return torch.from_numpy(np.asarray(x)).to(self.device)  # shares memory on the CPU
 
-        return (t(batch.obs), t(self.scale.to_unit(batch.action)), t(batch.reward).unsqueeze(1),
-                t(batch.next_obs), t(batch.terminated).unsqueeze(1), t(batch.weights).unsqueeze(1))
+        return (t(batch.obs), t(self.scale.to_unit(batch.action)), t(batch.reward[:, None]),
+                t(batch.next_obs), t(batch.terminated[:, None]), t(batch.weights[:, None]))
 
     # -- persistence -------------------------------------------------------------------------------
     def state_dict(self) -> dict[str, Any]:
@@ -225,8 +226,9 @@ def _check_finite_batch(batch: Batch) -> None:
 
     A finite sum of the sums proves every value finite (NaN and infinity propagate through sums), so
     the field-by-field search runs only when the sum is not finite: a bad value, or an overflow."""
-    if math.isfinite(sum(float(getattr(batch, name).sum()) for name in BATCH_FIELDS)):
-        return
+    with np.errstate(over="ignore", invalid="ignore"):  # an overflowing or NaN sum is expected here
+        if math.isfinite(sum(float(getattr(batch, name).sum()) for name in BATCH_FIELDS)):
+            return
     for name in BATCH_FIELDS:
         if not np.isfinite(getattr(batch, name)).all():
             raise ValueError(f"batch.{name} holds NaN or infinite values; the agent was not updated")

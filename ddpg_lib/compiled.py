@@ -60,7 +60,7 @@ class CompiledUpdate:
                          obs: torch.Tensor, action: torch.Tensor, reward: torch.Tensor, next_obs: torch.Tensor,
                          terminated: torch.Tensor, weights: torch.Tensor):
         """Steps 1-2: y = r + gamma (1 - d) Q'(s', mu'(s')) and the gradient of the critic's loss;
-        returns ``(grads, (loss, (td_errors, q)))``."""
+        returns ``(grads, (loss, (td_errors, mean Q(s, a))))``."""
         with torch.no_grad():
             next_q = self.q(critic_target, next_obs, self.mu(actor_target, next_obs))
             y = reward + self.agent.config.gamma * (1.0 - terminated) * next_q
@@ -68,7 +68,7 @@ class CompiledUpdate:
         def critic_loss(params: Params):
             q = self.q(params, obs, action)
             td_error = y - q
-            return self.agent.critic_loss(td_error, weights), (td_error, q)
+            return self.agent.critic_loss(td_error, weights), (td_error, q.mean())
 
         return grad_and_value(critic_loss, has_aux=True)(critic_params)
 
@@ -84,7 +84,7 @@ class CompiledUpdate:
         _check_finite_batch(batch)
         with flush_denormals():
             tensors = agent._to_tensors(batch)
-            grads, (critic_loss, (td_error, q)) = self._call(
+            grads, (critic_loss, (td_error, mean_q)) = self._call(
                 self._critic_pass, self.critic_params, self.actor_target, self.critic_target, *tensors)
             critic_loss_value = _check_finite_loss(critic_loss)
             agent._critic_step(grads)
@@ -92,7 +92,7 @@ class CompiledUpdate:
             agent._actor_step(grads)
             soft_update_(agent._targets, agent._online, agent.config.tau)
             return UpdateStats(td_errors=td_error.squeeze(1).cpu().numpy(), critic_loss=critic_loss_value,
-                               actor_loss=actor_loss.item(), mean_q=q.mean().item())
+                               actor_loss=actor_loss.item(), mean_q=mean_q.item())
 
     @staticmethod
     def _call(compiled_pass, *args):
