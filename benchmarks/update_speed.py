@@ -109,13 +109,28 @@ def jax_update() -> Update | None:
 
 
 def compiled_textbook_update(mode: str | None) -> Update:
-    """``torch.compile`` of the whole textbook update, both optimiser steps included."""
+    """``torch.compile`` of the whole textbook update, both optimiser steps included (graph breaks at
+    ``backward()`` and ``step()``, so Dynamo runs it as several graphs with eager code between)."""
     plain = agent()
-    step = torch.compile(lambda b: textbook_update(plain, b), mode=mode)
-    return step
+    return torch.compile(lambda b: textbook_update(plain, b), mode=mode)
 
 
-def rows(device: str, tried: bool) -> dict[str, Update]:
+def compile_update_through_dynamo(data: list[Batch], **options: object) -> Update:
+    """``compile_update``'s two passes through ``torch.compile(fullgraph=True)`` (TorchDynamo captures
+    the graph and checks its guards on every call) instead of ``make_fx`` once."""
+    import ddpg_lib.compiled
+
+    compiled = agent(compile_update=True)
+    library_compile_pass = ddpg_lib.compiled.compile_pass
+    ddpg_lib.compiled.compile_pass = lambda fn, example: torch.compile(fn, fullgraph=True, options=options)
+    try:
+        compiled.update(data[0])  # builds (and compiles) the passes
+    finally:
+        ddpg_lib.compiled.compile_pass = library_compile_pass
+    return compiled.update
+
+
+def rows(device: str, tried: bool, data: list[Batch]) -> dict[str, Update]:
     ours, compiled = agent(device), agent(device, compile_update=True)
     plain = agent(device)
     table: dict[str, Update] = {
@@ -126,10 +141,21 @@ def rows(device: str, tried: bool) -> dict[str, Update]:
     if tried and device == "cpu":
         table["tried: torch.compile(textbook_update)"] = compiled_textbook_update(None)
         table["tried: the same, max-autotune-no-cudagraphs"] = compiled_textbook_update("max-autotune-no-cudagraphs")
+        table["tried: compile_update's passes via torch.compile"] = compile_update_through_dynamo(data)
+        table["tried: the same, cpp_wrapper"] = compile_update_through_dynamo(data, cpp_wrapper=True)
     peer = jax_update()
     if peer is not None:
         table["JAX + optax, one jitted update"] = peer
     return table
+
+
+def jax_versions() -> str:
+    try:
+        import jax
+        import optax
+    except ImportError:
+        return ""
+    return f"; jax {jax.__version__}, optax {optax.__version__}"
 
 
 def time_rows(table: dict[str, Update], data: list[Batch], rounds: int, device: str) -> dict[str, float]:
@@ -158,11 +184,12 @@ def main() -> None:
     args = parser.parse_args()
     rounds = 3 if args.quick else 40
 
-    medians = time_rows(rows(args.device, args.tried), batches(50), rounds, args.device)
+    data = batches(50)
+    medians = time_rows(rows(args.device, args.tried, data), data, rounds, args.device)
     floor_ms = update_flops() / (matmul_gflops(200 if args.quick else 2_000, args.device) * 1e9) * 1e3
     jax_ms = medians.get("JAX + optax, one jitted update")
     print(f"one update, batch {BATCH}, 400-300 networks, {OBS} obs / {ACT} actions; {args.device}, one thread; "
-          f"{platform.processor() or platform.machine()}; torch {torch.__version__}; "
+          f"{platform.processor() or platform.machine()}; torch {torch.__version__}{jax_versions()}; "
           f"median of {rounds * 50} interleaved updates per row\n")
     print("| update | ms | vs JAX | vs FLOP floor |")
     print("|---|---|---|---|")

@@ -1,20 +1,28 @@
 """The update with its forward and backward passes compiled: ``TrainConfig(compile_update=True)``.
 
 The four steps of :meth:`ddpg_lib.agent.DDPG.update`, with the two gradient computations written as
-functions of the parameters (``torch.func.functional_call`` and ``grad_and_value``) and compiled by
-``torch.compile(fullgraph=True)``: TorchInductor fuses the element-wise work around each matmul into
-generated kernels and runs each pass as one call, where eager PyTorch dispatches some hundred small
-operations. The optimiser steps (:class:`ddpg_lib.speedups.FusedAdamStep`) and the soft update run
-as in the eager update, on the same optimisers, so checkpoints are the same either way.
+functions of the parameters (``torch.func.functional_call`` and ``grad_and_value``), traced once into
+a graph of ATen operations (``make_fx``) and compiled by TorchInductor (``torch._inductor.compile``,
+which compiles a graph captured without TorchDynamo). Inductor fuses the element-wise work around
+each matmul into generated kernels and runs each pass as one call, where eager PyTorch dispatches a
+hundred small operations; capturing the graph ourselves, once, also skips TorchDynamo's guard checks
+on every call, which cost ~0.1 ms per update here. The optimiser steps
+(:class:`ddpg_lib.speedups.FusedAdamStep`) and the soft update run as in the eager update, on the
+same optimisers, so checkpoints are the same either way.
+
+A compiled pass is valid for the inputs it was traced with: the same parameter tensors (updated in
+place by the optimisers) and batch tensors of the same shapes, strides and dtypes. The passes are
+kept per batch signature, so a batch of another size is traced and compiled anew.
 
 The result equals the eager update to float rounding, not bit for bit (fused kernels round in a
 different order), which is why it is an option, off by default, and no committed run uses it. The
-first update compiles for about a minute on a CPU (TorchInductor needs a C++ compiler there; the
+first update compiles for a minute or so on a CPU (TorchInductor needs a C++ compiler there; the
 kernels are cached on disk for the next process). Measured in ``benchmarks/update_speed.py``.
 """
 
 from __future__ import annotations
 
+from collections.abc import Callable, Sequence
 from typing import TYPE_CHECKING
 
 import torch
@@ -27,6 +35,7 @@ if TYPE_CHECKING:
     from ddpg_lib.agent import DDPG, UpdateStats
 
 Params = list[torch.Tensor]
+CompiledPass = Callable[..., Sequence[torch.Tensor]]
 
 
 class CompiledUpdate:
@@ -45,8 +54,7 @@ class CompiledUpdate:
         self.actor_params = [p.detach() for p in agent._actor_step.params]
         self.critic_target = [dict(agent.critic_target.named_parameters())[n] for n in self.critic_names]
         self.actor_target = [dict(agent.actor_target.named_parameters())[n] for n in self.actor_names]
-        self._critic_pass = torch.compile(self.critic_gradients, fullgraph=True)
-        self._actor_pass = torch.compile(self.actor_gradients, fullgraph=True)
+        self._passes: dict[tuple, tuple[CompiledPass, CompiledPass]] = {}  # per batch signature
 
     # -- the networks as functions of their parameters ---------------------------------------------
     def q(self, critic_params: Params, obs: torch.Tensor, action: torch.Tensor) -> torch.Tensor:
@@ -84,28 +92,55 @@ class CompiledUpdate:
         _check_finite_batch(batch)
         with flush_denormals():
             tensors = agent._to_tensors(batch)
-            grads, (critic_loss, (td_error, mean_q)) = self._call(
-                self._critic_pass, self.critic_params, self.actor_target, self.critic_target, *tensors)
+            critic_pass, actor_pass = self._passes_for(tensors)
+            *grads, critic_loss, td_error, mean_q = critic_pass(
+                *self.critic_params, *self.actor_target, *self.critic_target, *tensors)
             critic_loss_value = _check_finite_loss(critic_loss)
             agent._critic_step(grads)
-            grads, actor_loss = self._call(self._actor_pass, self.actor_params, self.critic_params, tensors[0])
+            *grads, actor_loss = actor_pass(*self.actor_params, *self.critic_params, tensors[0])
             agent._actor_step(grads)
             soft_update_(agent._targets, agent._online, agent.config.tau)
             return UpdateStats(td_errors=td_error.squeeze(1).cpu().numpy(), critic_loss=critic_loss_value,
                                actor_loss=actor_loss.item(), mean_q=mean_q.item())
 
-    @staticmethod
-    def _call(compiled_pass, *args):
-        try:
-            return compiled_pass(*args)
-        except torch._dynamo.exc.BackendCompilerFailed as err:
-            raise RuntimeError(f"compile_update=True: torch.compile could not build the update ({err}); on a CPU "
-                               "TorchInductor needs a working C++ compiler. compile_update=False needs none"
-                               ) from err
+    def _passes_for(self, tensors: Sequence[torch.Tensor]) -> tuple[CompiledPass, CompiledPass]:
+        """The compiled passes for batches shaped like ``tensors``, traced and compiled on first use."""
+        signature = tuple((t.shape, t.stride(), t.dtype, t.device) for t in tensors)
+        if signature not in self._passes:
+            n_critic, n_actor, n_targets = len(self.critic_params), len(self.actor_params), len(self.actor_target)
+
+            def critic_pass(*args: torch.Tensor) -> tuple[torch.Tensor, ...]:
+                critic, actor_target = list(args[:n_critic]), list(args[n_critic:n_critic + n_targets])
+                critic_target = list(args[n_critic + n_targets:2 * n_critic + n_targets])
+                grads, (loss, (td_error, mean_q)) = self.critic_gradients(
+                    critic, actor_target, critic_target, *args[2 * n_critic + n_targets:])
+                return (*grads, loss, td_error, mean_q)
+
+            def actor_pass(*args: torch.Tensor) -> tuple[torch.Tensor, ...]:
+                grads, loss = self.actor_gradients(list(args[:n_actor]), list(args[n_actor:-1]), args[-1])
+                return (*grads, loss)
+
+            self._passes[signature] = (
+                compile_pass(critic_pass, [*self.critic_params, *self.actor_target, *self.critic_target, *tensors]),
+                compile_pass(actor_pass, [*self.actor_params, *self.critic_params, tensors[0]]))
+        return self._passes[signature]
+
+
+def compile_pass(fn: Callable[..., tuple[torch.Tensor, ...]], example: list[torch.Tensor]) -> CompiledPass:
+    """``fn`` traced on ``example`` into a graph of ATen operations and compiled by TorchInductor."""
+    from torch._inductor import compile as inductor_compile
+    from torch.fx.experimental.proxy_tensor import make_fx
+
+    try:
+        graph = make_fx(fn)(*example)
+        return inductor_compile(graph, example)
+    except Exception as err:  # the compiler's own errors are many and version-specific
+        raise RuntimeError(f"compile_update=True: TorchInductor could not compile the update ({type(err).__name__}: "
+                           f"{err}); on a CPU it needs a working C++ compiler. compile_update=False needs none"
+                           ) from err
 
 
 def _names_in_order(module: torch.nn.Module, params: Params) -> list[str]:
     """The names of ``params`` (parameters of ``module``), in the order given."""
     names = {id(p): name for name, p in module.named_parameters()}
     return [names[id(p)] for p in params]
-

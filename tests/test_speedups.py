@@ -162,16 +162,29 @@ def test_training_with_compile_update_learns_the_same_way():
     np.testing.assert_allclose(compiled.log["mean_q"], eager.log["mean_q"], rtol=1e-2, atol=1e-4)
 
 
-def test_a_failed_compilation_says_what_to_do():
-    from torch._dynamo.exc import BackendCompilerFailed
+def test_a_failed_compilation_says_what_to_do(monkeypatch):
+    import torch._inductor
 
-    from ddpg_lib.compiled import CompiledUpdate
+    from ddpg_lib.compiled import compile_pass
 
-    def failing_pass(*args):
-        raise BackendCompilerFailed(lambda: None, RuntimeError("no compiler"), None)
+    def no_compiler(*args, **kwargs):
+        raise OSError("no C++ compiler found")
 
-    with pytest.raises(RuntimeError, match="needs a working C\\+\\+ compiler. compile_update=False needs none"):
-        CompiledUpdate._call(failing_pass)
+    monkeypatch.setattr(torch._inductor, "compile", no_compiler)
+    with pytest.raises(RuntimeError, match="OSError: no C\\+\\+ compiler found.*compile_update=False needs none"):
+        compile_pass(lambda x: (x + 1,), [torch.zeros(3)])
+
+
+def test_a_batch_of_another_size_gets_its_own_compiled_passes(compiled_and_eager):
+    compiled, _, _ = compiled_and_eager
+    twin = copy.deepcopy(compiled.state_dict())
+    eager = make_agent()
+    eager.load_state_dict(twin)
+    small = make_batch(np.random.default_rng(7), n=10)
+    got, want = compiled.update(small), eager.update(small)
+    assert got.td_errors.shape == (10,)
+    np.testing.assert_allclose(got.td_errors, want.td_errors, rtol=1e-4, atol=1e-5)
+    assert len(compiled._compiled_update._passes) == 2
 
 
 @pytest.mark.parametrize("batch_norm", [False, True])
