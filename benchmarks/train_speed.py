@@ -1,7 +1,7 @@
 """Training speed, one thread, one process: environment steps per second, ours against Stable-Baselines3.
 
     pip install -e .[bench]                     # stable-baselines3 (and jax, optax, cpprb)
-    python benchmarks/train_speed.py            # 3 x 2,000 timed steps per row, ~6 min
+    python benchmarks/train_speed.py            # 5 turns x 1,000 timed steps per row, ~6 min
     python benchmarks/train_speed.py --quick    # a smoke run
 
 Rows: ``ddpg`` and ``ddpg_per`` on both PyBullet tasks, Hopper with ``compile_update=True`` and with
@@ -71,8 +71,8 @@ def sb3_steps_per_second(env_id: str, steps: int) -> float | None:
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     parser.add_argument("--quick", action="store_true")
-    parser.add_argument("--steps", type=int, default=2_000)
-    parser.add_argument("--repeats", type=int, default=3)
+    parser.add_argument("--steps", type=int, default=1_000)
+    parser.add_argument("--repeats", type=int, default=5)
     args = parser.parse_args()
     steps, repeats = (400, 1) if args.quick else (args.steps, args.repeats)
 
@@ -90,11 +90,11 @@ def main() -> None:
 
     print(f"one thread; {steps} timed training steps per row (one update each, evaluation excluded), "
           f"median of {repeats} turns; torch {torch.__version__}\n")
-    print("| run | steps/s | vs SB3 DDPG (Hopper) |")
-    print("|---|---|---|")
+    print("| run | steps/s | vs SB3 DDPG (Hopper) | each turn |")
+    print("|---|---|---|---|")
     for label, sps in median.items():
         vs = f"{sps / sb3:.2f}x" if sb3 and label.startswith("Hopper") else "-"
-        print(f"| {label} | {sps:.0f} | {vs} |")
+        print(f"| {label} | {sps:.0f} | {vs} | {' '.join(f'{r:.0f}' for r in rates[label])} |")
     if sb3 is None:
         print("| stable-baselines3 not installed (pip install -e .[bench]) | - | - |")
 

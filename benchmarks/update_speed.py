@@ -108,6 +108,36 @@ def jax_update() -> Update | None:
     return lambda b: peer.update(b.obs, b.action, b.reward, b.next_obs, b.terminated)
 
 
+def previous_default_update() -> Update:
+    """``DDPG.update`` as it was before ``FusedAdamStep``: the critic steps by ``backward()`` and
+    ``Adam.step()``, the actor by its own gradients and ``Adam.step()`` (same values, bit for bit)."""
+    from ddpg_lib.speedups import flush_denormals, soft_update_
+
+    old = agent()
+    actor_params = list(old.actor.parameters())
+
+    def update(b: Batch) -> object:
+        with flush_denormals():
+            obs, action, reward, next_obs, terminated, weights = old._to_tensors(b)
+            with torch.no_grad():
+                next_q = old.critic_target(next_obs, old.actor_target(next_obs))
+                y = reward + old.config.gamma * (1.0 - terminated) * next_q
+            q = old.critic(obs, action)
+            td_error = y - q
+            critic_loss = old.critic_loss(td_error, weights)
+            old.critic_opt.zero_grad(set_to_none=True)
+            critic_loss.backward()
+            old.critic_opt.step()
+            actor_loss = -old.critic(obs, old.actor(obs)).mean()
+            for param, grad in zip(actor_params, torch.autograd.grad(actor_loss, actor_params)):
+                param.grad = grad
+            old.actor_opt.step()
+            soft_update_(old._targets, old._online, old.config.tau)
+            return td_error.detach().squeeze(1).numpy(), critic_loss.item(), actor_loss.item(), q.mean().item()
+
+    return update
+
+
 def compiled_textbook_update(mode: str | None) -> Update:
     """``torch.compile`` of the whole textbook update, both optimiser steps included (graph breaks at
     ``backward()`` and ``step()``, so Dynamo runs it as several graphs with eager code between)."""
@@ -139,6 +169,7 @@ def rows(device: str, tried: bool, data: list[Batch]) -> dict[str, Update]:
         "plain PyTorch: textbook_update": lambda b: textbook_update(plain, b),
     }
     if tried and device == "cpu":
+        table["before: DDPG.update with Adam.step()"] = previous_default_update()
         table["tried: torch.compile(textbook_update)"] = compiled_textbook_update(None)
         table["tried: the same, max-autotune-no-cudagraphs"] = compiled_textbook_update("max-autotune-no-cudagraphs")
         table["tried: compile_update's passes via torch.compile"] = compile_update_through_dynamo(data)

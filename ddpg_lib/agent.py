@@ -34,7 +34,7 @@ from ddpg_lib.losses import critic_loss_for
 from ddpg_lib.networks import Actor, Critic
 from ddpg_lib.noise import GaussianNoise, OrnsteinUhlenbeckNoise
 from ddpg_lib.replay import Batch
-from ddpg_lib.speedups import FusedAdamStep, flush_denormals, forward_layers, layers_of, soft_update_, step_on
+from ddpg_lib.speedups import FusedAdamStep, flush_denormals, soft_update_, step_on
 
 
 def resolve_device(device: str) -> torch.device:
@@ -112,7 +112,6 @@ class DDPG:
                 act_dim, config.noise_std, self.rng)
         else:
             self.noise = OrnsteinUhlenbeckNoise(act_dim, config.ou_theta, config.ou_sigma, self.rng)
-        self._actor_layers = layers_of(self.actor.net)
         # compile_update: the same update with compiled gradient passes (equal to float rounding).
         self._compiled_update = CompiledUpdate(self) if config.compile_update else None
 
@@ -124,7 +123,7 @@ class DDPG:
         if self.config.batch_norm:
             self.actor.eval()
         with torch.no_grad():
-            unit = forward_layers(self._actor_layers, obs_t)[0].cpu().numpy()  # = self.actor(obs_t)[0]
+            unit = self.actor(obs_t)[0].cpu().numpy()
         if self.config.batch_norm:
             self.actor.train()
         action = self.scale.to_env(unit)

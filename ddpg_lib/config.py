@@ -122,9 +122,10 @@ class TrainConfig:
     """``cpu`` (default: at batch 64 with 400-300 networks a GPU's launch overhead outweighs its speed,
     see the README), ``cuda``, or ``auto`` (CUDA when available, else CPU)."""
     compile_update: bool = False
-    """Run the update's forward and backward passes through ``torch.compile`` (about 1.4x faster
-    updates on a CPU after a first call that compiles for about a minute; needs a C++ compiler there).
-    Equal to the default update to float rounding, not bit for bit, so off by default."""
+    """Compile the update's forward and backward passes with TorchInductor (``ddpg_lib.compiled``):
+    about 1.5x faster updates on a CPU after a first update that compiles for about a minute (a C++
+    compiler is needed there). Equal to the default update to float rounding, not bit for bit, so off
+    by default and in every committed run."""
     torch_threads: int = 1
     """Threads PyTorch may use; 1 lets independent runs share the cores one process each."""
     log_every: int = 1_000

@@ -20,6 +20,7 @@ import math
 import torch
 from torch import nn
 
+from ddpg_lib.speedups import DirectSequential
 from ddpg_lib.validation import choice
 
 HIDDEN = (400, 300)
@@ -58,7 +59,8 @@ class Actor(nn.Module):
     def __init__(self, obs_dim: int, act_dim: int, batch_norm: bool = False, final_init: str = "small") -> None:
         super().__init__()
         h1, h2 = HIDDEN
-        self.net = nn.Sequential(
+        # DirectSequential: nn.Sequential without the per-layer call overhead (ddpg_lib/speedups.py).
+        self.net = DirectSequential(
             _norm(obs_dim, batch_norm),
             fan_in_uniform_(nn.Linear(obs_dim, h1)), _norm(h1, batch_norm), nn.ReLU(),
             fan_in_uniform_(nn.Linear(h1, h2)), _norm(h2, batch_norm), nn.ReLU(),
@@ -81,7 +83,7 @@ class Critic(nn.Module):
     def __init__(self, obs_dim: int, act_dim: int, batch_norm: bool = False, final_init: str = "small") -> None:
         super().__init__()
         h1, h2 = HIDDEN
-        self.obs_layer = nn.Sequential(
+        self.obs_layer = DirectSequential(
             _norm(obs_dim, batch_norm),
             fan_in_uniform_(nn.Linear(obs_dim, h1)), _norm(h1, batch_norm), nn.ReLU(),
         )

@@ -101,22 +101,23 @@ def step_on(adam_step: FusedAdamStep, loss: torch.Tensor) -> None:
     adam_step(torch.autograd.grad(loss, adam_step.params))
 
 
-def layers_of(net: torch.nn.Sequential) -> list[torch.nn.Module]:
-    """The layers of ``net`` that compute something (``nn.Identity`` left out), for :func:`forward_layers`."""
-    return [layer for layer in net if not isinstance(layer, torch.nn.Identity)]
+class DirectSequential(torch.nn.Sequential):
+    """``nn.Sequential`` that calls each layer's ``forward`` directly, skipping ``nn.Identity`` layers.
 
-
-def forward_layers(layers: Sequence[torch.nn.Module], x: torch.Tensor) -> torch.Tensor:
-    """``net(x)`` for the layers of a ``nn.Sequential`` without hooks, calling each ``forward`` directly.
-
-    Plain code: ``net(x)``. For one observation (the action at every environment step) the work is
-    tiny and ``nn.Module.__call__``'s bookkeeping, a few microseconds per layer and nine layers in
-    the actor (three of them ``nn.Identity`` without batch norm), is most of the time; the same
-    layers in the same order give the same result.
+    Plain code: ``nn.Sequential(*layers)``. Calling a layer, ``layer(x)``, goes through
+    ``nn.Module.__call__``, whose bookkeeping (hooks, tracing) costs a few microseconds per layer:
+    with nine layers in the actor (three of them ``nn.Identity`` without batch norm) and four in the
+    critic's first block, that is ~5% of an update at batch 64, and most of the single-observation
+    forward that picks each action. The same layers run in the same order, so the result is the
+    same bit for bit, and the parameters keep their names (``net.1.weight``, ...). Hooks registered
+    on the layers inside do not run (the library registers none).
     """
-    for layer in layers:
-        x = layer.forward(x)
-    return x
+
+    def forward(self, x: torch.Tensor) -> torch.Tensor:
+        for layer in self:
+            if not isinstance(layer, torch.nn.Identity):
+                x = layer.forward(x)
+        return x
 
 
 def soft_update_(targets: list[torch.Tensor], online: list[torch.Tensor], tau: float) -> None:

@@ -132,12 +132,14 @@ print("\n".join(source[start:end + 1]))
 print(inspect.getsource(DDPG.update))
 
 # %% [markdown]
-# Three lines call helpers from `ddpg_lib/speedups.py` that do the textbook's arithmetic faster on a
-# CPU: `flush_denormals()` (tiny floats flushed to zero, which keeps the CPU fast), `step_on` (the
-# actor step asks autograd for the actor's gradients only, skipping the critic's) and `soft_update_`
-# (all target parameters in one fused call). `textbook_update` in `ddpg_lib/agent.py` is the same
-# update written without them — `zero_grad()`, `backward()`, `step()` and a loop for the soft update —
-# and a test holds the two equal.
+# The first two lines hand the update to `CompiledUpdate` when `TrainConfig(compile_update=True)` asks
+# for it (the same steps, compiled; see the README's Performance section). The rest call helpers from
+# `ddpg_lib/speedups.py` that do the textbook's arithmetic faster on a CPU: `flush_denormals()` (tiny
+# floats flushed to zero, which keeps the CPU fast), `step_on` (each step asks autograd for its own
+# network's gradients only, which for the actor skips the critic's, and hands them to Adam's fused
+# kernel without `Adam.step`'s bookkeeping) and `soft_update_` (all target parameters in one fused
+# call). `textbook_update` in `ddpg_lib/agent.py` is the same update written without them —
+# `zero_grad()`, `backward()`, `step()` and a loop for the soft update — and a test holds the two equal.
 
 # %% [markdown]
 # **Why truncation still bootstraps.** Episodes stop after 1000 steps. That is a limit of the

@@ -188,16 +188,24 @@ def test_a_batch_of_another_size_gets_its_own_compiled_passes(compiled_and_eager
 
 
 @pytest.mark.parametrize("batch_norm", [False, True])
-def test_forward_layers_is_the_module_forward(batch_norm):
-    from ddpg_lib.speedups import forward_layers, layers_of
-
+@pytest.mark.parametrize("training", [False, True])
+def test_direct_sequential_is_nn_sequential(batch_norm, training):
+    """The networks' DirectSequential blocks compute what nn.Sequential of the same layers does."""
     agent = make_agent(batch_norm=batch_norm)
-    agent.actor.eval()
     obs = torch.randn(5, 15, generator=torch.Generator().manual_seed(0))
-    with torch.no_grad():
-        assert torch.equal(forward_layers(layers_of(agent.actor.net), obs), agent.actor(obs))
-    assert not any(isinstance(layer, torch.nn.Identity) for layer in layers_of(agent.actor.net))
-    assert len(layers_of(agent.actor.net)) == (9 if batch_norm else 6)
+    for block in (agent.actor.net, agent.critic.obs_layer):
+        plain = copy.deepcopy(torch.nn.Sequential(*block))
+        block.train(training)
+        plain.train(training)
+        with torch.no_grad():
+            assert torch.equal(block(obs), plain(obs))
+        assert block.state_dict().keys() == plain.state_dict().keys()
+        if batch_norm and training:  # running statistics are updated alike
+            for a, b in zip(block.buffers(), plain.buffers()):
+                assert torch.equal(a, b)
+    if not batch_norm:  # the names committed actors and checkpoints were saved under
+        assert list(agent.actor.state_dict()) == ["net.1.weight", "net.1.bias", "net.4.weight", "net.4.bias",
+                                                 "net.7.weight", "net.7.bias"]
 
 
 def test_act_is_the_actor_output_in_environment_units():
