@@ -88,7 +88,10 @@ print(Critic(5, 1))
 # low-dimensional setup; off in the report's protocol, so they pass the input through). In the critic,
 # `obs_layer` is obs → 400; the second layer is split in two, `joint_obs` (400 → 300) and
 # `joint_action` (1 → 300, no bias), whose sum is one linear layer on the concatenation
-# $[h(s), a]$: $W_h h + W_a a + b$. `out` is 300 → 1. The same networks in the plain form of the text:
+# $[h(s), a]$: $W_h h + W_a a + b$. `out` is 300 → 1. `DirectSequential` is `nn.Sequential` with one
+# speed trick (`ddpg_lib/speedups.py`): it calls each layer's `forward` itself and skips the `Identity`
+# slots, the same arithmetic without PyTorch's per-layer call overhead. The same networks in the plain
+# form of the text:
 
 # %%
 import torch.nn as nn
