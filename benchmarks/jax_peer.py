@@ -48,6 +48,18 @@ def init_params(key: jax.Array, obs_dim: int, act_dim: int, hidden: tuple[int, i
     return {"actor": actor, "critic": critic}
 
 
+def params_from_torch(actor: Any, critic: Any) -> Params:
+    """The parameters of a ``ddpg_lib`` actor and critic, as this module's pytree (weights transposed)."""
+    def dense(layer: Any) -> dict[str, jax.Array]:
+        return {"w": jnp.asarray(layer.weight.detach().numpy().T), "b": jnp.asarray(layer.bias.detach().numpy())}
+
+    net = actor.net
+    return {"actor": {"l1": dense(net[1]), "l2": dense(net[4]), "out": dense(net[7])},
+            "critic": {"l1": dense(critic.obs_layer[1]), "joint": dense(critic.joint_obs),
+                       "w_action": jnp.asarray(critic.joint_action.weight.detach().numpy().T),
+                       "out": dense(critic.out)}}
+
+
 def actor_apply(p: Params, obs: jax.Array) -> jax.Array:
     h = jax.nn.relu(obs @ p["l1"]["w"] + p["l1"]["b"])
     h = jax.nn.relu(h @ p["l2"]["w"] + p["l2"]["b"])
@@ -112,9 +124,11 @@ def make_update(gamma: float = 0.99, tau: float = 1e-3, actor_lr: float = 1e-4, 
 class JaxPeer:
     """The jitted update behind the interface the benchmark times: numpy batch in, numpy and floats out."""
 
-    def __init__(self, obs_dim: int, act_dim: int, seed: int = 0) -> None:
+    def __init__(self, obs_dim: int, act_dim: int, seed: int = 0, params: Params | None = None) -> None:
         init_state, self._update = make_update()
-        self.state = init_state(init_params(jax.random.PRNGKey(seed), obs_dim, act_dim))
+        if params is None:
+            params = init_params(jax.random.PRNGKey(seed), obs_dim, act_dim)
+        self.state = init_state(params)
 
     def update(self, obs: np.ndarray, action: np.ndarray, reward: np.ndarray, next_obs: np.ndarray,
                terminated: np.ndarray) -> tuple[np.ndarray, float, float, float]:
