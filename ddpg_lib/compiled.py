@@ -4,9 +4,9 @@ The four steps of :meth:`ddpg_lib.agent.DDPG.update`, with the two gradient comp
 functions of the parameters (``torch.func.functional_call`` and ``grad_and_value``), traced once into
 a graph of ATen operations (``make_fx``) and compiled by TorchInductor (``torch._inductor.compile``,
 which compiles a graph captured without TorchDynamo). Inductor fuses the element-wise work around
-each matmul into generated kernels and runs each pass as one call, where eager PyTorch dispatches a
-hundred small operations; capturing the graph ourselves, once, also skips TorchDynamo's guard checks
-on every call, which cost ~0.1 ms per update here. The optimiser steps
+each matmul into generated kernels and runs each pass as one call, where eager PyTorch dispatches
+some sixty small kernels one by one; capturing the graph ourselves, once, also skips the guard checks
+that ``torch.compile`` (TorchDynamo) makes on every call, 0.1-0.2 ms per update here. The optimiser steps
 (:class:`ddpg_lib.speedups.FusedAdamStep`) and the soft update run as in the eager update, on the
 same optimisers, so checkpoints are the same either way.
 

@@ -55,12 +55,11 @@ class FusedAdamStep:
     def __call__(self, grads: Sequence[torch.Tensor]) -> None:
         """One Adam step with ``grads[i]`` the gradient of ``self.params[i]``."""
         opt = self.optimizer
-        if self._built_for is None or self._built_for[0] is not opt.state or self._built_for[1] is not opt.param_groups:
-            if not self._gather():
-                for param, grad in zip(self.params, grads):
-                    param.grad = grad
-                opt.step()
-                return
+        if not self._gathered_from_current_state() and not self._gather():
+            for param, grad in zip(self.params, grads):
+                param.grad = grad
+            opt.step()
+            return
         self._steps.add_(1)  # every parameter's step count, one tensor (see _gather)
         start = 0
         for group, (count, exp_avgs, exp_avg_sqs, steps) in zip(opt.param_groups, self._groups):
@@ -69,6 +68,12 @@ class FusedAdamStep:
                                weight_decay=group["weight_decay"], eps=group["eps"], maximize=False,
                                grad_scale=None, found_inf=None)
             start += count
+
+    def _gathered_from_current_state(self) -> bool:
+        """Whether the lists were gathered from the optimizer's present state (``load_state_dict``
+        replaces both ``state`` and ``param_groups``)."""
+        built, opt = self._built_for, self.optimizer
+        return built is not None and built[0] is opt.state and built[1] is opt.param_groups
 
     def _gather(self) -> bool:
         """Gather each group's state lists; ``False`` if this optimizer must step the plain way."""
@@ -107,7 +112,7 @@ class DirectSequential(torch.nn.Sequential):
     Plain code: ``nn.Sequential(*layers)``. Calling a layer, ``layer(x)``, goes through
     ``nn.Module.__call__``, whose bookkeeping (hooks, tracing) costs a few microseconds per layer:
     with nine layers in the actor (three of them ``nn.Identity`` without batch norm) and four in the
-    critic's first block, that is ~5% of an update at batch 64, and most of the single-observation
+    critic's first block, that is ~5% of an update at batch 64 and a quarter of the single-observation
     forward that picks each action. The same layers run in the same order, so the result is the
     same bit for bit, and the parameters keep their names (``net.1.weight``, ...). Hooks registered
     on the layers inside do not run (the library registers none).
