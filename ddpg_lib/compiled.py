@@ -52,8 +52,10 @@ class CompiledUpdate:
         self.actor_names = _names_in_order(agent.actor, agent._actor_step.params)
         self.critic_params = [p.detach() for p in agent._critic_step.params]
         self.actor_params = [p.detach() for p in agent._actor_step.params]
-        self.critic_target = [dict(agent.critic_target.named_parameters())[n] for n in self.critic_names]
-        self.actor_target = [dict(agent.actor_target.named_parameters())[n] for n in self.actor_names]
+        critic_target = dict(agent.critic_target.named_parameters())
+        actor_target = dict(agent.actor_target.named_parameters())
+        self.critic_target = [critic_target[n] for n in self.critic_names]
+        self.actor_target = [actor_target[n] for n in self.actor_names]
         self._passes: dict[tuple, tuple[CompiledPass, CompiledPass]] = {}  # per batch signature
 
     # -- the networks as functions of their parameters ---------------------------------------------

@@ -123,7 +123,7 @@ class TrainConfig:
     see the README), ``cuda``, or ``auto`` (CUDA when available, else CPU)."""
     compile_update: bool = False
     """Compile the update's forward and backward passes with TorchInductor (``ddpg_lib.compiled``):
-    about 1.5x faster updates on a CPU after a first update that compiles for about a minute (a C++
+    about 1.4x faster updates on a CPU after a first update that compiles for about a minute (a C++
     compiler is needed there). Equal to the default update to float rounding, not bit for bit, so off
     by default and in every committed run."""
     torch_threads: int = 1
