@@ -16,6 +16,7 @@ from pathlib import Path
 from ddpg_lib.config import PRESETS, TrainConfig, field_docs
 from ddpg_lib.experiments import GridIncomplete
 from ddpg_lib.quick import QUICK_RUN, quick_mode
+from ddpg_lib.tasks import SIMULATORS
 
 
 class UsageError(ValueError):
@@ -102,6 +103,10 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--seeds", type=_parse_seeds, default=None, help="e.g. 0,1,2 (default) or 0-9")
     p.add_argument("--total-steps", type=int, default=None, help="steps per run (default: 100000)")
     p.add_argument("--jobs", type=int, default=None, help="runs in parallel (default: number of cores)")
+    p.add_argument("--simulator", choices=SIMULATORS, default="pybullet",
+                   help="pybullet (the report's tasks, default) or mujoco (the experiment's <name>_mujoco twin "
+                        "on InvertedPendulum-v5 and Hopper-v5, the tasks Colab runs)")
+    p.add_argument("--env-id", default=None, help="only the runs on this one of the experiment's tasks")
     p.add_argument("--out", type=Path, default=Path("results"), help="results folder (default: results)")
     p.add_argument("--no-progress", action="store_true")
     p.add_argument("--ray", nargs="?", const="local", default=None, metavar="ADDRESS",
@@ -175,7 +180,7 @@ def _reproduce(args: argparse.Namespace) -> int:
     elif args.checkpoint_dir is not None:
         raise UsageError("--checkpoint-dir goes with --ray (without Ray, checkpoints live beside the run files)")
     reproduce(args.name, seeds=args.seeds, total_steps=args.total_steps, jobs=args.jobs, out_dir=args.out,
-              progress=not args.no_progress, ray=ray)
+              progress=not args.no_progress, ray=ray, simulator=args.simulator, env_id=args.env_id)
     return 0
 
 

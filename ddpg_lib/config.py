@@ -134,8 +134,8 @@ class TrainConfig:
     """Write a resumable checkpoint every this many steps (0: only on interruption)."""
 
     def __post_init__(self) -> None:
-        from ddpg_lib.envs import check_env_id
         from ddpg_lib.schedules import parse_schedule
+        from ddpg_lib.tasks import check_env_id
 
         check_env_id(self.env_id)
         for name, allowed in (("algo", ALGOS), ("noise", NOISES), ("device", DEVICES), ("final_init", FINAL_INITS)):

@@ -21,39 +21,16 @@ from contextlib import contextmanager
 import gymnasium as gym
 import numpy as np
 
-PYBULLET_IDS = (
-    "InvertedPendulumBulletEnv-v0",
-    "InvertedPendulumSwingupBulletEnv-v0",
-    "InvertedDoublePendulumBulletEnv-v0",
-    "HopperBulletEnv-v0",
-    "Walker2DBulletEnv-v0",
-    "HalfCheetahBulletEnv-v0",
-    "AntBulletEnv-v0",
-    "HumanoidBulletEnv-v0",
-    "ReacherBulletEnv-v0",
+from ddpg_lib.tasks import (  # noqa: F401  (the task ids and their checks live in ddpg_lib.tasks)
+    MUJOCO_EQUIVALENT,
+    MUJOCO_IDS,
+    PYBULLET_IDS,
+    SIMULATORS,
+    SUPPORTED_IDS,
+    check_env_id,
+    on_simulator,
+    simulator_of,
 )
-MUJOCO_IDS = (
-    "InvertedPendulum-v5",
-    "InvertedDoublePendulum-v5",
-    "Hopper-v5",
-    "Walker2d-v5",
-    "HalfCheetah-v5",
-    "Ant-v5",
-    "Humanoid-v5",
-    "Swimmer-v5",
-    "Reacher-v5",
-    "Pusher-v5",
-)
-SUPPORTED_IDS = PYBULLET_IDS + MUJOCO_IDS
-# The report's tasks and the MuJoCo task standing in for each where PyBullet is unavailable.
-MUJOCO_EQUIVALENT = {"InvertedPendulumBulletEnv-v0": "InvertedPendulum-v5", "HopperBulletEnv-v0": "Hopper-v5"}
-
-
-def check_env_id(env_id: str) -> None:
-    """Raise ``ValueError`` listing the supported ids if ``env_id`` is not one of them."""
-    if env_id not in SUPPORTED_IDS:
-        raise ValueError(f"unknown env_id {env_id!r}; supported: PyBullet {list(PYBULLET_IDS)}, "
-                         f"MuJoCo {list(MUJOCO_IDS)}")
 
 
 @contextmanager

@@ -19,6 +19,7 @@ from typing import Any
 import numpy as np
 
 from ddpg_lib.files import atomic_write_text
+from ddpg_lib.tasks import simulator_of
 
 FORMAT_VERSION = 1
 TRACKED_PACKAGES = ("ddpg-lib", "numpy", "torch", "gymnasium", "pybullet", "pybullet_envs_gymnasium",
@@ -135,7 +136,8 @@ class RunResult:
     # -- files ---------------------------------------------------------------------------------------
     def to_dict(self) -> dict[str, Any]:
         return {"format_version": FORMAT_VERSION, "status": self.status, "created": self.created,
-                "config": self.config, "best": self.best, "final": self.final,
+                "simulator": simulator_of(self.config["env_id"]), "config": self.config,
+                "best": self.best, "final": self.final,
                 "eval_steps": self.eval_steps,
                 "eval_returns": self.eval_returns.tolist(),
                 "eval_lengths": self.eval_lengths.astype(np.int64).tolist(),

@@ -202,8 +202,9 @@ def test_quick_reproduce_end_to_end(tmp_path, monkeypatch, capsys):
                                             "beta linear 0 0.1"]
     assert (tmp_path / "figure1" / "figure.png").exists()
     assert "beta linear 0 0.1" in capsys.readouterr().out
-    assert set(EXPERIMENTS) == {"table1", "figure2", "figure1", "ablation", "alpha0", "lap", "td3repo",
-                                "td3repo_onebyone"}
+    pybullet = {"table1", "figure2", "figure1", "ablation", "alpha0", "lap", "td3repo", "td3repo_onebyone",
+                "td3repo_onebyone_ddpg"}
+    assert set(EXPERIMENTS) == pybullet | {name + "_mujoco" for name in pybullet}
     with pytest.raises(ValueError, match="no complete run files"):
         report(tmp_path / "empty")
 
@@ -258,7 +259,8 @@ def test_cell_labels_are_derived_from_each_experiments_configs(name):
     labels = [cell_label(c, experiment) for c in templates]
     assert len(set(labels)) == len(labels)  # no two cells of a figure share a curve
     for config, (panel, curve) in zip(templates, labels):
-        assert panel.startswith(config.env_id.replace("BulletEnv-v0", ""))
+        assert panel.startswith(config.env_id.replace("BulletEnv-v0", "").replace("-v5", ""))
+        assert ("(MuJoCo)" in panel) == config.env_id.endswith("-v5")
         if experiment.curves == "algo":
             assert curve == ALGO_LABELS[config.algo]
         elif experiment.curves == "beta":
@@ -296,8 +298,9 @@ def test_default_cell_labels_follow_the_defaults(monkeypatch):
 
 def test_layout_attributes_replace_name_checks(tmp_path, monkeypatch):
     # versus tables show the report's Table 1 numbers; figure1's per-cell table its outcomes
-    assert {n for n, e in EXPERIMENTS.items() if e.versus} == {"table1", "figure2", "td3repo"}
-    assert all(e.report_returns is not None for e in EXPERIMENTS.values() if e.versus)
+    versus = {"table1", "figure2", "td3repo"}
+    assert {n for n, e in EXPERIMENTS.items() if e.versus} == versus | {n + "_mujoco" for n in versus}
+    assert all(e.report_returns is not None for e in EXPERIMENTS.values() if e.versus and e.simulator == "pybullet")
     assert {n for n, e in EXPERIMENTS.items() if e.report_outcomes} == {"figure1"}
     assert set(EXPERIMENTS["figure1"].report_outcomes) == set(EXPERIMENTS["figure1"].schedules)
     # an experiment sharing another's runs has the same grid, and reproducing that one writes both
@@ -309,9 +312,10 @@ def test_layout_attributes_replace_name_checks(tmp_path, monkeypatch):
     monkeypatch.setattr(running_module, "write_outputs", lambda name, out_dir, runs: written.append(name))
     for name, expected in [("table1", ["table1", "figure2"]), ("all", ["table1", "figure1", "figure2"]),
                            ("figure2", ["figure2"]), ("ablation", ["ablation"])]:
-        written.clear()
-        reproduce(name, out_dir=tmp_path, progress=False)
-        assert written == expected
+        for simulator, suffix in (("pybullet", ""), ("mujoco", "_mujoco")):
+            written.clear()
+            reproduce(name, out_dir=tmp_path, progress=False, simulator=simulator)
+            assert written == [n + suffix for n in expected]
     # a layout that cannot be drawn is refused where the experiment is declared
     with pytest.raises(ValueError, match="curves must be one of"):
         Experiment("x", "x", envs=(PENDULUM,), curves="seed")  # type: ignore[arg-type]

@@ -8,11 +8,13 @@ report's numbers it shows beside ours, and whose runs it shares.
 
 from __future__ import annotations
 
+import dataclasses
 from collections.abc import Iterable, Mapping
 from dataclasses import dataclass, field
 from typing import Literal
 
 from ddpg_lib.config import PRESETS, TrainConfig
+from ddpg_lib.tasks import SIMULATORS, on_simulator, simulator_of
 
 PENDULUM, HOPPER = "InvertedPendulumBulletEnv-v0", "HopperBulletEnv-v0"
 DEFAULT_SEEDS = (0, 1, 2)
@@ -87,6 +89,11 @@ class Experiment:
         """The length of this experiment's own runs (the same cells may run at other lengths elsewhere)."""
         return int(dict(self.fixed).get("total_steps", TrainConfig().total_steps))  # type: ignore[call-overload]
 
+    @property
+    def simulator(self) -> str:
+        """``pybullet`` or ``mujoco``: the simulator of this experiment's tasks."""
+        return simulator_of(self.envs[0])
+
     def configs(self, seeds: Iterable[int] = DEFAULT_SEEDS, **overrides: object) -> list[TrainConfig]:
         """Every config of the grid (env x algo x schedule x variant x seed), with ``overrides``."""
         seeds = list(seeds)
@@ -136,7 +143,25 @@ EXPERIMENTS: dict[str, Experiment] = {e.name: e for e in [
                f"{ONE_BY_ONE_STEPS // 1000}k steps, each field on from the defaults and off from the preset",
                envs=(PENDULUM,), algos=("ddpg_per",), fixed=(("total_steps", ONE_BY_ONE_STEPS),),
                variants=_one_at_a_time((), TD3_REPO_TRAINING, TD3_REPO), curves="variant"),
+    Experiment("td3repo_onebyone_ddpg", "Which detail of the td3-repo preset costs DDPG its pendulum 1000: "
+               f"DDPG, {ONE_BY_ONE_STEPS // 1000}k steps, each field on from the defaults and off from the preset",
+               envs=(PENDULUM,), algos=("ddpg",), fixed=(("total_steps", ONE_BY_ONE_STEPS),),
+               variants=_one_at_a_time((), TD3_REPO_TRAINING, TD3_REPO), curves="variant"),
 ]}
+MUJOCO_SUFFIX = "_mujoco"
+
+
+def mujoco_twin(experiment: Experiment) -> Experiment:
+    """``experiment`` on the MuJoCo twins of its tasks (``InvertedPendulum-v5``, ``Hopper-v5``), named
+    ``<name>_mujoco``. The report ran PyBullet, so the twin shows none of the report's numbers."""
+    return dataclasses.replace(
+        experiment, name=experiment.name + MUJOCO_SUFFIX, description=f"{experiment.description} [MuJoCo]",
+        envs=tuple(on_simulator(env_id, "mujoco") for env_id in experiment.envs),
+        report_returns=None, report_outcomes=None,
+        runs_of=None if experiment.runs_of is None else experiment.runs_of + MUJOCO_SUFFIX)
+
+
+EXPERIMENTS.update({twin.name: twin for twin in map(mujoco_twin, list(EXPERIMENTS.values()))})
 ALL = ("table1", "figure1")  # figure2 uses table1's runs; the ablation and the alpha0 control on request
 
 
@@ -148,9 +173,16 @@ def get_experiment(name: str) -> Experiment:
         raise ValueError(f"unknown experiment {name!r}; choose from {sorted(EXPERIMENTS)} or 'all'") from None
 
 
-def experiment_names(name: str) -> tuple[str, ...]:
-    """The experiments ``name`` stands for: those of ``ALL`` for ``all``, else ``name`` itself (checked)."""
-    return ALL if name == "all" else (get_experiment(name).name,)
+def experiment_names(name: str, simulator: str = "pybullet") -> tuple[str, ...]:
+    """The experiments ``name`` stands for on ``simulator``: those of ``ALL`` for ``all``, else ``name``
+    itself (checked); on ``mujoco``, their ``_mujoco`` twins."""
+    from ddpg_lib.validation import choice
+
+    choice("simulator", simulator, SIMULATORS)
+    names = ALL if name == "all" else (get_experiment(name).name,)
+    if simulator == "mujoco":
+        names = tuple(n if n.endswith(MUJOCO_SUFFIX) else n + MUJOCO_SUFFIX for n in names)
+    return tuple(get_experiment(n).name for n in names)
 
 
 def experiment_configs(name: str, seeds: Iterable[int] | None = None, **overrides: object) -> list[TrainConfig]:

@@ -21,6 +21,7 @@ from ddpg_lib.experiments.reporting import load_runs, write_outputs
 from ddpg_lib.quick import QUICK_BUDGET, QUICK_RESULTS, QUICK_SEEDS, quick_mode
 from ddpg_lib.ray_runner import RayOptions
 from ddpg_lib.results import RunResult
+from ddpg_lib.validation import choice
 
 
 def is_done(config: TrainConfig, out_dir: str | os.PathLike) -> bool:
@@ -121,14 +122,17 @@ def _run_in_processes(todo: Sequence[TrainConfig], out_dir: str | os.PathLike, j
 
 def reproduce(name: str, seeds: Sequence[int] | None = None, total_steps: int | None = None,
               jobs: int | None = None, out_dir: str | os.PathLike | None = None,
-              progress: bool = True, ray: RayOptions | None = None) -> list[Path]:
+              progress: bool = True, ray: RayOptions | None = None, simulator: str = "pybullet",
+              env_id: str | None = None) -> list[Path]:
     """Run experiment ``name`` (or ``all``), skipping finished runs, then write its tables and figures
     and those of the experiments that share its runs (``runs_of``); returns the run-file paths.
 
-    In quick mode (``DDPG_LIB_QUICK=1``) only the budget fields change (:data:`ddpg_lib.quick.QUICK_BUDGET`),
-    with seed 0 alone, in ``results_quick/`` (see :mod:`ddpg_lib.quick`).
+    ``simulator="mujoco"`` runs the experiment's MuJoCo twin (``<name>_mujoco``: the same grid on
+    ``InvertedPendulum-v5`` and ``Hopper-v5``); ``env_id`` keeps only the runs on that one of its tasks
+    (e.g. more Hopper seeds). In quick mode (``DDPG_LIB_QUICK=1``) only the budget fields change
+    (:data:`ddpg_lib.quick.QUICK_BUDGET`), with seed 0 alone, in ``results_quick/`` (see :mod:`ddpg_lib.quick`).
     """
-    names = experiment_names(name)
+    names = experiment_names(name, simulator)
     overrides: dict[str, Any] = {}
     if quick_mode():
         overrides = dict(QUICK_BUDGET)
@@ -138,6 +142,10 @@ def reproduce(name: str, seeds: Sequence[int] | None = None, total_steps: int | 
         overrides["total_steps"] = total_steps
     out_dir = out_dir if out_dir is not None else "results"
     configs = [c for n in names for c in experiment_configs(n, seeds, **overrides)]
+    if env_id is not None:
+        tasks = sorted({c.env_id for c in configs})
+        choice("env_id", env_id, tasks)
+        configs = [c for c in configs if c.env_id == env_id]
     sharing = [e.name for e in EXPERIMENTS.values() if e.runs_of in names and e.name not in names]
     try:
         paths = run_configs(configs, out_dir, jobs=jobs, progress=progress, ray=ray)

@@ -1,0 +1,63 @@
+"""The two simulators: task ids, MuJoCo twins of the experiments, and run files that name their simulator."""
+
+from __future__ import annotations
+
+import json
+
+import pytest
+
+from ddpg_lib.__main__ import main
+from ddpg_lib.experiments import EXPERIMENTS, experiment_configs, experiment_names, reproduce
+from ddpg_lib.experiments.grids import MUJOCO_SUFFIX, mujoco_twin
+from ddpg_lib.tasks import MUJOCO_EQUIVALENT, on_simulator, simulator_of
+
+
+@pytest.mark.parametrize(("env_id", "simulator"), [("HopperBulletEnv-v0", "pybullet"), ("Hopper-v5", "mujoco"),
+                                                   ("InvertedPendulum-v5", "mujoco")])
+def test_simulator_of_names_the_simulator(env_id, simulator):
+    assert simulator_of(env_id) == simulator
+
+
+def test_on_simulator_maps_the_report_tasks_both_ways_and_refuses_the_rest():
+    for bullet, mujoco in MUJOCO_EQUIVALENT.items():
+        assert on_simulator(bullet, "mujoco") == mujoco and on_simulator(mujoco, "pybullet") == bullet
+        assert on_simulator(bullet, "pybullet") == bullet and on_simulator(mujoco, "mujoco") == mujoco
+    with pytest.raises(ValueError, match="simulator must be one of"):
+        on_simulator("Hopper-v5", "bullet")
+    with pytest.raises(ValueError, match="no mujoco twin"):
+        on_simulator("AntBulletEnv-v0", "mujoco")
+
+
+@pytest.mark.parametrize("name", [n for n in EXPERIMENTS if not n.endswith(MUJOCO_SUFFIX)])
+def test_every_experiment_has_a_mujoco_twin_with_the_same_grid(name):
+    experiment, twin = EXPERIMENTS[name], EXPERIMENTS[name + MUJOCO_SUFFIX]
+    assert twin == mujoco_twin(experiment) and twin.simulator == "mujoco" and experiment.simulator == "pybullet"
+    ours, theirs = experiment_configs(name), experiment_configs(twin.name)
+    assert len(ours) == len(theirs)
+    for a, b in zip(ours, theirs):
+        assert b.env_id == MUJOCO_EQUIVALENT[a.env_id]
+        assert {**a.to_dict(), "env_id": b.env_id} == b.to_dict()
+    assert twin.report_returns is None and twin.report_outcomes is None  # the report ran PyBullet
+    assert twin.runs_of == (None if experiment.runs_of is None else experiment.runs_of + MUJOCO_SUFFIX)
+
+
+def test_experiment_names_on_mujoco():
+    assert experiment_names("all", "mujoco") == ("table1_mujoco", "figure1_mujoco")
+    assert experiment_names("lap", "mujoco") == experiment_names("lap_mujoco", "mujoco") == ("lap_mujoco",)
+    with pytest.raises(ValueError, match="simulator must be one of"):
+        experiment_names("lap", "isaac")
+
+
+def test_reproduce_on_one_task_of_the_mujoco_twin(tmp_path, monkeypatch):
+    monkeypatch.setenv("DDPG_LIB_QUICK", "1")
+    with pytest.raises(ValueError, match=r"env_id must be one of \['Hopper-v5', 'InvertedPendulum-v5'\]"):
+        reproduce("table1", simulator="mujoco", env_id="HopperBulletEnv-v0", out_dir=tmp_path, progress=False)
+    assert not (tmp_path / "runs").exists()  # refused before anything ran
+    assert main(["reproduce", "table1", "--simulator", "mujoco", "--env-id", "InvertedPendulum-v5",
+                 "--total-steps", "300", "--jobs", "1", "--out", str(tmp_path), "--no-progress"]) == 0
+    files = sorted(p.name for p in (tmp_path / "runs").glob("*.json"))
+    assert len(files) == 2 and all(f.startswith("InvertedPendulum-v5__") for f in files)
+    for f in files:
+        data = json.loads((tmp_path / "runs" / f).read_text())
+        assert data["simulator"] == "mujoco" and data["versions"]["mujoco"]
+    assert (tmp_path / "table1_mujoco" / "table.md").exists() and not (tmp_path / "table1").exists()
