@@ -60,3 +60,13 @@ def check_env_id(env_id: str) -> None:
     if env_id not in SUPPORTED_IDS:
         raise ValueError(f"unknown env_id {env_id!r}; supported: PyBullet {list(PYBULLET_IDS)}, "
                          f"MuJoCo {list(MUJOCO_IDS)}")
+
+
+# The report's two tasks by their short names, as the lessons ask for them.
+REPORT_TASKS = {"pendulum": "InvertedPendulumBulletEnv-v0", "hopper": "HopperBulletEnv-v0"}
+
+
+def task_id(task: str, simulator: str) -> str:
+    """The id of report task ``task`` (``pendulum`` or ``hopper``) on ``simulator``."""
+    choice("task", task, tuple(REPORT_TASKS))
+    return on_simulator(REPORT_TASKS[task], simulator)

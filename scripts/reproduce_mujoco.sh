@@ -1,15 +1,16 @@
 #!/usr/bin/env bash
 # The MuJoCo reproduction (InvertedPendulum-v5, Hopper-v5: the tasks Colab runs), full protocol, in the
-# order that leaves an interrupted grid most useful. Rerun it to resume: finished runs are skipped and
-# an interrupted one continues from its checkpoint. Then `python -m ddpg_lib report` rebuilds every table.
+# order that leaves an interrupted grid most useful: first what the lessons show. Rerun it to resume:
+# finished runs are skipped and an interrupted one continues from its checkpoint. Then
+# `python -m ddpg_lib report` rebuilds every table from the run files.
 set -euo pipefail
 cd "$(dirname "$0")/.."
 run() { python -m ddpg_lib reproduce "$@" --no-progress; }
 
 run table1 --simulator mujoco                                   # Table 1 + Figure 2: 12 runs
 run lap --simulator mujoco                                      # LAP and PAL, both tasks: 12 more
-run td3repo_onebyone_ddpg                                       # PyBullet: which preset detail costs DDPG (lesson 02)
+run figure1 --simulator mujoco                                  # the beta schedules: 9 more
+run alpha0 --simulator mujoco                                   # the alpha = 0 control: 3
+run td3repo_onebyone_ddpg                                       # PyBullet, 40k steps: which preset detail costs DDPG
 run table1 --simulator mujoco --env-id Hopper-v5 --seeds 3-9    # the Hopper ten seeds: 14 more
 run td3repo --simulator mujoco                                  # the td3-repo preset: 12
-run alpha0 --simulator mujoco                                   # the alpha = 0 control: 3
-run figure1 --simulator mujoco                                  # the beta schedules: 9 more

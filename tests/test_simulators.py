@@ -61,3 +61,42 @@ def test_reproduce_on_one_task_of_the_mujoco_twin(tmp_path, monkeypatch):
         data = json.loads((tmp_path / "runs" / f).read_text())
         assert data["simulator"] == "mujoco" and data["versions"]["mujoco"]
     assert (tmp_path / "table1_mujoco" / "table.md").exists() and not (tmp_path / "table1").exists()
+
+
+def _fake_run(env_id: str, algo: str, seed: int, best: float):
+    import numpy as np
+
+    from ddpg_lib import RunResult, TrainConfig
+
+    run = RunResult(config=TrainConfig(env_id=env_id, algo=algo, seed=seed).to_dict(), status="complete")
+    for step in range(2_000, 100_001, 2_000):
+        run.add_evaluation(step, np.full(10, best * step / 100_000))
+    return run
+
+
+def test_committed_experiment_follows_the_lessons_simulator(capsys):
+    from ddpg_lib.committed import cell_runs, committed_experiment
+
+    runs = [_fake_run(env, algo, seed, 100.0 * (seed + 1)) for env in ("InvertedPendulumBulletEnv-v0",
+                                                                      "InvertedPendulum-v5")
+            for algo in ("ddpg", "ddpg_per") for seed in (0, 1, 2)]
+    shown = committed_experiment("table1", "InvertedPendulum-v5", runs)
+    line = capsys.readouterr().out
+    assert shown.name == "table1_mujoco"
+    assert line.startswith("Committed results shown: MuJoCo (InvertedPendulum-v5, Hopper-v5), experiment "
+                           "table1_mujoco, 6 committed runs") and "PyBullet's are experiment table1" in line
+    assert [r.config["env_id"] for r in cell_runs(shown, runs, "pendulum", "ddpg")] == ["InvertedPendulum-v5"] * 3
+    assert cell_runs(shown, runs, "hopper", "ddpg") == []
+    assert committed_experiment("table1_mujoco", "HopperBulletEnv-v0", runs).name == "table1"
+    assert "Committed results shown: PyBullet" in capsys.readouterr().out
+
+
+def test_committed_experiment_falls_back_and_says_so(capsys):
+    from ddpg_lib.committed import committed_experiment
+
+    runs = [_fake_run("InvertedPendulumBulletEnv-v0", "ddpg_lap", 0, 50.0)]
+    assert committed_experiment("lap", "InvertedPendulum-v5", runs).name == "lap"
+    line = capsys.readouterr().out
+    assert line.startswith("No committed MuJoCo runs of lap_mujoco yet (python -m ddpg_lib reproduce lap "
+                           "--simulator mujoco): showing PyBullet's")
+    assert "not what a MuJoCo run should do" in line
