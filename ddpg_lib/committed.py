@@ -13,7 +13,7 @@ from collections.abc import Sequence
 from typing import Any
 
 from ddpg_lib.experiments.grids import MUJOCO_SUFFIX, Experiment, get_experiment
-from ddpg_lib.experiments.reporting import group_runs
+from ddpg_lib.experiments.reporting import find_cell, group_runs
 from ddpg_lib.results import RunResult
 from ddpg_lib.tasks import simulator_of, task_id
 
@@ -51,12 +51,7 @@ def cell_runs(experiment: Experiment, runs: Sequence[RunResult], task: str, algo
               **fields: Any) -> list[RunResult]:
     """The runs of ``experiment``'s cell on report task ``task`` (``pendulum`` / ``hopper``, on the
     experiment's simulator) with algorithm ``algo`` and, where given, these config ``fields``."""
-    env_id = task_id(task, experiment.simulator)
-    for template, members in group_runs(experiment, runs):
-        if template.env_id == env_id and template.algo == algo and all(
-                getattr(template, k) == v for k, v in fields.items()):
-            return members
-    return []
+    return find_cell(experiment, runs, task_id(task, experiment.simulator), algo, **fields)
 
 
 def _has_runs(experiment: Experiment, runs: Sequence[RunResult]) -> bool:

@@ -100,3 +100,41 @@ def test_committed_experiment_falls_back_and_says_so(capsys):
     assert line.startswith("No committed MuJoCo runs of lap_mujoco yet (python -m ddpg_lib reproduce lap "
                            "--simulator mujoco): showing PyBullet's")
     assert "not what a MuJoCo run should do" in line
+
+
+def _runs_on_both_simulators():
+    """Table 1's pendulum cells on both simulators: DDPG 1000 on PyBullet, 500 on MuJoCo; PER 50 / 150 / 250."""
+    runs = []
+    for env, ddpg_best in (("InvertedPendulumBulletEnv-v0", 1000.0), ("InvertedPendulum-v5", 500.0)):
+        runs += [_fake_run(env, "ddpg", seed, ddpg_best) for seed in (0, 1, 2)]
+        runs += [_fake_run(env, "ddpg_per", seed, 50.0 + 100 * seed) for seed in (0, 1, 2)]
+    runs.append(_fake_run("InvertedPendulum-v5", "ddpg", 3, 1000.0))  # seed 3: outside the protocol's seeds
+    return runs
+
+
+def test_cross_simulator_rows_measure_each_simulator_alike():
+    from ddpg_lib.experiments.crosssim import NOT_RUN, cross_simulator_rows
+
+    rows = {r["finding"]: r for r in cross_simulator_rows(_runs_on_both_simulators())}
+    ddpg = rows["DDPG reaches 1000 on the pendulum"]
+    assert ddpg["PyBullet"] == "3 of 3 reach 1000; max 1000 ± 0 (1000, 1000, 1000)"
+    assert ddpg["MuJoCo"] == "0 of 3 reach 1000; max 500 ± 0 (500, 500, 500)"  # seed 3 left out
+    per = rows["DDPG + PER (β = 0) is trapped on the pendulum"]
+    assert per["PyBullet"] == per["MuJoCo"] == "2 of 3 leave the trap (above 100); max 150 ± 100 (50, 150, 250)"
+    assert rows["LAP does worse than DDPG on the pendulum"]["MuJoCo"] == NOT_RUN
+
+
+def test_report_writes_the_cross_simulator_table_only_with_mujoco_runs(tmp_path):
+    from ddpg_lib.experiments import report
+
+    runs = _runs_on_both_simulators()
+    for run in runs[:6]:  # PyBullet's alone first
+        run.save(tmp_path / "runs" / f"{run.config['env_id']}_{run.config['algo']}_{run.seed}.json")
+    report(tmp_path)
+    assert not (tmp_path / "crosssim").exists()
+    for run in runs[6:]:
+        run.save(tmp_path / "runs" / f"{run.config['env_id']}_{run.config['algo']}_{run.seed}.json")
+    report(tmp_path)
+    text = (tmp_path / "crosssim" / "table.md").read_text()
+    assert "| DDPG reaches 1000 on the pendulum | seeds reaching 1000 | 3 of 3 reach 1000" in text
+    assert "0 of 3 reach 1000; max 500 ± 0 (500, 500, 500) |" in text

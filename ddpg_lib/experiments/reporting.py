@@ -67,6 +67,17 @@ def group_runs(experiment: Experiment, runs: Sequence[RunResult]) -> Groups:
     return groups
 
 
+def find_cell(experiment: Experiment, runs: Sequence[RunResult], env_id: str, algo: str,
+              **fields: Any) -> list[RunResult]:
+    """The runs of ``experiment``'s cell on ``env_id`` with ``algo`` and, where given, these config
+    ``fields`` (the first such cell; empty where it has no runs)."""
+    for template, members in group_runs(experiment, runs):
+        if template.env_id == env_id and template.algo == algo and all(
+                getattr(template, k) == v for k, v in fields.items()):
+            return members
+    return []
+
+
 def _fmt(mean: float, std: float) -> str:
     """``mean ± std`` to one decimal."""
     return f"{mean:.1f} ± {std:.1f}"
@@ -266,7 +277,15 @@ def report(out_dir: str | os.PathLike = "results") -> list[Path]:
         raise ValueError(f"no complete run files in {Path(out_dir) / 'runs'} or {Path(out_dir)}")
     written = [write_outputs(name, out_dir, runs) for name in EXPERIMENTS]
     written.append(write_behaviour_table(out_dir, runs))
+    written.append(write_cross_simulator_table(out_dir, runs))
     return [p for p in written if p is not None]
+
+
+def write_cross_simulator_table(out_dir: str | os.PathLike, runs: Sequence[RunResult]) -> Path | None:
+    """The findings on both simulators side by side (:mod:`ddpg_lib.experiments.crosssim`)."""
+    from ddpg_lib.experiments.crosssim import write_cross_simulator_table as write
+
+    return write(out_dir, runs)
 
 
 def write_behaviour_table(out_dir: str | os.PathLike, runs: Sequence[RunResult]) -> Path | None:
