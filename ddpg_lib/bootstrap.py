@@ -84,8 +84,9 @@ def task_env(task: str, simulator: str | None = None, build_pybullet: bool = Fal
         raise ImportError("simulator='pybullet' was asked for but pybullet cannot be imported; "
                           "pip install pybullet pybullet_envs_gymnasium")
     _mujoco_ready()
-    print(f"Using MuJoCo's {mujoco_id} for {pybullet_id}: the committed results and the report's numbers "
-          "come from PyBullet, and MuJoCo's returns are not comparable with them.")
+    print(f"Using MuJoCo's {mujoco_id} for {pybullet_id} (Python {sys.version_info.major}.{sys.version_info.minor}"
+          f"{'' if sys.version_info < (3, 12) else ' has no PyBullet wheel'}): the lesson shows the committed "
+          "MuJoCo runs; the report's own numbers come from PyBullet, a different simulator.")
     return mujoco_id
 
 

@@ -36,6 +36,9 @@ ROOT = Path(__file__).resolve().parent.parent
 SIM = Path(__file__).resolve().parent / "colab_sim"
 LESSONS = sorted(p.stem for p in (ROOT / "notebooks").glob("[0-9]*.ipynb"))
 WITH_SIMULATOR = [name for name in LESSONS if 'task_env("' in (ROOT / "notebooks" / f"{name}.py").read_text()]
+# The lessons that show committed results: each prints which simulator's (ddpg_lib.committed).
+WITH_RESULTS = [name for name in LESSONS if "committed_experiment(" in (ROOT / "notebooks" / f"{name}.py").read_text()]
+SHOWN = "Committed results shown: {}"
 # What Colab has before any cell runs (ipywidgets: Colab has long shipped 7.7.x).
 COLAB_PACKAGES = ["numpy", "scipy", "matplotlib", "ipywidgets==7.7.*", "ipykernel", "nbclient", "nbformat",
                   "tqdm", "numba", "pillow"]
@@ -47,6 +50,8 @@ pytestmark = pytest.mark.skipif(os.environ.get("DDPG_LIB_COLAB_SIM") != "1",
 def test_every_lesson_is_simulated():
     assert len(LESSONS) == 6, LESSONS
     assert WITH_SIMULATOR == ["02_ddpg_pendulum", "03_adding_per", "05_hopper_comparison", "06_lap_pal"]
+    assert WITH_RESULTS == ["02_ddpg_pendulum", "03_adding_per", "04_beta_schedules", "05_hopper_comparison",
+                            "06_lap_pal"]
 
 
 @pytest.fixture(scope="module")
@@ -105,11 +110,16 @@ def test_lesson_runs_as_in_colab(colab, lesson):
     text = outputs_text(result["executed"])
     assert "Using MuJoCo" not in text  # PyBullet installs from its wheel on this Python
     assert "Traceback" not in text
+    if lesson in WITH_RESULTS:  # the committed results of the simulator it runs, PyBullet's here
+        assert SHOWN.format("PyBullet") in text and SHOWN.format("MuJoCo") not in text
 
 
-@pytest.mark.parametrize("lesson", WITH_SIMULATOR)
+@pytest.mark.parametrize("lesson", sorted(set(WITH_SIMULATOR) | set(WITH_RESULTS)))
 def test_lesson_runs_as_in_colab_without_pybullet(colab, lesson):
     result = run_like_colab(colab, lesson, no_pybullet=True)
     text = outputs_text(result["executed"])
-    assert "Using MuJoCo" in text
+    assert ("Using MuJoCo" in text) == (lesson in WITH_SIMULATOR)
     assert "Traceback" not in text
+    if lesson in WITH_RESULTS:  # Colab's path: every table, curve and sentence from the MuJoCo runs
+        assert SHOWN.format("MuJoCo") in text, "the lesson did not show committed MuJoCo results"
+        assert SHOWN.format("PyBullet") not in text and "No committed MuJoCo runs" not in text
