@@ -1,19 +1,60 @@
 """ddpg_lib: DDPG with prioritized experience replay, small enough to read and fast enough to run.
 
 See the README for the tour and ``notebooks/`` for the lessons that introduce each piece.
+
+The public names below load on first use (PEP 562), so that ``python -m ddpg_lib --help`` and a
+config check answer without importing torch or a simulator; ``from ddpg_lib import DDPG`` works as
+usual.
 """
 
-from ddpg_lib.agent import DDPG
-from ddpg_lib.config import TrainConfig
-from ddpg_lib.envs import make_env
-from ddpg_lib.evaluation import evaluate
-from ddpg_lib.networks import Actor, Critic
-from ddpg_lib.replay import Batch, LossAdjustedReplayBuffer, PrioritizedReplayBuffer, ReplayBuffer
-from ddpg_lib.results import RunResult
-from ddpg_lib.sum_tree import SumTree
-from ddpg_lib.training import train
+from __future__ import annotations
+
+import importlib
+from typing import TYPE_CHECKING, Any
 
 __version__ = "0.1.0"
 
+# Each public name and the module that defines it.
+_EXPORTS = {
+    "DDPG": "ddpg_lib.agent",
+    "TrainConfig": "ddpg_lib.config",
+    "make_env": "ddpg_lib.envs",
+    "evaluate": "ddpg_lib.evaluation",
+    "Actor": "ddpg_lib.networks",
+    "Critic": "ddpg_lib.networks",
+    "Batch": "ddpg_lib.replay",
+    "LossAdjustedReplayBuffer": "ddpg_lib.replay",
+    "PrioritizedReplayBuffer": "ddpg_lib.replay",
+    "ReplayBuffer": "ddpg_lib.replay",
+    "RunResult": "ddpg_lib.results",
+    "SumTree": "ddpg_lib.sum_tree",
+    "train": "ddpg_lib.training",
+}
+
 __all__ = ["DDPG", "Actor", "Batch", "Critic", "LossAdjustedReplayBuffer", "PrioritizedReplayBuffer", "ReplayBuffer",
            "RunResult", "SumTree", "TrainConfig", "__version__", "evaluate", "make_env", "train"]
+
+if TYPE_CHECKING:  # for type checkers and IDEs: the names as plain imports
+    from ddpg_lib.agent import DDPG
+    from ddpg_lib.config import TrainConfig
+    from ddpg_lib.envs import make_env
+    from ddpg_lib.evaluation import evaluate
+    from ddpg_lib.networks import Actor, Critic
+    from ddpg_lib.replay import Batch, LossAdjustedReplayBuffer, PrioritizedReplayBuffer, ReplayBuffer
+    from ddpg_lib.results import RunResult
+    from ddpg_lib.sum_tree import SumTree
+    from ddpg_lib.training import train
+
+
+def __getattr__(name: str) -> Any:
+    """Import the module defining the public ``name`` on first access and cache the value here."""
+    if name not in _EXPORTS:
+        raise AttributeError(f"module 'ddpg_lib' has no attribute {name!r}")
+    value = getattr(importlib.import_module(_EXPORTS[name]), name)
+    globals()[name] = value
+    return value
+
+
+def __dir__() -> list[str]:
+    """The module's own names plus the public ones not loaded yet."""
+    return sorted({*globals(), *_EXPORTS})

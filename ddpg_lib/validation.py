@@ -12,8 +12,9 @@ message names the argument, says what it accepts and shows what it got:
 The replay buffer calls these once per environment step (``add``, ``sample``,
 ``update_priorities``), so every checker accepts the common case with its cheapest test first and
 works out what exactly is wrong only on the way to an error. The array passes are compiled with
-numba where it is installed (:mod:`ddpg_lib._jit`); a numpy ``isfinite(...).all()`` costs several
-times more for the short arrays of a single step.
+numba where it is installed (:mod:`ddpg_lib._jit`), on their first call, so that the scalar checks
+of a config load without numba; a numpy ``isfinite(...).all()`` costs several times more for the
+short arrays of a single step.
 """
 
 from __future__ import annotations
@@ -25,7 +26,7 @@ from typing import Any
 import numpy as np
 from numpy.typing import ArrayLike
 
-from ddpg_lib._jit import jit
+from ddpg_lib._jit import jit_on_first_call
 
 
 class OutOfRangeError(IndexError, ValueError):
@@ -203,7 +204,7 @@ def _float64_array(name: str, value: ArrayLike, size: int | None) -> np.ndarray:
     return arr
 
 
-@jit
+@jit_on_first_call
 def _all_within(x: np.ndarray, low: float, high: float) -> bool:
     """Whether every entry of the 1-D array ``x`` is finite and in ``[low, high]``."""
     for k in range(x.shape[0]):
@@ -212,7 +213,7 @@ def _all_within(x: np.ndarray, low: float, high: float) -> bool:
     return True
 
 
-@jit
+@jit_on_first_call
 def _all_in_range(idx: np.ndarray, upper: int) -> bool:
     """Whether every entry of the 1-D integer array ``idx`` lies in ``[0, upper)``."""
     for k in range(idx.shape[0]):
@@ -221,7 +222,7 @@ def _all_in_range(idx: np.ndarray, upper: int) -> bool:
     return True
 
 
-@jit
+@jit_on_first_call
 def _all_in_range_and_finite(idx: np.ndarray, upper: int, x: np.ndarray, low: float) -> bool:
     """Whether every ``idx[k]`` lies in ``[0, upper)`` and every ``x[k]`` is finite and ``>= low``
     (``idx`` and ``x`` of one length)."""
