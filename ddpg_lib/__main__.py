@@ -9,6 +9,7 @@ from __future__ import annotations
 import argparse
 import dataclasses
 import re
+import shlex
 import sys
 from collections.abc import Sequence
 from pathlib import Path
@@ -17,6 +18,8 @@ from ddpg_lib.config import PRESETS, TrainConfig, field_docs
 from ddpg_lib.experiments import GridIncomplete
 from ddpg_lib.quick import QUICK_RUN, quick_mode
 from ddpg_lib.tasks import SIMULATORS
+
+RUNS_DIR = Path("runs")  # where ``train`` writes by default, and where ``show`` looks up a run id
 
 
 class UsageError(ValueError):
@@ -84,14 +87,16 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--preset", choices=sorted(PRESETS), default=None,
                    help="start from a named set of field values (td3-repo: the report's likely code path, "
                         "see the README); flags given explicitly win")
-    p.add_argument("--out", type=Path, default=Path("runs"), help="folder for the run file (default: runs)")
+    p.add_argument("--out", type=Path, default=RUNS_DIR, help=f"folder for the run file (default: {RUNS_DIR})")
     p.add_argument("--resume", action="store_true", help="continue from the checkpoint beside the run file")
     p.add_argument("--overwrite", action="store_true",
                    help="train afresh even if a finished run file or a checkpoint exists (they are replaced)")
     p.add_argument("--no-progress", action="store_true", help="no progress bar")
 
     p = sub.add_parser("show", help="summarise a run file and save its learning curve as PNG")
-    p.add_argument("run_file", type=Path)
+    p.add_argument("run_file", type=Path,
+                   help=f"a run file; a run id (the file's name without .json, looked up in {RUNS_DIR}/); "
+                        "or a folder, for its newest run file")
     p.add_argument("--png", type=Path, default=None, help="where to save the plot (default: beside the file)")
 
     names = sorted(EXPERIMENTS) + ["all"]
@@ -122,10 +127,31 @@ def build_parser() -> argparse.ArgumentParser:
     return parser
 
 
+def show_command(run_file: Path) -> str:
+    """The command line that shows ``run_file``, quoted for a POSIX shell (``train`` prints it)."""
+    return f"python -m ddpg_lib show {shlex.quote(str(run_file))}"
+
+
+def resolve_run_file(spec: Path, runs_dir: Path = RUNS_DIR) -> Path:
+    """The run file ``show`` reads for ``spec``: a run file as given; for a folder, its newest ``*.json``
+    (by modification time); for a run id, ``<spec>.json``, or ``runs_dir/<spec>.json`` if it has no folder."""
+    if spec.is_dir():
+        files = sorted(spec.glob("*.json"), key=lambda f: (f.stat().st_mtime, f.name))
+        if not files:
+            raise UsageError(f"run_file: no run files (*.json) in the folder {spec}")
+        return files[-1]
+    candidates = [spec, spec.with_name(spec.name + ".json")]
+    if spec.parent == Path("."):
+        candidates.append(runs_dir / (spec.name + ".json"))
+    for candidate in candidates:
+        if candidate.is_file():
+            return candidate
+    raise UsageError(f"run_file: no such file {spec} (give a run file, a run id or a folder of run files)")
+
+
 def _train(args: argparse.Namespace) -> int:
     from ddpg_lib.experiments import run_id
     from ddpg_lib.results import RunResult
-    from ddpg_lib.training import checkpoint_path_for, train
 
     config = _config_from_args(args)
     if args.out.exists() and not args.out.is_dir():
@@ -133,7 +159,10 @@ def _train(args: argparse.Namespace) -> int:
     path = args.out / f"{run_id(config)}.json"
     if args.resume and not args.overwrite and path.exists() and RunResult.load(path).status == "complete":
         print(f"{path} is already a finished run with this config: nothing to do")
+        print(f"see it with: {show_command(path)}")
         return 0
+    from ddpg_lib.training import checkpoint_path_for, train  # torch and the simulator load here
+
     try:
         run = train(config, run_path=path, resume=args.resume, progress=not args.no_progress,
                     overwrite=args.overwrite)
@@ -143,6 +172,7 @@ def _train(args: argparse.Namespace) -> int:
         return 130
     print(run.summary())
     print(f"run file: {path}")
+    print(f"next: {show_command(path)}")
     return 0
 
 
@@ -150,11 +180,12 @@ def _show(args: argparse.Namespace) -> int:
     from ddpg_lib.plotting import plot_run
     from ddpg_lib.results import RunResult
 
-    if not args.run_file.exists():
-        raise UsageError(f"run_file: no such file {args.run_file}")
-    run = RunResult.load(args.run_file)
+    run_file = resolve_run_file(args.run_file)
+    run = RunResult.load(run_file)
+    if run_file != args.run_file:
+        print(f"run file: {run_file}")
     print(run.summary())
-    png = args.png or args.run_file.with_suffix(".png")
+    png = args.png or run_file.with_suffix(".png")
     if not png.parent.is_dir():
         raise UsageError(f"--png: no such folder {png.parent}")
     plot_run(run).savefig(png, dpi=110, bbox_inches="tight")

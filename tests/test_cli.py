@@ -3,12 +3,18 @@
 from __future__ import annotations
 
 import json
+import os
+import shlex
+import shutil
 import subprocess
 import sys
+from pathlib import Path
 
 import pytest
 
 from ddpg_lib.__main__ import main
+
+RESULTS = Path(__file__).resolve().parent.parent / "results"
 
 TINY = ["--total-steps", "120", "--eval-every", "60", "--eval-episodes", "1", "--warmup-steps", "40",
         "--log-every", "60", "--buffer-size", "500", "--no-progress"]
@@ -73,3 +79,64 @@ def test_quick_mode_shortens_the_default_run(tmp_path, monkeypatch):
                  "--no-progress"]) == 0
     data = json.loads(next(tmp_path.glob("*.json")).read_text())
     assert data["config"]["eval_episodes"] == 2 and data["config"]["total_steps"] == 200
+
+
+@pytest.mark.parametrize("quick", ["0", "1"])
+def test_train_prints_the_show_command_to_run_next(tmp_path, capsys, monkeypatch, quick):
+    """The README's first run in either mode: the printed ``show`` line runs as printed."""
+    monkeypatch.setenv("DDPG_LIB_QUICK", quick)
+    monkeypatch.chdir(tmp_path)
+    assert main(["train", "--env-id", "InvertedPendulumBulletEnv-v0", *TINY]) == 0
+    lines = [line for line in capsys.readouterr().out.splitlines() if line.startswith("next: ")]
+    assert len(lines) == 1
+    command = shlex.split(lines[0].removeprefix("next: "))
+    assert command[:4] == ["python", "-m", "ddpg_lib", "show"]
+    assert Path(command[4]).is_file() and Path(command[4]).parent == Path("runs")
+    assert main(command[3:]) == 0
+    assert "best mean return" in capsys.readouterr().out
+    assert Path(command[4]).with_suffix(".png").is_file()
+
+
+def _committed_runs(folder: Path, names: list[str]) -> list[Path]:
+    """Copies of committed run files in ``folder``, each newer than the one before it."""
+    folder.mkdir()
+    copies = []
+    for k, name in enumerate(names):
+        copy = folder / name
+        shutil.copyfile(RESULTS / "runs" / name, copy)
+        os.utime(copy, (1_000_000 + k, 1_000_000 + k))
+        copies.append(copy)
+    return copies
+
+
+def test_show_takes_a_run_file_a_run_id_or_a_folder(tmp_path, capsys, monkeypatch):
+    older, newer = _committed_runs(tmp_path / "runs", ["InvertedPendulumBulletEnv-v0__ddpg__seed1.json",
+                                                       "InvertedPendulumBulletEnv-v0__ddpg__seed0.json"])
+    monkeypatch.chdir(tmp_path)
+    for spec, shown in ((str(older), older), ("runs", newer), (older.stem, older), (f"runs/{newer.stem}", newer)):
+        assert main(["show", spec, "--png", str(tmp_path / "curve.png")]) == 0
+        out = capsys.readouterr().out
+        assert "best mean return" in out
+        assert str(shown) == spec or f"run file: {shown.relative_to(tmp_path)}" in out
+
+
+def test_show_names_an_empty_folder(tmp_path, capsys):
+    assert main(["show", str(tmp_path)]) == 2
+    err = capsys.readouterr().err
+    assert err.startswith("error: run_file:") and str(tmp_path) in err
+
+
+@pytest.mark.parametrize("argv", [["--help"], ["train", "--help"], ["show", "--help"], ["train", "--algo", "td3"],
+                                  ["train", "--env-id", "Nope-v0"]])
+def test_help_and_argument_errors_import_no_torch_or_simulator(argv):
+    """``--help`` and a bad value answer before torch, gymnasium, the simulators or numba load."""
+    probe = ("import runpy, sys\n"
+             f"sys.argv = ['ddpg_lib', *{argv!r}]\n"
+             "try:\n    runpy.run_module('ddpg_lib', run_name='__main__', alter_sys=True)\n"
+             "except SystemExit as exit_:\n    code = exit_.code\n"
+             "heavy = [m for m in ('torch', 'gymnasium', 'pybullet', 'pybullet_envs_gymnasium', 'mujoco', 'numba') "
+             "if m in sys.modules]\n"
+             "print('exit', code, 'heavy', heavy)\n")
+    result = subprocess.run([sys.executable, "-c", probe], capture_output=True, text=True, check=True)
+    last = result.stdout.strip().splitlines()[-1]
+    assert last == f"exit {0 if '--help' in argv else 2} heavy []", result.stderr
