@@ -1,19 +1,70 @@
 """Learning-curve plots: one run, a group of seeds as a mean with a +-1 std band (as in Figure 2), or
-every seed of a group as its own curve with a marker at its maximum (what Table 1 takes)."""
+every seed of a group as its own curve with a marker at its maximum (what Table 1 takes).
+
+Every figure made here is a :class:`ReproducibleFigure`: saved twice, it writes the same bytes, so
+that rebuilding the committed figures from unchanged run files leaves the git tree clean.
+"""
 
 from __future__ import annotations
 
+import os
+import textwrap
 from collections.abc import Mapping, Sequence
+from pathlib import Path
+from typing import Any
 
 import matplotlib.pyplot as plt
 import numpy as np
+from matplotlib.axes import Axes
+from matplotlib.figure import Figure
 
 from ddpg_lib.results import RunResult
+
+# The SVG backend names its clip paths and glyphs after hashes salted with a random uuid unless
+# ``svg.hashsalt`` is set; a fixed salt makes the ids a function of the drawing alone.
+SVG_HASH_SALT = "ddpg-lib"
+# Metadata that records when a file was written: dropped (``None``). A PNG from Agg carries only
+# ``Software`` (the matplotlib version), which does not change from one save to the next.
+UNDATED_METADATA: dict[str, dict[str, None]] = {"svg": {"Date": None}, "pdf": {"CreationDate": None}}
+LEGEND_WIDTH = 60  # characters per legend line under a 6.2-inch panel
+
+
+class ReproducibleFigure(Figure):
+    """A matplotlib ``Figure`` whose ``savefig`` writes the same bytes for the same drawing: no date in
+    the file's metadata and SVG ids from a fixed salt (``plt.subplots(FigureClass=ReproducibleFigure)``)."""
+
+    def savefig(self, fname: Any, *args: Any, **kwargs: Any) -> None:
+        """``Figure.savefig`` with the date left out of the metadata and :data:`SVG_HASH_SALT` in force;
+        metadata given explicitly wins."""
+        undated = UNDATED_METADATA.get(_format_of(fname, kwargs.get("format")))
+        if undated:
+            kwargs["metadata"] = {**undated, **(kwargs.get("metadata") or {})}
+        with plt.rc_context({"svg.hashsalt": SVG_HASH_SALT}):
+            super().savefig(fname, *args, **kwargs)
+
+
+def _format_of(fname: Any, fmt: str | None) -> str:
+    """The file format ``savefig`` will write: ``fmt``, else the file name's suffix, else the rc default."""
+    if fmt:
+        return fmt.lower()
+    if isinstance(fname, (str, os.PathLike)) and Path(fname).suffix:
+        return Path(fname).suffix[1:].lower()
+    return str(plt.rcParams["savefig.format"]).lower()
+
+
+def _legend_below(ax: Axes, fontsize: float) -> None:
+    """The panel's legend under its axes, each label wrapped to :data:`LEGEND_WIDTH` characters, so
+    that no curve hides behind it and a long label cannot run into the next panel."""
+    handles, labels = ax.get_legend_handles_labels()
+    if handles:
+        wrapped = [textwrap.fill(label, LEGEND_WIDTH, break_long_words=False) for label in labels]
+        ax.legend(handles, wrapped, loc="upper center", bbox_to_anchor=(0.5, -0.16), fontsize=fontsize,
+                  ncol=1, frameon=False)
 
 
 def plot_run(run: RunResult) -> plt.Figure:
     """Evaluation mean (with min-max over its episodes) and training episode returns of one run."""
-    fig, ax = plt.subplots(figsize=(7, 4))
+    fig, ax = plt.subplots(figsize=(7, 4), FigureClass=ReproducibleFigure)
     steps = np.asarray(run.eval_steps)
     if steps.size:
         ax.plot(steps, run.eval_means, marker="o", ms=3, label="evaluation mean")
@@ -43,7 +94,8 @@ def curve_band(runs: Sequence[RunResult]) -> tuple[np.ndarray, np.ndarray, np.nd
 
 def plot_groups(panels: Mapping[str, Mapping[str, Sequence[RunResult]]], title: str = "") -> plt.Figure:
     """One panel per key of ``panels``; in each, one mean curve with a +-1 std band per group."""
-    fig, axes = plt.subplots(1, len(panels), figsize=(6.2 * len(panels), 4.2), squeeze=False)
+    fig, axes = plt.subplots(1, len(panels), figsize=(6.2 * len(panels), 4.2), squeeze=False,
+                             FigureClass=ReproducibleFigure)
     for ax, (panel, groups) in zip(axes[0], panels.items()):
         for label, runs in groups.items():
             if not runs:
@@ -53,8 +105,7 @@ def plot_groups(panels: Mapping[str, Mapping[str, Sequence[RunResult]]], title: 
             ax.fill_between(steps, mean - std, mean + std, color=line.get_color(), alpha=0.2)
         ax.set(title=panel, xlabel="environment steps", ylabel="average evaluation return")
         ax.grid(alpha=0.3)
-        if ax.get_legend_handles_labels()[0]:
-            ax.legend(loc="best", fontsize=8)
+        _legend_below(ax, fontsize=8)
     if title:
         fig.suptitle(title)
     fig.tight_layout()
@@ -65,7 +116,8 @@ def plot_seeds(panels: Mapping[str, Mapping[str, Sequence[RunResult]]], title: s
     """One panel per key of ``panels``; in each, every run of a group as a thin curve in the group's colour
     with a marker at its best evaluation (Table 1's number is the mean of these maxima), and the group's
     mean curve in bold (whose own maximum is lower whenever the seeds peak at different times)."""
-    fig, axes = plt.subplots(1, len(panels), figsize=(6.2 * len(panels), 4.8), squeeze=False)
+    fig, axes = plt.subplots(1, len(panels), figsize=(6.2 * len(panels), 4.8), squeeze=False,
+                             FigureClass=ReproducibleFigure)
     for ax, (panel, groups) in zip(axes[0], panels.items()):
         for k, (label, runs) in enumerate(groups.items()):
             if not runs:
@@ -80,8 +132,7 @@ def plot_seeds(panels: Mapping[str, Mapping[str, Sequence[RunResult]]], title: s
                     label=f"{label}: mean of {len(runs)} (★ each seed's max, mean {mean_of_maxima:.0f})")
         ax.set(title=panel, xlabel="environment steps", ylabel="average evaluation return")
         ax.grid(alpha=0.3)
-        if ax.get_legend_handles_labels()[0]:  # below the axes: no curve or star hides behind it
-            ax.legend(loc="upper center", bbox_to_anchor=(0.5, -0.16), fontsize=7, ncol=1, frameon=False)
+        _legend_below(ax, fontsize=7)
     if title:
         fig.suptitle(title)
     fig.tight_layout()
