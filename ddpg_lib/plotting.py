@@ -27,6 +27,7 @@ SVG_HASH_SALT = "ddpg-lib"
 # ``Software`` (the matplotlib version), which does not change from one save to the next.
 UNDATED_METADATA: dict[str, dict[str, None]] = {"svg": {"Date": None}, "pdf": {"CreationDate": None}}
 LEGEND_WIDTH = 60  # characters per legend line under a 6.2-inch panel
+PANEL_SIZE = (6.2, 4.2)  # inches per panel, without the legend under it
 
 
 class ReproducibleFigure(Figure):
@@ -62,6 +63,18 @@ def _legend_below(ax: Axes, fontsize: float) -> None:
                   ncol=1, frameon=False)
 
 
+def _finish_panels(fig: Figure, title: str) -> None:
+    """The title, room under the panels for the tallest of their legends (the figure grows by its
+    height, so many entries do not squeeze the axes), and a tight layout."""
+    legends = [ax.get_legend() for ax in fig.axes if ax.get_legend() is not None]
+    if legends:
+        tallest = max(legend.get_window_extent().height for legend in legends) / fig.dpi
+        fig.set_figheight(PANEL_SIZE[1] + tallest)
+    if title:
+        fig.suptitle(title)
+    fig.tight_layout()
+
+
 def plot_run(run: RunResult) -> plt.Figure:
     """Evaluation mean (with min-max over its episodes) and training episode returns of one run."""
     fig, ax = plt.subplots(figsize=(7, 4), FigureClass=ReproducibleFigure)
@@ -94,7 +107,7 @@ def curve_band(runs: Sequence[RunResult]) -> tuple[np.ndarray, np.ndarray, np.nd
 
 def plot_groups(panels: Mapping[str, Mapping[str, Sequence[RunResult]]], title: str = "") -> plt.Figure:
     """One panel per key of ``panels``; in each, one mean curve with a +-1 std band per group."""
-    fig, axes = plt.subplots(1, len(panels), figsize=(6.2 * len(panels), 4.2), squeeze=False,
+    fig, axes = plt.subplots(1, len(panels), figsize=(PANEL_SIZE[0] * len(panels), PANEL_SIZE[1]), squeeze=False,
                              FigureClass=ReproducibleFigure)
     for ax, (panel, groups) in zip(axes[0], panels.items()):
         for label, runs in groups.items():
@@ -106,9 +119,7 @@ def plot_groups(panels: Mapping[str, Mapping[str, Sequence[RunResult]]], title: 
         ax.set(title=panel, xlabel="environment steps", ylabel="average evaluation return")
         ax.grid(alpha=0.3)
         _legend_below(ax, fontsize=8)
-    if title:
-        fig.suptitle(title)
-    fig.tight_layout()
+    _finish_panels(fig, title)
     return fig
 
 
@@ -116,7 +127,7 @@ def plot_seeds(panels: Mapping[str, Mapping[str, Sequence[RunResult]]], title: s
     """One panel per key of ``panels``; in each, every run of a group as a thin curve in the group's colour
     with a marker at its best evaluation (Table 1's number is the mean of these maxima), and the group's
     mean curve in bold (whose own maximum is lower whenever the seeds peak at different times)."""
-    fig, axes = plt.subplots(1, len(panels), figsize=(6.2 * len(panels), 4.8), squeeze=False,
+    fig, axes = plt.subplots(1, len(panels), figsize=(PANEL_SIZE[0] * len(panels), PANEL_SIZE[1]), squeeze=False,
                              FigureClass=ReproducibleFigure)
     for ax, (panel, groups) in zip(axes[0], panels.items()):
         for k, (label, runs) in enumerate(groups.items()):
@@ -133,7 +144,5 @@ def plot_seeds(panels: Mapping[str, Mapping[str, Sequence[RunResult]]], title: s
         ax.set(title=panel, xlabel="environment steps", ylabel="average evaluation return")
         ax.grid(alpha=0.3)
         _legend_below(ax, fontsize=7)
-    if title:
-        fig.suptitle(title)
-    fig.tight_layout()
+    _finish_panels(fig, title)
     return fig

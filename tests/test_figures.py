@@ -73,3 +73,14 @@ def test_long_legend_labels_are_wrapped_below_the_panel():
     assert len(texts) == 2 and "\n" in texts[1]
     assert all(len(line) <= LEGEND_WIDTH for text in texts for line in text.splitlines())
     assert legend.get_bbox_to_anchor().y0 < fig.axes[0].get_window_extent().y0  # under the axes
+
+
+def test_many_legend_entries_grow_the_figure_not_shrink_the_axes():
+    runs = [RunResult.load(path) for path in PENDULUM_DDPG]
+    few = plot_groups({"p": {"a": runs}})
+    many = plot_groups({"p": {f"setting {k}, " * 8: runs for k in range(10)}})
+    heights = [fig.axes[0].get_position().height * fig.get_figheight() for fig in (few, many)]
+    grown = many.get_figheight() > few.get_figheight()
+    plt.close(few)
+    plt.close(many)
+    assert grown and heights[1] > 0.8 * heights[0]  # the axes keep their height, whatever the legend below
