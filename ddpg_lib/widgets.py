@@ -36,6 +36,29 @@ def figure_png(draw: Callable[..., None], figsize: tuple[float, float] = (7.0, 3
         plt.close(fig)
 
 
+SLIDER_WIDTH = "440px"  # name, readout and a track of about 300 px (the default track is about 120 px)
+
+
+def readout_format(*values: float, least: int = 2, most: int = 6) -> str:
+    """The ``readout_format`` that writes each of ``values`` (a slider's ends, step and default) exactly,
+    with ``least`` to ``most`` decimals: ``.2f`` for 0 to 1 by 0.05, ``.3f`` where the top is 0.999 (which
+    ``.2f`` would show as 1.00)."""
+    for digits in range(least, most + 1):
+        if all(abs(round(v, digits) - v) <= 1e-9 * max(1.0, abs(v)) for v in values):
+            return f".{digits}f"
+    return f".{most}f"
+
+
+def float_slider(name: str, low: float, high: float, step: float, default: float) -> Any:
+    """An ``ipywidgets.FloatSlider`` named ``name`` that updates on release, :data:`SLIDER_WIDTH` wide,
+    its name in full and its readout with the digits that tell its values apart."""
+    import ipywidgets as widgets
+
+    return widgets.FloatSlider(value=default, min=low, max=high, step=step, description=name,
+                               continuous_update=False, readout_format=readout_format(low, high, step, default),
+                               layout=widgets.Layout(width=SLIDER_WIDTH), style={"description_width": "initial"})
+
+
 class SliderPlot:
     """Float sliders plus one picture redrawn from them. ``sliders``: name -> (min, max, step, default)."""
 
@@ -44,13 +67,12 @@ class SliderPlot:
         import ipywidgets as widgets
 
         self.draw, self.figsize = draw, figsize
-        self.sliders = {name: widgets.FloatSlider(value=d, min=lo, max=hi, step=st, description=name,
-                                                  continuous_update=False, readout_format=".2f")
-                        for name, (lo, hi, st, d) in sliders.items()}
+        self.sliders = {name: float_slider(name, *spec) for name, spec in sliders.items()}
         self.image = widgets.Image(format="png", value=self.render())
         for slider in self.sliders.values():
             slider.observe(lambda _change: self.refresh(), names="value")
-        self.widget = widgets.VBox([widgets.HBox(list(self.sliders.values())), self.image])
+        row = widgets.HBox(list(self.sliders.values()), layout=widgets.Layout(flex_flow="row wrap"))
+        self.widget = widgets.VBox([row, self.image])
 
     def values(self) -> dict[str, float]:
         return {name: float(s.value) for name, s in self.sliders.items()}
