@@ -43,8 +43,9 @@ SHOWN = "Committed results shown: {}"
 COLAB_PACKAGES = ["numpy", "scipy", "matplotlib", "ipywidgets==7.7.*", "ipykernel", "nbclient", "nbformat",
                   "tqdm", "numba", "pillow"]
 
-pytestmark = pytest.mark.skipif(os.environ.get("DDPG_LIB_COLAB_SIM") != "1",
-                                reason="the Colab simulation runs with DDPG_LIB_COLAB_SIM=1 (.ci/run sets it)")
+pytestmark = [pytest.mark.slow,
+              pytest.mark.skipif(os.environ.get("DDPG_LIB_COLAB_SIM") != "1",
+                                 reason="the Colab simulation runs with DDPG_LIB_COLAB_SIM=1 (.ci/run sets it)")]
 
 
 def test_every_lesson_is_simulated():

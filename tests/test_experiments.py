@@ -190,6 +190,7 @@ def test_bootstrap_ci_shape_and_coverage():
         bootstrap_mean_ci(x, level=1.5)
 
 
+@pytest.mark.slow
 def test_quick_reproduce_end_to_end(tmp_path, monkeypatch, capsys):
     monkeypatch.setenv("DDPG_LIB_QUICK", "1")
     assert main(["reproduce", "figure1", "--total-steps", "300", "--jobs", "2", "--out", str(tmp_path),

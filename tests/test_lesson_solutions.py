@@ -49,6 +49,7 @@ def test_the_fill_in_lessons_are_found():
     assert {"01_sum_tree", "06_lap_pal"} <= set(WITH_FILL_INS)
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("lesson", WITH_FILL_INS)
 def test_every_fill_in_exercise_accepts_its_solution(tmp_path, lesson):
     script, filled = solved_script(lesson)

@@ -29,6 +29,7 @@ def quick_grid() -> list[TrainConfig]:
     return EXPERIMENTS["figure1"].configs(seeds=[0], total_steps=300, eval_every=150, eval_episodes=1)
 
 
+@pytest.mark.slow
 def test_ray_grid_equals_the_jobs_grid_and_a_second_invocation_skips(local_cluster, tmp_path):
     configs = quick_grid()
     run_configs(configs, tmp_path / "jobs", jobs=2, progress=False)
@@ -47,6 +48,7 @@ def test_ray_grid_equals_the_jobs_grid_and_a_second_invocation_skips(local_clust
     assert time.perf_counter() - started < ray_seconds
 
 
+@pytest.mark.slow
 def test_a_killed_worker_is_retried_and_resumes_from_the_shared_checkpoint(local_cluster, tmp_path):
     config = TrainConfig(env_id="HopperBulletEnv-v0", algo="ddpg_per", total_steps=900, eval_every=300,
                          eval_episodes=1, warmup_steps=100, log_every=100, buffer_size=1000, checkpoint_every=100)

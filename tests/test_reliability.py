@@ -343,6 +343,7 @@ def _wait_for_checkpoint(path, proc, timeout=60.0):
     return ckpt
 
 
+@pytest.mark.slow
 def test_sigterm_writes_a_checkpoint_and_the_run_resumes_exactly(tmp_path, reference):
     path = tmp_path / "run.json"
     proc = _start(path)
@@ -356,6 +357,7 @@ def test_sigterm_writes_a_checkpoint_and_the_run_resumes_exactly(tmp_path, refer
     np.testing.assert_array_equal(RunResult.load(path).eval_returns, reference.eval_returns)
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("delay", [0.3, 0.9, 1.7])
 def test_kill_9_at_any_moment_loses_nothing_finished(tmp_path, reference, delay):
     """SIGKILL gives no chance to clean up: whatever checkpoint is on disk must be whole, and resuming
@@ -405,6 +407,7 @@ def test_run_lock_is_exclusive_and_stale_locks_are_taken_over(tmp_path):
         assert taken
 
 
+@pytest.mark.slow
 def test_concurrent_reproduce_invocations_split_the_grid(tmp_path):
     code = ("import sys; from ddpg_lib.__main__ import main; "
             "sys.exit(main(['reproduce', 'figure1', '--total-steps', '300', '--jobs', '1', '--out', sys.argv[1]]))")
