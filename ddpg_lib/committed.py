@@ -54,5 +54,24 @@ def cell_runs(experiment: Experiment, runs: Sequence[RunResult], task: str, algo
     return find_cell(experiment, runs, task_id(task, experiment.simulator), algo, **fields)
 
 
+def committed_experiment_if_run(name: str, env_id: str, runs: Sequence[RunResult]) -> Experiment | None:
+    """Experiment ``name`` on the simulator that runs ``env_id``, with :func:`source_line`'s line, where
+    that simulator has committed runs of it; otherwise None, with one line saying it has not been run
+    there and where the other simulator's runs are. For a grid that only one simulator has run: the
+    lesson then shows nothing of it rather than another simulator's numbers."""
+    base = get_experiment(name.removesuffix(MUJOCO_SUFFIX))
+    twins = {"pybullet": base, "mujoco": get_experiment(base.name + MUJOCO_SUFFIX)}
+    wanted = simulator_of(env_id)
+    other = "mujoco" if wanted == "pybullet" else "pybullet"
+    if _has_runs(twins[wanted], runs):
+        print(source_line(twins[wanted], twins[other], wanted, runs))
+        return twins[wanted]
+    flag = " --simulator mujoco" if wanted == "mujoco" else ""
+    print(f"Experiment {twins[wanted].name} has not been run on {SIMULATOR_NAMES[wanted]} yet (python -m ddpg_lib "
+          f"reproduce {base.name}{flag}); {SIMULATOR_NAMES[other]}'s runs of it, experiment {twins[other].name}, "
+          "are not shown here.")
+    return None
+
+
 def _has_runs(experiment: Experiment, runs: Sequence[RunResult]) -> bool:
     return any(members for _, members in group_runs(experiment, runs))

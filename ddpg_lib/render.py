@@ -36,7 +36,7 @@ def rollout_frames(policy: Any, env_id: str, seed: int = 0, max_steps: int = 100
                    size: tuple[int, int] | None = None,
                    camera_distance: float | None = None) -> tuple[list[np.ndarray], float]:
     """Run one noiseless episode of ``policy.act(obs, explore=False)``; keep every ``every``-th frame
-    (at ``size`` pixels, see :func:`set_view`).
+    (at ``size`` pixels, see :func:`set_view`) and the frame at the episode's end.
 
     Returns the frames and the episode return.
     """
@@ -52,8 +52,8 @@ def rollout_frames(policy: Any, env_id: str, seed: int = 0, max_steps: int = 100
             obs, reward, terminated, truncated, _ = env.step(policy.act(obs, explore=False))
             total += float(reward)
             if terminated or truncated:
-                frames.append(np.asarray(env.render()))
                 break
+        frames.append(np.asarray(env.render()))  # the end: termination, the time limit or max_steps
     finally:
         env.close()
     return frames, total
@@ -64,8 +64,18 @@ def is_blank(frame: np.ndarray) -> bool:
     return float(np.asarray(frame, dtype=np.float32).std()) < 1.0
 
 
+def frame_duration_ms(fps: int) -> int:
+    """How long a GIF shows each frame at ``fps``: GIF stores hundredths of a second, so the nearest
+    multiple of 10 ms (at least 20 ms, the shortest delay browsers honour)."""
+    if fps <= 0:
+        raise ValueError(f"fps must be positive, got {fps}")
+    return 10 * max(2, round(100 / fps))
+
+
 def frames_to_gif(frames: list[np.ndarray], fps: int = 15, scale: float = 0.75) -> bytes:
-    """An animated GIF (bytes) of ``frames``, shrunk by ``scale`` to keep notebooks small."""
+    """An animated GIF (bytes) of ``frames``, each shown for :func:`frame_duration_ms`, shrunk by
+    ``scale`` to keep notebooks small. Identical consecutive frames are merged into one that lasts as
+    long (Pillow does so): :func:`stamp_steps` keeps frames apart where a robot stands still."""
     from PIL import Image
 
     if not frames:
@@ -77,8 +87,24 @@ def frames_to_gif(frames: list[np.ndarray], fps: int = 15, scale: float = 0.75) 
             img = img.resize((int(img.width * scale), int(img.height * scale)))
         images.append(img.convert("P", palette=Image.Palette.ADAPTIVE, colors=64))
     buf = io.BytesIO()
-    images[0].save(buf, format="GIF", save_all=True, append_images=images[1:], duration=int(1000 / fps), loop=0)
+    images[0].save(buf, format="GIF", save_all=True, append_images=images[1:], duration=frame_duration_ms(fps),
+                   loop=0)
     return buf.getvalue()
+
+
+def stamp_steps(frames: list[np.ndarray], every: int) -> list[np.ndarray]:
+    """``frames`` (one every ``every`` environment steps, the last at the episode's end) with their step
+    written at the bottom left: ``step 0``, ``step 8``, ..., ``end``. A policy that stands still then
+    still plays at a steady rate, its step counter running, instead of freezing on one merged frame."""
+    from PIL import Image, ImageDraw
+
+    stamped = []
+    for k, frame in enumerate(frames):
+        image = Image.fromarray(np.asarray(frame, dtype=np.uint8))
+        text = "end" if k == len(frames) - 1 and k > 0 else f"step {k * every}"
+        ImageDraw.Draw(image).text((8, image.height - 16), text, fill=(0, 0, 0))
+        stamped.append(np.asarray(image))
+    return stamped
 
 
 def side_by_side(episodes: list[list[np.ndarray]], labels: list[str]) -> list[np.ndarray]:
@@ -130,7 +156,8 @@ def animate_side_by_side(policies: list[Any], labels: list[str], env_id: str, se
             return None, returns + [episode_return]
         episodes.append(frames)
         returns.append(episode_return)
-    return Image(data=frames_to_gif(side_by_side(episodes, labels), fps=fps, scale=1.0), format="gif"), returns
+    combined = stamp_steps(side_by_side(episodes, labels), every)
+    return Image(data=frames_to_gif(combined, fps=fps, scale=1.0), format="gif"), returns
 
 
 def animate(policy: Any, env_id: str, seed: int = 0, max_steps: int = 1000, every: int = 4, fps: int = 15,
@@ -146,4 +173,4 @@ def animate(policy: Any, env_id: str, seed: int = 0, max_steps: int = 1000, ever
         policy, env_id, seed=seed, max_steps=max_steps, every=every))
     if frames is None:
         return None, episode_return
-    return Image(data=frames_to_gif(frames, fps=fps, scale=scale), format="gif"), episode_return
+    return Image(data=frames_to_gif(stamp_steps(frames, every), fps=fps, scale=scale), format="gif"), episode_return
