@@ -64,12 +64,13 @@ def gaits(members: Sequence[RunResult]) -> str:
 
 
 def versus(ours: Sequence[RunResult], theirs: Sequence[RunResult], key: Callable[[RunResult], float]) -> str:
-    """``a − b`` of the means of ``key`` over two groups of runs, with Welch's p."""
+    """The means of ``key`` over two groups of runs, their difference, Welch's p and the seed counts."""
     from ddpg_lib.stats import welch_p_value
 
     a, b = np.array([key(r) for r in ours]), np.array([key(r) for r in theirs])
     p = welch_p_value(a, b)
-    return f"{a.mean():.0f} vs {b.mean():.0f} ({a.mean() - b.mean():+.0f}, Welch p {'-' if p != p else f'{p:.3f}'})"
+    welch = "-" if p != p else f"{p:.3f}"
+    return f"{a.mean():.0f} vs {b.mean():.0f} ({a.mean() - b.mean():+.0f}, Welch p {welch}; {a.size} vs {b.size} seeds)"
 
 
 # (finding, measure, how to compute it on one simulator from its runs)
