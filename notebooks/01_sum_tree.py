@@ -26,7 +26,10 @@
 # - build a small sum tree in plain Python, step by step, and draw it;
 # - follow `find(s)` down the tree, level by level, with a slider over $s$;
 # - check its sampling frequencies against the exact probabilities;
-# - measure naive $O(N)$ sampling against the tree's $O(\log N)$;
+# - draw a batch the way the library does, one prefix sum in each of 64 equal segments of the mass, and
+#   see why that lowers the variance of what the batch estimates;
+# - measure naive $O(N)$ sampling against the tree's $O(\log N)$, and the tree's updates, and read the
+#   plot: what a call costs and why;
 # - compute importance-sampling weights, and feel $\alpha$ and $\beta$ with two sliders.
 
 # %% [markdown]
@@ -55,10 +58,10 @@ prepare_notebook()
 
 # %%
 import inspect
-import time
 
 import matplotlib.pyplot as plt
 import numpy as np
+from IPython.display import Markdown, display
 
 from ddpg_lib import PrioritizedReplayBuffer, SumTree
 from ddpg_lib.quick import quick_mode, reduce_in_quick
@@ -138,26 +141,7 @@ print(f"root = {tiny.nodes[1]:.3f}, sum of leaves = {priorities.sum():.3f}")
 
 
 # %%
-def draw_tree(nodes, capacity, ax, path=()):
-    """Every node's value; the nodes on ``path`` (from ``descent``) in red, with the s they carry."""
-    depth = int(np.log2(capacity))
-    carried = dict(path)
-    for node in range(1, 2 * capacity):
-        level = int(np.log2(node))
-        x = (node - 2**level + 0.5) / 2**level
-        y = depth - level
-        colour = "salmon" if node in carried else "lightyellow" if node >= capacity else "lightblue"
-        ax.text(x, y, f"{nodes[node]:.2f}", ha="center", va="center", bbox=dict(boxstyle="round", fc=colour))
-        if node in carried:
-            ax.text(x, y - 0.38, f"s = {carried[node]:.2f}", ha="center", va="center", fontsize=8, color="darkred")
-        if node > 1:
-            parent = node // 2
-            px = (parent - 2 ** (level - 1) + 0.5) / 2 ** (level - 1)
-            on_path = node in carried and parent in carried
-            ax.plot([x, px], [y + 0.15, y + 0.85], color="red" if on_path else "gray", lw=2.5 if on_path else 1)
-    ax.set_ylim(-0.6, depth + 0.4)
-    ax.set_axis_off()
-
+from ddpg_lib.lesson_sum_tree import draw_tree
 
 fig, ax = plt.subplots(figsize=(10, 3.5))
 draw_tree(tiny.nodes, tiny.capacity, ax)
@@ -169,6 +153,8 @@ ax.set_title("a sum tree: leaves (yellow) are priorities, every parent is the su
 # is skipped — subtract it — and the descent goes right. Each red node below carries the $s$ left over
 # on arrival; the leaf it reaches satisfies $\sum_{k<i} p_k \le s < \sum_{k \le i} p_k$ for the $s$ it
 # started with. Drag the slider, the fraction $s / \text{total}$ (in a static viewer you see 0.4).
+# (`draw_tree`, which draws these pictures, is in `ddpg_lib/lesson_sum_tree.py` with the lesson's other
+# plotting helpers.)
 
 # %%
 from ddpg_lib.widgets import SliderPlot
@@ -181,10 +167,10 @@ def draw_descent(fig, fraction):
     leaf = tiny.find(s)
     ax = fig.subplots()
     draw_tree(tiny.nodes, tiny.capacity, ax, tiny.descent(s))
-    ax.set_title(f"find(s = {s:.2f}) reaches leaf {leaf}: {cumulative[leaf]:.2f} ≤ s < {cumulative[leaf + 1]:.2f}")
+    ax.set_title(f"find(s = {s:.3f}) reaches leaf {leaf}: {cumulative[leaf]:.3f} ≤ s < {cumulative[leaf + 1]:.3f}")
 
 
-SliderPlot(draw_descent, {"fraction": (0.0, 0.999, 0.01, 0.4)}, figsize=(10, 3.8))
+SliderPlot(draw_descent, {"fraction": (0.0, 0.99, 0.01, 0.4)}, figsize=(10, 3.8))
 
 # %% [markdown]
 # Sampling frequencies against the exact probabilities $p_i / \sum_k p_k$:
@@ -224,35 +210,89 @@ print("total:", round(tree.total, 3), " min:", round(tree.min, 3))
 print("batched find:", tree.find(rng.random(10) * tree.total))
 
 # %% [markdown]
-# ## Naive $O(N)$ against the tree's $O(\log N)$
+# ## A batch: one draw in each of 64 segments
 #
-# Time to draw a batch of 64 as the buffer grows (the naive way rebuilds the running sum each time,
-# as it must when priorities change after every update).
+# A minibatch needs $B = 64$ leaves at once. Drawing 64 independent prefix sums in $[0, \text{total})$
+# works, but the library (like the OpenAI baselines buffer the report used, and Schaul et al.'s
+# Appendix B.2.1) draws them **stratified**: it cuts the total mass into $B$ equal segments
+# $[kT/B,\,(k+1)T/B)$ and draws one prefix sum uniformly inside each,
+#
+# $$s_k = (k + u_k)\,\frac{T}{B}, \qquad u_k \sim U[0, 1), \quad k = 0, \dots, B - 1 .$$
+#
+# Each $s_k$ is uniform within its segment, so leaf $i$ still gets $B\,P(i)$ draws per batch on average;
+# what changes is how much that number varies. Below: the two prefix-sum functions, a check that the
+# library's `sample_stratified` picks exactly the leaves of the second one, and one batch of each on the
+# line of prefix sums (coloured bands: the leaves' intervals; grey ticks: the 64 segments).
 
 # %%
-sizes = [10**3, 10**4, 10**5, 10**6] if not quick_mode() else [10**3, 10**4, 10**5]
-naive_us, tree_us = [], []
-for n in sizes:
-    p = rng.exponential(1.0, size=n)
-    t = SumTree(n)
-    t.update(np.arange(n), p)
-    reps = 50
-    start = time.perf_counter()
-    for _ in range(reps):
-        naive_sample(p, 64, rng)
-    naive_us.append((time.perf_counter() - start) / reps * 1e6)
-    start = time.perf_counter()
-    for _ in range(reps * 10):
-        t.find(rng.random(64) * t.total)
-    tree_us.append((time.perf_counter() - start) / (reps * 10) * 1e6)
+from ddpg_lib.lesson_sum_tree import plot_count_spread, plot_strata, stratified_reading
 
-fig, ax = plt.subplots(figsize=(6, 3.5))
-ax.loglog(sizes, naive_us, "o-", label="naive: cumsum + searchsorted")
-ax.loglog(sizes, tree_us, "o-", label="SumTree.find")
-ax.set(xlabel="transitions stored N", ylabel="µs per batch of 64", title="sampling cost")
-ax.legend()
-for n, a, b in zip(sizes, naive_us, tree_us):
-    print(f"N = {n:>9,}: naive {a:9.1f} µs   tree {b:6.1f} µs   ratio {a / b:7.1f}x")
+B = 64
+
+
+def plain_prefix_sums(total, batch_size, rng):
+    return rng.random(batch_size) * total                              # B independent draws in [0, total)
+
+
+def stratified_prefix_sums(total, batch_size, rng):
+    segment = total / batch_size                                       # B equal segments of the mass
+    return (np.arange(batch_size) + rng.random(batch_size)) * segment  # one uniform draw in each
+
+
+u = rng.random(B)
+library_leaves, _ = tree.sample_stratified(u)                          # what PrioritizedReplayBuffer.sample calls
+assert (library_leaves == tree.find((np.arange(B) + u) * tree.total / B)).all()
+plot_strata(cumulative, plain_prefix_sums(tree.total, B, rng), stratified_prefix_sums(tree.total, B, rng));
+
+# %% [markdown]
+# **Why the variance drops.** Count how often leaf $i$, whose interval has length $p_i$, appears in a
+# batch: $n_i = \sum_k \mathbb{1}[s_k \text{ falls in leaf } i]$.
+#
+# - Plain draws are $B$ independent trials with chance $P(i) = p_i / T$: $n_i$ is binomial,
+#   $\operatorname{Var} n_i = B\,P(i)\,(1 - P(i))$.
+# - Stratified, the draw in segment $k$ lands in leaf $i$ with chance $q_{ik}$, the share of segment $k$
+#   that leaf $i$ covers, independently of the other segments. The $q_{ik}$ add up to $B\,P(i)$ (the same
+#   mean), and $\operatorname{Var} n_i = \sum_k q_{ik}(1 - q_{ik}) = B\,P(i) - \sum_k q_{ik}^2$. Since
+#   $\sum_k q_{ik}^2 \ge (\sum_k q_{ik})^2 / B$, this is at most the binomial $B\,P(i)(1 - P(i))$, with
+#   equality only if the leaf covers every segment equally. A leaf that covers a whole segment has
+#   $q_{ik} = 1$ there: it is in the batch for certain.
+#
+# The same holds for anything a batch estimates: the batch mean $\frac1B\sum_k g(i_k)$ of a quantity $g$ has
+# variance $\operatorname{Var}_P(g)/B$ from plain draws, but only the part *within* segments from
+# stratified ones, $\frac{1}{B^2}\sum_k \operatorname{Var}(g \mid \text{segment } k)$: the variation between
+# segments is gone (the law of total variance). A quantity that changes along the buffer gains most, and a
+# ring buffer stores its transitions in the order they came, so their age is one. The check, on the
+# 8-leaf tree: many batches of each kind, each leaf's count per batch against the formulas.
+
+# %%
+n_batches = reduce_in_quick(20_000, 2_000)
+plain = np.stack([tree.find(plain_prefix_sums(tree.total, B, rng)) for _ in range(n_batches)])
+stratified = np.stack([tree.find(stratified_prefix_sums(tree.total, B, rng)) for _ in range(n_batches)])
+plot_count_spread(exact, cumulative, plain, stratified);
+
+# %%
+display(Markdown(stratified_reading(exact, cumulative, plain, stratified)))
+
+# %% [markdown]
+# ## Naive $O(N)$ against the tree's $O(\log N)$
+#
+# What it costs to draw a batch of 64, and to write 64 new priorities, as the buffer grows: the naive way
+# (the running sum rebuilt at every draw, as it must be when priorities change after every update), the
+# library's `SumTree.find` and `SumTree.update`, and their compiled kernels alone (the part of a call that
+# is not argument checking). Every call gets fresh random inputs, as in training; one more column draws the
+# same 64 prefix sums every time, to show what the cache does. The reading below the table is written from
+# the measurements.
+
+# %%
+from ddpg_lib.lesson_sum_tree import costs_reading, costs_table, operation_costs, plot_costs
+
+sizes = [10**3, 10**4, 10**5, 10**6] if not quick_mode() else [10**3, 10**4, 10**5]
+costs = [operation_costs(n, calls=reduce_in_quick(100, 20)) for n in sizes]
+plot_costs(costs);
+
+# %%
+display(Markdown(costs_table(costs)))
+display(Markdown(costs_reading(costs)))
 
 # %% [markdown]
 # ## Importance-sampling weights
@@ -297,41 +337,91 @@ beta_widget(td_errors, alpha=0.6)
 #   per update and answers each draw in $O(\log N)$.
 # - Recomputing parents from children (never adding deltas) keeps the root exact; descending right
 #   only into positive mass never returns an empty slot.
+# - A batch is drawn stratified: one prefix sum in each of $B$ equal segments of the mass. Every leaf
+#   keeps its expected count $B\,P(i)$, the counts vary less than with independent draws, and so does
+#   every average the batch estimates.
+# - The tree's cost grows slowly with $N$ and the naive cost linearly; at a million leaves what the tree
+#   pays for is memory, not depth.
 # - IS weights use the buffer-wide maximum, i.e. the smallest stored priority.
 #
 # ## Exercises
 #
-# Each has a hint; click *Solution* to check yourself.
+# Each has a hint; click *Solution* to check yourself. The cells under exercises 2, 4 and 5 check your
+# code.
 #
 # 1. Give `TinySumTree` a capacity that is not a power of two, say 6, fill it, and compare its
 #    sampling frequencies with the exact probabilities as above. Does sampling still work? Which
-#    property of `find` does break? *Hint:* print `[tiny.find(s) for s in np.linspace(0, total, 12, endpoint=False)]`.
+#    property of `find` does break? *Hint:* `odd = TinySumTree(6)`, fill it with `priorities[:6]`, then
+#    print `[odd.find(s) for s in np.linspace(0, odd.nodes[1], 12, endpoint=False)]`: in which order do
+#    the leaves come?
 #
 # <details><summary>Solution</summary>
 #
 #    Sampling still works: every internal node still holds the sum of its subtree, and every leaf
 #    is reached by exactly one interval of prefix sums of length $p_i$, so the frequencies match.
-#    What breaks is the *order*: with 6 leaves at nodes 6–11, node 3's subtree holds leaves 0–1 and
-#    node 2's holds leaves 2–5, so `find` no longer satisfies
-#    $\sum_{k<i} p_k \le s < \sum_{k\le i} p_k$, leaves sit at two depths, and `draw_tree` draws
-#    nonsense. The library pads to a power of two so that the defining prefix property holds.
+#    What breaks is the *order*: with 6 leaves at nodes 6–11, node 3's children are leaves 0 and 1 and
+#    node 2's subtree holds leaves 2–5, so the printed list runs 2, 4, 5, …, 0, 0, 1, 1 and `find` no
+#    longer satisfies $\sum_{k<i} p_k \le s < \sum_{k\le i} p_k$. The leaves sit at two depths, which is
+#    why `draw_tree` refuses the tree. The library pads to a power of two so that the defining prefix
+#    property holds.
 #
 # </details>
 #
-# 2. Replace the recompute-from-children in `update` by adding the change `new - old` to every
-#    ancestor. Run a million random updates with values spanning $10^{-6}$ to $10^{6}$: how far
-#    does the root drift from `sum(leaves)`? *Hint:* compare `abs(root - sum) / sum` every 100,000 updates.
+# 2. Subclass `TinySumTree` so that `update` adds the change `value - old` to every ancestor instead of
+#    recomputing it from the children. The cell below writes a million random values spanning $10^{-6}$ to
+#    $10^{6}$ into 1,024 leaves through your tree and through `TinySumTree`, compares each root with the
+#    exact sum of the leaves every 100,000 updates, then sets every leaf back to 0. How far does the root
+#    drift, and what is left once the tree is empty? *Hint:* read the old leaf before you overwrite it:
+#    `change = value - self.nodes[node]`.
 #
 # <details><summary>Solution</summary>
 #
-#    The drift grows with the number of updates: every addition rounds at the scale of the
-#    largest value the sum has held (about $10^{6} \cdot 2^{-53}$ per step), and the errors never
-#    cancel, so after many updates small priorities are lost in the noise and the root disagrees
-#    with the leaves. Recomputing each parent from its two children keeps the error at
-#    $\text{depth} \cdot 2^{-53}$ relative, however many updates came before.
+# ```python
+# class DeltaSumTree(TinySumTree):
+#     def update(self, i, value):
+#         node = i + self.capacity
+#         change = value - self.nodes[node]
+#         self.nodes[node] = value
+#         while node > 1:
+#             node //= 2
+#             self.nodes[node] += change
+# ```
+#
+#    Measured (seed 0): after a million updates the root is off by about $10^{-13}$ of the total, a few
+#    $10^{-6}$ in absolute terms. Had every addition's rounding error ($2^{-53}$ of the sum) pushed the same
+#    way, $10^6$ of them would give $10^{-10}$; they have both signs and partly cancel, so the drift wanders
+#    like a random walk, about $\sqrt{n}\,2^{-53}$. Small as that is against the total, it is larger than the
+#    smallest priorities ($10^{-6}$), whose share of the mass is then noise. And the drift never goes away:
+#    after every leaf is set back to 0, the root still holds a few $10^{-6}$ and some internal nodes are
+#    negative, so `find` on an empty tree would not fail but descend into mass that is not there.
+#    Recomputing each parent from its two children keeps the error at $\text{depth} \cdot 2^{-53}$ of the
+#    total, however many updates came before, and an emptied tree is exactly 0.
 #
 # </details>
-#
+
+# %%
+from ddpg_lib.lesson_sum_tree import drift_report
+
+
+class DeltaSumTree(TinySumTree):
+    """TinySumTree whose update adds the change to every ancestor instead of recomputing them."""
+
+    def update(self, i, value):
+        raise NotImplementedError  # replace this line: add value - old to the leaf and every ancestor
+
+
+def check_drift(tree_class, n_updates=reduce_in_quick(1_000_000, 100_000)):
+    try:
+        report = drift_report(tree_class(1024), TinySumTree(1024), n_updates)
+    except NotImplementedError:
+        return print("Exercise 2: write DeltaSumTree.update, then rerun this cell.")
+    display(Markdown(report))
+    print("Correct: your tree adds the changes; the table shows how far its root drifts.")
+
+
+check_drift(DeltaSumTree)
+
+# %% [markdown]
 # 3. The OpenAI baselines buffer never sampled its newest transition. Write a test that would have
 #    caught it. *Hint:* fill a buffer with equal priorities and count how often the last slot is drawn.
 #
