@@ -27,7 +27,8 @@
 # - see, on a problem small enough to run in seconds, what β does: the bias of prioritised samples at
 #   β = 0, its removal at β = 1, and the variance paid for it, with α and β sliders;
 # - draw schedules over a run's length with a widget;
-# - read the committed runs of all four schedules, on three seeds instead of the report's one;
+# - read the committed runs of all four schedules seed by seed, three seeds instead of the report's one,
+#   and see which maxima are the untrained actor's;
 # - judge what the evidence says about annealing β in a 100k-step budget.
 
 # %% [markdown]
@@ -58,10 +59,12 @@ prepare_notebook()
 import numpy as np
 from IPython.display import Markdown, display
 
-from ddpg_lib.experiments import EXPERIMENTS, group_runs, load_runs, markdown_table, table_rows
+from ddpg_lib.committed import cell_runs
+from ddpg_lib.experiments import EXPERIMENTS, group_runs, load_runs
+from ddpg_lib.lesson_beta import estimate_histogram, estimates_table, leaves_trap, run_times, seeds_table
 from ddpg_lib.paths import find_results_dir
 from ddpg_lib.plotting import plot_seeds
-from ddpg_lib.replay import sampling_probabilities
+from ddpg_lib.replay import is_weights, sampling_probabilities
 from ddpg_lib.widgets import SliderPlot, schedule_widget
 
 # %% [markdown]
@@ -80,7 +83,8 @@ from ddpg_lib.widgets import SliderPlot, schedule_widget
 # buffer's priorities are the TD errors from when each transition was last replayed, and the critic has
 # moved since. `staleness` below is how far the stored errors have drifted from today's (the standard
 # deviation of the difference). PER divides its weights by their maximum as well, which rescales every
-# estimate by one constant (the step size) and changes neither the bias's sign nor the relative spread.
+# estimate by one constant (with plain gradient descent, the step size) and changes neither the bias's sign
+# nor the relative spread.
 
 # %%
 rng = np.random.default_rng(0)
@@ -98,22 +102,17 @@ def prioritised_means(alpha, beta, staleness, repeats=4_000, batch=64):
 
 
 settings = [(0.0, 0.0), (0.6, 0.0), (0.6, 0.5), (0.6, 1.0), (1.0, 1.0)]
-table = {}
-print(f"true mean {td_now.mean():.3f}")
-print(f"{'':22s}{'fresh priorities':>22s}{'stale (drift std 2)':>24s}")
-print(f"{'':22s}{'bias':>11s}{'std':>11s}{'bias':>12s}{'std':>12s}")
-for alpha, beta in settings:
-    for staleness in (0.0, 2.0):
-        est = prioritised_means(alpha, beta, staleness)
-        table[alpha, beta, staleness] = (est.mean() - td_now.mean(), est.std())
-    (b0, s0), (b2, s2) = table[alpha, beta, 0.0], table[alpha, beta, 2.0]
-    print(f"α = {alpha:.1f}, β = {beta:.1f}{b0:+15.3f}{s0:11.3f}{b2:+12.3f}{s2:12.3f}")
+STALE = 2.0  # the drift's standard deviation in the stale columns
+estimates = {(alpha, beta, st): prioritised_means(alpha, beta, st) for alpha, beta in settings for st in (0.0, STALE)}
+bias = {key: est.mean() - td_now.mean() for key, est in estimates.items()}
+spread = {key: est.std() for key, est in estimates.items()}
+print(f"true mean {td_now.mean():.3f}; each row: 4,000 minibatches of 64")
+display(Markdown(estimates_table(bias, spread, stale=STALE)))
 
-uniform_std = {st: table[0.0, 0.0, st][1] for st in (0.0, 2.0)}
-assert table[0.6, 0.0, 0.0][0] > 3 * table[0.6, 0.0, 0.0][1] / np.sqrt(4_000)  # beta = 0: biased upwards
-assert all(abs(table[0.6, 1.0, st][0]) < 0.02 for st in (0.0, 2.0))  # beta = 1: no bias left
-assert table[0.6, 1.0, 0.0][1] < uniform_std[0.0] and table[1.0, 1.0, 2.0][1] > uniform_std[2.0]
-assert table[1.0, 1.0, 2.0][1] > table[0.6, 1.0, 2.0][1] > table[0.6, 1.0, 0.0][1]  # more alpha, more drift: more spread
+assert bias[0.6, 0.0, 0.0] > 3 * spread[0.6, 0.0, 0.0] / np.sqrt(4_000)  # beta = 0: biased upwards
+assert all(abs(bias[0.6, 1.0, st]) < 0.02 for st in (0.0, STALE))  # beta = 1: no bias left
+assert spread[0.6, 1.0, 0.0] < spread[0.0, 0.0, 0.0] and spread[1.0, 1.0, STALE] > spread[0.0, 0.0, STALE]
+assert spread[1.0, 1.0, STALE] > spread[0.6, 1.0, STALE] > spread[0.6, 1.0, 0.0]  # more alpha, more drift: more spread
 
 # %% [markdown]
 # What the table shows (the asserts in the cell check each statement):
@@ -133,14 +132,8 @@ assert table[1.0, 1.0, 2.0][1] > table[0.6, 1.0, 2.0][1] > table[0.6, 1.0, 0.0][
 
 # %%
 def draw_estimates(fig, alpha, beta, staleness):
-    est = prioritised_means(alpha, beta, staleness, repeats=2_000)
-    ax = fig.subplots()
-    ax.hist(est, bins=60, color="tab:purple", alpha=0.8)
-    ax.axvline(td_now.mean(), color="black", lw=2, label=f"true mean {td_now.mean():.2f}")
-    ax.axvline(est.mean(), color="tab:red", ls="--", label=f"mean estimate {est.mean():.2f} (std {est.std():.2f})")
-    ax.set(xlabel="estimate of the mean TD error from one minibatch of 64", ylabel="minibatches",
-           xlim=(-1.5, 2.5), title=f"α = {alpha:.2f}, β = {beta:.2f}, staleness {staleness:.1f}")
-    ax.legend(fontsize=8)
+    estimate_histogram(fig.subplots(), prioritised_means(alpha, beta, staleness, repeats=2_000), td_now.mean(),
+                       title=f"α = {alpha:.2f}, β = {beta:.2f}, staleness {staleness:.1f}")
 
 
 SliderPlot(draw_estimates, {"alpha": (0.0, 1.0, 0.05, 0.6), "beta": (0.0, 1.0, 0.05, 0.0),
@@ -159,98 +152,157 @@ schedule_widget(total_steps=100_000)
 # ## The four schedules on the pendulum
 #
 # From the committed runs of `python -m ddpg_lib reproduce figure1` (DDPG + PER, 100,000 steps,
-# seeds 0–2; the constant-0 runs are shared with Table 1). Set `RERUN = True` to run them again
-# (12 runs, about 7 minutes each, spread over your cores).
+# seeds 0–2; the constant-0 runs are shared with Table 1). Set `RERUN = True` to run them again, spread
+# over your cores; the cell prints how long the committed runs took. This cell is the only one that
+# decides which runs the lesson reads.
 
 # %%
 RERUN = False
 if RERUN:
     from ddpg_lib.experiments import reproduce
     reproduce("figure1")
-experiment = EXPERIMENTS["figure1"]
-groups = group_runs(experiment, load_runs(find_results_dir()))
-curves = {f"β {c.beta_schedule}": members for c, members in groups if members}
-for label, members in curves.items():
-    print(f"{label:22s}", [(r.seed, round(r.best), r.first_step_reaching(1000)) for r in members])
-if curves:
-    plot_seeds({"InvertedPendulum, DDPG + PER (each seed, ★ its maximum)": curves});
+runs = load_runs(find_results_dir())
+figure1, ablation = EXPERIMENTS["figure1"], EXPERIMENTS["ablation"]  # the schedules; the warm-up ablation
+schedules = {c.beta_schedule: members for c, members in group_runs(figure1, runs) if members}
+warmup_steps = figure1.configs(seeds=[0])[0].warmup_steps
+print(run_times([run for members in schedules.values() for run in members]))
+
+# %% [markdown]
+# Each seed's evaluation curve, its best evaluation starred; the grey band is the random warm-up, during
+# which the actor has not been trained yet, and the dotted line the one a run crosses when it leaves the
+# trap (defined below).
 
 # %%
-display(Markdown(markdown_table(table_rows(experiment, groups))))
+from ddpg_lib.lesson_beta import mark_warmup_and_trap, schedule_label
+
+if schedules:
+    curves = {f"β {schedule_label(spec)}": members for spec, members in schedules.items()}
+    fig = plot_seeds({"InvertedPendulum, DDPG + PER (each seed, ★ its maximum)": curves})
+    mark_warmup_and_trap(fig, warmup_steps)
+
+# %% [markdown]
+# **Two outcomes, one meaning each**, here and in the exercises. A run **leaves the trap** when one of its
+# evaluations averages at least 100: a trapped run's pole falls within a few steps, and the untrained
+# actor of the warm-up scores below that line (lesson 3 uses the same one). A run **reaches 1000**, the
+# report's success, when one of its evaluations averages 1000, the most an episode can earn. The table
+# gives each seed's best evaluation and the step where it came, marked *(warm-up)* where no gradient step
+# had been taken yet.
+
+# %%
+display(Markdown(seeds_table(schedules, figure1.report_outcomes)))
 
 # %% [markdown]
 # ## What the evidence says
 #
-# Read the table with two cautions. First, with DDPG's large swings between neighbouring
-# evaluations, a difference of a few hundred in the max is within seed noise — look at the bootstrap
-# intervals. Second, the report's conclusion rested on one seed per schedule.
-#
-# The next cell writes what the committed runs show, from the run files:
-#
+# Two cautions first. A run's best evaluation is the maximum of many noisy ones, so it flatters every run,
+# and with DDPG's swings between neighbouring evaluations two runs' maxima can differ a lot by chance.
+# And the report's conclusion rested on one seed per schedule. The next cell writes what the committed
+# runs show, from the run files:
+
 # %%
-best = {label: [r.best for r in members] for label, members in curves.items()}
-final_lengths = {label: [r.log["episode_length_mean"][-1] for r in members] for label, members in curves.items()}
-if best:
-    escaped = {label: sum(b >= 1000 for b in values) for label, values in best.items()}
-    lines = [f"- **{label}**: maxima {', '.join(f'{b:.0f}' for b in values)} over seeds 0–{len(values) - 1}; "
-             f"{escaped[label]} of {len(values)} reach 1000; last training episodes {np.mean(final_lengths[label]):.0f} "
-             "steps long on average." for label, values in best.items()]
-    all_fail = all(k == 0 for k in escaped.values())
-    lines.append("\nEvery schedule fails on every seed, so these runs cannot rank the schedules: DDPG + PER itself "
-                 "fails on this task here, whatever β does (lesson 3 and the README trace it to the prioritisation, "
-                 "which keeps an early saturated policy stuck). The report's \"β = 0 succeeded while annealing "
-                 "failed\" is not reproduced either way: its success case fails here too." if all_fail else
-                 "\nSome schedule reaches 1000 on some seed: compare the counts above before ranking them.")
-    display(Markdown("\n".join(lines)))
+from ddpg_lib.lesson_beta import schedule_verdict
+
+display(Markdown(schedule_verdict(schedules)))
 
 # %% [markdown]
-# On the argument itself: annealing matters "near convergence", and in 100,000 steps DDPG is never
-# near convergence on these tasks, so the report's proposal to keep β small (0 → 0.1) is reasonable
-# on its face. With β ≤ 0.1 the weights stay close to one (drag the β slider of lesson 1 to 0.1), so
-# such a schedule behaves almost like β = 0 — and its runs do (on seed 0 nearly identically).
+# On the argument itself: annealing matters "near convergence", and in 100,000 steps DDPG + PER is never
+# near convergence here, so the report's proposal to keep β small (0 → 0.1) is reasonable on its face.
+# With β ≤ 0.1 the weights differ little from one transition to the next — their ratios are
+# $(p_j / p_i)^\beta$ — but they are not close to one: their common level $(p_{\min} / p_i)^\beta$ is set
+# by the single smallest priority in the buffer (exercise 3). So such a schedule is almost β = 0, and the
+# seed-by-seed comparison above shows what "almost" can do in a run that sits on the edge of the trap.
 #
 # ## Summary
 #
 # - β only rescales the critic's loss per sample; β = 0 leaves prioritised sampling uncorrected.
 # - A schedule is a claim about when unbiasedness matters; in a short budget that moment never comes.
+# - A run's maximum can come from the untrained actor: check when it came before reading it as learning.
 #
 # ## Exercises
 #
-# 1. Run `python -m ddpg_lib reproduce figure1 --seeds 3-5`. Do any schedule's runs leave the
-#    early trap (an evaluation mean above 100) on the new seeds?
+# Each has a hint; click *Solution* to check yourself. The cells under exercises 1, 3 and 4 check your
+# answer.
+#
+# 1. Does the random warm-up have a part in the trap? The committed `ablation` runs include DDPG + PER at
+#    β = 0 with `warmup_steps=0` (learning from the first batch on), seeds 0–2; `python -m ddpg_lib
+#    reproduce ablation` reruns them. How many of them leave the trap, by this lesson's definition?
+#    *Hint:* `cell_runs(ablation, runs, "pendulum", "ddpg_per", warmup_steps=0)` gives the runs, and
+#    `leaves_trap(run)` applies the definition.
 #
 # <details><summary>Solution</summary>
 #
-#    The question is whether the committed seeds were unlucky. Count, per schedule, the seeds
-#    whose best evaluation exceeds 100; with every schedule failing on seeds 0–2, a schedule that
-#    escapes on several new seeds would be the first evidence that β matters here. The run files
-#    tell: `run.first_step_reaching(100)` per run.
+# ```python
+# left_trap_without_warmup = sum(leaves_trap(run) for run in cell_runs(ablation, runs, "pendulum", "ddpg_per", warmup_steps=0))
+# ```
+#
+#    The check prints their maxima beside the count of the β = 0 runs with the warm-up. More of them leave
+#    the trap without the warm-up, and none of their maxima can be the untrained actor's. On three seeds
+#    that is a hint, not a proof, that the switch from random actions to a freshly trained actor is part of
+#    what traps PER here: a cause that no β schedule touches.
 #
 # </details>
-#
-# 2. With `beta_schedule="constant:1"`, how small do the weights of the most-replayed transitions
-#    get after 50,000 steps? *Hint:* a callback sees the buffer, as in lesson 3.
+
+# %%
+left_trap_without_warmup = None  # your answer: how many of the warmup_steps=0 runs leave the trap
+if left_trap_without_warmup is None:
+    print("Exercise 1: fill in `left_trap_without_warmup`, then rerun this cell.")
+else:
+    no_warmup = cell_runs(ablation, runs, "pendulum", "ddpg_per", warmup_steps=0)
+    with_warmup = schedules.get("constant:0", [])
+    assert left_trap_without_warmup == sum(map(leaves_trap, no_warmup)), "count the runs with an evaluation of 100 or more"
+    print(f"Correct: {left_trap_without_warmup} of {len(no_warmup)} leave the trap without the warm-up (maxima "
+          f"{', '.join(f'{r.best:.0f}' for r in no_warmup)}), against {sum(map(leaves_trap, with_warmup))} of "
+          f"{len(with_warmup)} with it.")
+
+# %% [markdown]
+# 2. At β = 1, show that $P(i)\,w_i$ is the same for every transition. What does that say about each
+#    transition's expected share of the critic's loss, and which transitions get the smallest weights?
+#    *Hint:* write $w_i$ with lesson 1's formula and multiply by $P(i)$.
 #
 # <details><summary>Solution</summary>
 #
-#    In a callback at step 50,000, take `p = buffer.priorities()` and compute
-#    `w = (p.min() / p) ** 1.0`; look at `np.quantile(w, [0.001, 0.01, 0.5])`. The highest-priority
-#    transitions get the smallest weights, their ratio to the smallest priority: their gradient is
-#    scaled down exactly as much as their sampling is scaled up.
+#    At β = 1, $w_i = (N P(i))^{-1} / \max_j (N P(j))^{-1} = P_{\min} / P(i)$, so $P(i)\,w_i = P_{\min}$
+#    for every $i$. A transition sampled $N P(i)$ times as often as under uniform sampling has its loss
+#    scaled down by exactly that factor: in expectation every transition weighs in as under uniform
+#    sampling, times one constant, $N P_{\min}$. The most replayed transitions, the highest priorities, get
+#    the smallest weights: their priority's ratio to the smallest one, inverted.
 #
 # </details>
 #
-# 3. Why does a schedule of β between 0 and 0.1 behave almost like β = 0? Compute the weights'
-#    range for β = 0.1 from lesson 1's formula.
+# 3. Why does a schedule of β between 0 and 0.1 behave almost like β = 0, and in what way does it not?
+#    Compute the IS weights at β = 0.1 of a buffer of 100,000 TD errors drawn from a standard normal,
+#    with α = 0.6, and look at their spread and their level. *Hint:*
+#    `is_weights(sampling_probabilities(td, 0.6), 0.1)`; the cell prints quantiles of your answer.
 #
 # <details><summary>Solution</summary>
 #
-#    $w_i = (\min_k p_k / p_i)^\beta$ lies in $[(\min p / \max p)^\beta, 1]$. Even if priorities
-#    span six orders of magnitude, $(10^{-6})^{0.1} \approx 0.25$: the weights stay within a factor of
-#    four of each other, most of them near 1, so the critic's loss is barely reweighted.
+# ```python
+# weights_at_01 = is_weights(sampling_probabilities(td, 0.6), 0.1)
+# ```
+#
+#    With $p = (|\delta| + \epsilon)^\alpha$, $w_i = (p_{\min} / p_i)^{0.1}$. The weights cluster near 0.5,
+#    not near 1. Their *spread* is small: the bulk of the priorities lie within a factor of a few of each
+#    other, and a factor of a few to the power 0.1 is close to 1, so transitions are barely reweighted
+#    against each other; that is what makes the schedule almost β = 0. Their *level* is set by the single
+#    smallest priority, far below the bulk (among 100,000 normal errors the smallest $|\delta|$ is about
+#    $10^{-5}$), and it multiplies the whole TD loss by one constant. Adam divides each step by the running
+#    size of its gradients, so that constant barely changes the step; what it changes is the balance with
+#    the critic's L2 penalty on its weights, which then weighs about twice as much against the TD loss.
 #
 # </details>
-#
+
+# %%
+td = np.random.default_rng(0).standard_normal(100_000)
+weights_at_01 = None  # your answer: the IS weights at beta = 0.1 of the TD errors td, alpha = 0.6
+if weights_at_01 is None:
+    print("Exercise 3: fill in `weights_at_01`, then rerun this cell.")
+else:
+    assert np.allclose(weights_at_01, is_weights(sampling_probabilities(td, 0.6), 0.1)), "(N P(i))^-beta / max_j (N P(j))^-beta"
+    low, median, high = np.quantile(weights_at_01, [0.01, 0.5, 0.99])
+    print(f"Correct: 98% of the weights lie between {low:.2f} and {high:.2f}, half of them below {median:.2f}; "
+          f"the largest is {weights_at_01.max():.0f}, the smallest priority's.")
+
+# %% [markdown]
 # 4. Compute the expected estimate at α = 0.6, β = 0 with fresh priorities exactly, without sampling,
 #    and compare it with the table's bias. *Hint:* $\mathbb{E}[\hat m] = \sum_i P(i)\,\delta_i$.
 #
@@ -259,8 +311,9 @@ if best:
 # ```python
 # expected_at_beta0 = (sampling_probabilities(td_now, 0.6) * td_now).sum()
 # ```
-# About 0.54 against a true mean of 0.11: the 2% of transitions with errors near 8 carry about
-# 8% of the sampling probability.
+#    The check prints it beside the true mean and the sampled estimate, with the share of the sampling
+#    probability that the 2% of transitions with errors near 8 carry: several times their share of the
+#    buffer, which pulls the estimate well above the true mean.
 #
 # </details>
 
@@ -269,7 +322,9 @@ expected_at_beta0 = None  # your answer: E[m-hat] at alpha = 0.6, beta = 0, fres
 if expected_at_beta0 is None:
     print("Exercise 4: fill in `expected_at_beta0`, then rerun this cell.")
 else:
-    sampled = td_now.mean() + table[0.6, 0.0, 0.0][0]
+    sampled = td_now.mean() + bias[0.6, 0.0, 0.0]
     assert np.isclose(expected_at_beta0, (sampling_probabilities(td_now, 0.6) * td_now).sum()), "sum P(i) delta_i"
     assert abs(expected_at_beta0 - sampled) < 0.03, "the sampled mean should agree to sampling noise"
-    print(f"Correct: {expected_at_beta0:.3f} exactly; the 4,000 sampled batches gave {sampled:.3f}.")
+    share = sampling_probabilities(td_now, 0.6)[-20:].sum()  # the 20 errors near 8 come last in td_now
+    print(f"Correct: {expected_at_beta0:.3f} exactly, against a true mean of {td_now.mean():.3f}; the 4,000 "
+          f"sampled batches gave {sampled:.3f}. The 20 errors near 8 carry {share:.0%} of the probability.")
