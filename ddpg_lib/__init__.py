@@ -10,6 +10,7 @@ usual.
 from __future__ import annotations
 
 import importlib
+import importlib.util
 from typing import TYPE_CHECKING, Any
 
 __version__ = "0.1.0"
@@ -47,12 +48,15 @@ if TYPE_CHECKING:  # for type checkers and IDEs: the names as plain imports
 
 
 def __getattr__(name: str) -> Any:
-    """Import the module defining the public ``name`` on first access and cache the value here."""
-    if name not in _EXPORTS:
-        raise AttributeError(f"module 'ddpg_lib' has no attribute {name!r}")
-    value = getattr(importlib.import_module(_EXPORTS[name]), name)
-    globals()[name] = value
-    return value
+    """Import the module defining the public ``name`` on first access and cache the value here; a
+    submodule's name (``ddpg_lib.agent``) imports that submodule, as the eager package once did."""
+    if name in _EXPORTS:
+        value = getattr(importlib.import_module(_EXPORTS[name]), name)
+        globals()[name] = value
+        return value
+    if not name.startswith("_") and importlib.util.find_spec(f"{__name__}.{name}") is not None:
+        return importlib.import_module(f"{__name__}.{name}")  # the import binds it here too
+    raise AttributeError(f"module 'ddpg_lib' has no attribute {name!r}")
 
 
 def __dir__() -> list[str]:

@@ -27,6 +27,10 @@ def test_public_names_are_listed_and_import():
     assert {name: getattr(ddpg_lib, name) for name in ddpg_lib.__all__}  # every listed name resolves
 
 
+def test_a_submodule_name_imports_the_submodule():
+    assert _run("import ddpg_lib\nprint(ddpg_lib.sum_tree.SumTree.__name__)") == "SumTree"
+
+
 def test_an_unknown_name_is_an_attribute_error():
     try:
         ddpg_lib.NoSuchThing  # noqa: B018
