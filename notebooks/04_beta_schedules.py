@@ -59,8 +59,9 @@ prepare_notebook()
 import numpy as np
 from IPython.display import Markdown, display
 
-from ddpg_lib.committed import cell_runs
-from ddpg_lib.experiments import EXPERIMENTS, group_runs, load_runs
+from ddpg_lib.bootstrap import task_env
+from ddpg_lib.committed import cell_runs, committed_experiment
+from ddpg_lib.experiments import group_runs, load_runs
 from ddpg_lib.lesson_beta import estimate_histogram, estimates_table, leaves_trap, run_times, seeds_table
 from ddpg_lib.paths import find_results_dir
 from ddpg_lib.plotting import plot_seeds
@@ -162,7 +163,9 @@ if RERUN:
     from ddpg_lib.experiments import reproduce
     reproduce("figure1")
 runs = load_runs(find_results_dir())
-figure1, ablation = EXPERIMENTS["figure1"], EXPERIMENTS["ablation"]  # the schedules; the warm-up ablation
+PENDULUM = task_env("pendulum")  # the simulator this notebook runs decides whose committed runs it shows
+figure1 = committed_experiment("figure1", PENDULUM, runs)  # the schedules
+ablation = committed_experiment("ablation", PENDULUM, runs)  # the warm-up ablation (exercise 1)
 schedules = {c.beta_schedule: members for c, members in group_runs(figure1, runs) if members}
 warmup_steps = figure1.configs(seeds=[0])[0].warmup_steps
 print(run_times([run for members in schedules.values() for run in members]))

@@ -50,9 +50,9 @@ pytestmark = [pytest.mark.slow,
 
 def test_every_lesson_is_simulated():
     assert len(LESSONS) == 6, LESSONS
-    assert WITH_SIMULATOR == ["02_ddpg_pendulum", "03_adding_per", "05_hopper_comparison", "06_lap_pal"]
     assert WITH_RESULTS == ["02_ddpg_pendulum", "03_adding_per", "04_beta_schedules", "05_hopper_comparison",
                             "06_lap_pal"]
+    assert WITH_SIMULATOR == WITH_RESULTS  # a lesson shows the results of the simulator it asks for
 
 
 @pytest.fixture(scope="module")
@@ -115,12 +115,16 @@ def test_lesson_runs_as_in_colab(colab, lesson):
         assert SHOWN.format("PyBullet") in text and SHOWN.format("MuJoCo") not in text
 
 
-@pytest.mark.parametrize("lesson", sorted(set(WITH_SIMULATOR) | set(WITH_RESULTS)))
+@pytest.mark.parametrize("lesson", WITH_SIMULATOR)
 def test_lesson_runs_as_in_colab_without_pybullet(colab, lesson):
     result = run_like_colab(colab, lesson, no_pybullet=True)
     text = outputs_text(result["executed"])
-    assert ("Using MuJoCo" in text) == (lesson in WITH_SIMULATOR)
+    assert "Using MuJoCo" in text
     assert "Traceback" not in text
-    if lesson in WITH_RESULTS:  # Colab's path: every table, curve and sentence from the MuJoCo runs
-        assert SHOWN.format("MuJoCo") in text, "the lesson did not show committed MuJoCo results"
-        assert SHOWN.format("PyBullet") not in text and "No committed MuJoCo runs" not in text
+    # Colab's path: the committed MuJoCo runs, or, for an experiment whose MuJoCo runs are not committed
+    # yet, a line that says so before PyBullet's are shown; never PyBullet's as if they were the student's.
+    fallback = "No committed MuJoCo runs"
+    assert SHOWN.format("MuJoCo") in text or fallback in text, "the lesson did not say which runs it shows"
+    assert SHOWN.format("PyBullet") not in text
+    for line in (ln for ln in text.splitlines() if ln.startswith(fallback)):
+        assert "not what a MuJoCo run should do" in line
