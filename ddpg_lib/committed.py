@@ -23,15 +23,28 @@ SIMULATOR_NAMES = {"pybullet": "PyBullet", "mujoco": "MuJoCo"}
 def committed_experiment(name: str, env_id: str, runs: Sequence[RunResult], verbose: bool = True) -> Experiment:
     """Experiment ``name`` on the simulator that runs ``env_id`` (a lesson's live task), and a line
     saying so. Where that simulator has no committed run of it yet, the experiment on the other
-    simulator, with a line that says its numbers are not what a run on ``env_id`` should do."""
+    simulator, with a line that says its numbers are not what a run on ``env_id`` should do. Where
+    neither has any, the experiment on ``env_id``'s simulator, with a line that says so."""
     base = get_experiment(name.removesuffix(MUJOCO_SUFFIX))
     twins = {"pybullet": base, "mujoco": get_experiment(base.name + MUJOCO_SUFFIX)}
     wanted = simulator_of(env_id)
     other = "mujoco" if wanted == "pybullet" else "pybullet"
+    if not _has_runs(twins[wanted], runs) and not _has_runs(twins[other], runs):
+        if verbose:
+            print(no_runs_line(twins[wanted]))
+        return twins[wanted]
     shown = twins[wanted] if _has_runs(twins[wanted], runs) else twins[other]
     if verbose:
         print(source_line(shown, twins[other if shown is twins[wanted] else wanted], wanted, runs))
     return shown
+
+
+def no_runs_line(experiment: Experiment) -> str:
+    """The line for an experiment that has no committed run on either simulator yet."""
+    flag = " --simulator mujoco" if experiment.simulator == "mujoco" else ""
+    return (f"No committed runs of {experiment.name.removesuffix(MUJOCO_SUFFIX)} on either simulator yet: "
+            f"python -m ddpg_lib reproduce {experiment.name.removesuffix(MUJOCO_SUFFIX)}{flag} makes this "
+            f"simulator's ({SIMULATOR_NAMES[experiment.simulator]}, {', '.join(experiment.envs)}).")
 
 
 def source_line(shown: Experiment, elsewhere: Experiment, wanted: str, runs: Sequence[RunResult]) -> str:

@@ -74,6 +74,57 @@ def is_weights(probs: ArrayLike, beta: float) -> np.ndarray:
     return w / w.max()
 
 
+# -- PER's three operations written plainly, on an array of stored priorities ------------------------
+# For reading (``notebooks/03_adding_per`` prints them) and for testing: tests/test_lesson_pendulum.py
+# holds them equal to PrioritizedReplayBuffer, which does the same arithmetic on its sum tree, checked.
+
+def plain_add(stored: np.ndarray, slot: int, max_priority: float, alpha: float) -> None:
+    """A new transition in ``slot`` gets the largest priority seen so far:
+
+        q_slot = p_max^alpha,   p_max = max over all updates so far of |delta| + eps  (1 before any).
+
+    No stored priority is larger, so it is among the likeliest to be drawn, P(slot) = q_slot / sum_k q_k,
+    but not certain to be: a batch of B stratified draws holds it B * P(slot) times on average, and
+    while that is below 1 a batch can miss it.
+    """
+    stored[slot] = max_priority ** alpha
+
+
+def plain_update_priorities(stored: np.ndarray, indices: ArrayLike, td_errors: ArrayLike, alpha: float,
+                            eps: float, max_priority: float) -> float:
+    """After an update, each sampled transition's priority follows its new TD error:
+
+        p_i = |delta_i| + eps,   q_i = p_i^alpha   (the last write wins for a repeated index).
+
+    Returns the new p_max = max(p_max, max_i p_i), which the next :func:`plain_add` uses.
+    """
+    for i, delta in zip(np.asarray(indices), np.asarray(td_errors, dtype=np.float64)):
+        p = abs(delta) + eps
+        stored[i] = p ** alpha
+        max_priority = max(max_priority, p)
+    return max_priority
+
+
+def plain_sample(stored: ArrayLike, uniforms: ArrayLike, beta: float) -> tuple[np.ndarray, np.ndarray]:
+    """Stratified proportional sampling with importance-sampling weights, for the N stored
+    priorities q_k = p_k^alpha (all positive: eps > 0) and B uniforms u_b in [0, 1):
+
+        T = sum_k q_k;   s_b = (b + u_b) T / B   (one point in each of B equal segments of [0, T))
+        i_b = the i with sum(q[:i]) <= s_b < sum(q[:i+1])
+        w_b = (N P(i_b))^-beta / max_j (N P(j))^-beta,   P(i) = q_i / T   (:func:`is_weights`)
+
+    Returns (indices, weights as float32).
+    """
+    q = np.asarray(stored, dtype=np.float64)
+    u = np.asarray(uniforms, dtype=np.float64)
+    cumulative = np.cumsum(q)  # cumulative[i] = sum(q[:i+1])
+    total = cumulative[-1]
+    prefix_sums = (np.arange(u.size) + u) * total / u.size
+    indices = np.searchsorted(cumulative, prefix_sums, side="right")
+    weights = is_weights(q / total, beta)[indices]
+    return indices, weights.astype(np.float32)
+
+
 @dataclass
 class Batch:
     """A minibatch of transitions; row ``k`` of every array belongs to the same transition.
