@@ -39,6 +39,21 @@ from ddpg_lib.stats import probability_of_improvement, welch_p_value
 Cells = Mapping[str, Sequence[RunResult]]
 VERSUS = ("ddpg", "ddpg_per")
 ALIVE_PARTS = ("alive", "survive")  # PyBullet's alive bonus, MuJoCo's healthy reward
+MIN_SEEDS = 5
+"""Fewer seeds per algorithm than this are shown seed by seed, without intervals (see ddpg_lib.aggregate)."""
+
+
+def enough_seeds(cells: Cells) -> bool:
+    """Whether every cell has at least :data:`MIN_SEEDS` runs, so that an IQM and its interval mean something."""
+    return all(len(members) >= MIN_SEEDS for members in cells.values())
+
+
+def too_few_seeds_line(cells: Cells) -> str:
+    """The line shown instead of intervals where a cell has fewer than :data:`MIN_SEEDS` runs."""
+    counts = ", ".join(f"{label} {len(members)}" for label, members in cells.items())
+    return (f"Seeds committed so far on this simulator: {counts}. Fewer than {MIN_SEEDS} per algorithm: the "
+            "seed table above is the evidence, and an interval over so few seeds would only restate their "
+            "range (python -m ddpg_lib reproduce table1 --seeds 3-9 adds seeds).")
 
 
 def versus_cells(experiment: Experiment, runs: Sequence[RunResult], env_id: str, seeds: Sequence[int] | None = None,
@@ -131,7 +146,7 @@ def three_seed_reading(cells: Cells, setting: str) -> str:
     the chance of a perfect ordering if the algorithms were alike, and Welch's p."""
     label_a, a, label_b, b = _pair(cells)
     if a.size == 0 or b.size == 0:
-        return f"**{setting}**: not both algorithms have committed runs."
+        return f"**{setting}**: not both algorithms have committed runs of this cell on this simulator yet."
     gap = b.mean() - a.mean()
     p = welch_p_value(a, b)
     text = (f"**{setting}** ({a.size} and {b.size} seeds): {label_b} − {label_a} = {gap:+.0f} in the mean of the "
@@ -148,8 +163,8 @@ def ten_seed_reading(cells: Cells) -> str:
     """Markdown: the IQMs of the best and final evaluations with their intervals, whether the intervals
     overlap, the mean gap with Welch's p, and P(B > A)."""
     label_a, a, label_b, b = _pair(cells)
-    if a.size < 2 or b.size < 2:
-        return "Not enough seeds for a comparison yet."
+    if not enough_seeds(cells):
+        return too_few_seeds_line(cells)
     parts = []
     for metric in ("best", "final"):
         (ia, la, ha), (ib, lb, hb) = (iqm_interval(scores(cells[label], metric)) for label in (label_a, label_b))
@@ -179,8 +194,9 @@ def behaviour_summary(runs: Sequence[RunResult], env_id: str) -> str:
                        + (", then it fell: a lunge, not a gait" if r["length"] < STAND_FRACTION * EPISODE_STEPS else "")
                        + ")" for r in hoppers) or "none"
     return (f"An episode is {rule}; a run's best policy is classified by its best evaluation's episodes "
-            f"(their majority). {len(rows)} of the {total} committed {env_id} runs record the measurements "
-            f"(older run files predate them):\n\n{markdown_table(counts)}\nClassified *hopping*: {listed}.")
+            f"(their majority). {len(rows)} of the {total} committed {env_id} runs record the measurements"
+            f"{' (older run files predate them)' if len(rows) < total else ''}:\n\n{markdown_table(counts)}\n"
+            f"Classified *hopping*: {listed}.")
 
 
 def committed_actor(run: RunResult, results: str | os.PathLike) -> Path:
@@ -283,8 +299,9 @@ def measure_policies(shown: Sequence[tuple[str, RunResult]], results: str | os.P
     rows = []
     for kind, run in shown:
         after = len(run.eval_steps) * int(run.config["eval_episodes"])
+        fresh = _behaviour_of(replay(run, results, after, episodes))
         measured = (("its best evaluation in training", best_behaviour(run, results)),
-                    (f"{episodes} fresh episodes", _behaviour_of(replay(run, results, after, episodes))))
+                    (f"{episodes} fresh episode{'s' if episodes != 1 else ''}", fresh))
         for which, found in measured:
             if found is None:
                 continue
@@ -337,7 +354,7 @@ def evidence(table1: Cells, preset: Cells, no_warmup: Cells | None, runs: Sequen
         lines = [f"- **Three seeds.** On seeds 0–2 the maxima span {a3.min():.0f}–{a3.max():.0f} ({label_a}) and "
                  f"{b3.min():.0f}–{b3.max():.0f} ({label_b}); the gap of the means, {b3.mean() - a3.mean():+.0f}, "
                  f"is {than} than the spread of one algorithm's seeds ({spread:.0f})."]
-    if a.size >= 2 and b.size >= 2:
+    if enough_seeds(table1):
         lines.append(f"- **{a.size} and {b.size} seeds.** {ranking_sentence(table1)}; Welch's p: "
                      f"{p_text(welch_p_value(a, b))} for the gap of the means, {b.mean() - a.mean():+.0f}.")
         finals = {label: scores(members, "final") for label, members in table1.items()}

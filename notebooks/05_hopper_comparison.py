@@ -18,13 +18,15 @@
 #
 # [![Open in Colab](https://colab.research.google.com/assets/colab-badge.svg)](https://colab.research.google.com/github/ddpg-per/ddpg-per/blob/main/notebooks/05_hopper_comparison.ipynb)
 #
-# **Goal.** The report's headline: on `HopperBulletEnv-v0`, DDPG + PER (β = 0) reached a maximum
-# average evaluation return of 1062.4 ± 175.6 against DDPG's 826.9 ± 88.3 over 3 seeds. You will
+# **Goal.** The report's headline: on PyBullet's `HopperBulletEnv-v0`, DDPG + PER (β = 0) reached a
+# maximum average evaluation return of 1062.4 ± 175.6 against DDPG's 826.9 ± 88.3 over 3 seeds. You will
 #
-# - rebuild Table 1 and Figure 2 from the committed runs and put them beside the report's numbers;
-# - use every committed seed, with bootstrap confidence intervals and Welch's test, to ask whether
-#   the gap is real;
-# - watch the best Hopper policy;
+# - rebuild Table 1 and Figure 2 from the committed runs of the simulator this notebook runs, seed by seed;
+# - ask whether the gap is real over ten seeds, with the interquartile mean, stratified bootstrap
+#   intervals, a performance profile, Welch's test and the probability of improvement;
+# - look at two settings the report does not state — the `td3-repo` preset and no random warm-up — and
+#   see what they do to the ranking;
+# - learn what a Hopper return near 1000 means, and watch a standing policy beside a hopping one;
 # - weigh what the evidence does and does not support.
 
 # %% [markdown]
@@ -52,49 +54,51 @@ from ddpg_lib.bootstrap import prepare_notebook
 prepare_notebook()
 
 # %%
-from pathlib import Path
-
 import numpy as np
 from IPython.display import Markdown, display
 
-from ddpg_lib import TrainConfig, train
+from ddpg_lib import lesson_hopper as lesson
+from ddpg_lib.aggregate import iqm_rows, plot_performance_profiles, seed_rows
 from ddpg_lib.bootstrap import task_env
-from ddpg_lib.experiments import (
-    EXPERIMENTS,
-    HOPPER,
-    behaviour_counts,
-    behaviour_rows,
-    group_runs,
-    load_runs,
-    markdown_table,
-    run_path,
-    setting_label,
-    table_rows,
-)
+from ddpg_lib.committed import committed_experiment, committed_experiment_if_run
+from ddpg_lib.experiments import load_runs, markdown_table
 from ddpg_lib.paths import find_results_dir
 from ddpg_lib.plotting import plot_seeds
-from ddpg_lib.policy import actor_path_for, load_policy
-from ddpg_lib.quick import quick_run, reduce_in_quick
-from ddpg_lib.render import animate, animate_side_by_side
+from ddpg_lib.quick import reduce_in_quick
+from ddpg_lib.tasks import simulator_of
+
+HOPPER_ENV = task_env("hopper")
+results = find_results_dir()
+runs = load_runs(results)
 
 # %% [markdown]
 # ## Table 1 and Figure 2, from the committed runs
 #
-# From `python -m ddpg_lib reproduce table1` (seeds 0–2) and `--seeds 3-9` on Hopper. Set
-# `RERUN = True` to run them again (about 8 minutes per Hopper run on one core).
+# The runs come from `python -m ddpg_lib reproduce table1` (seeds 0–2, then `--seeds 3-9 --env-id
+# <the Hopper id>`; add `--simulator mujoco` for MuJoCo's twin, `table1_mujoco`). The first line below
+# says which simulator's runs this notebook shows — the one it runs — and where the other's are; the
+# second, how long one of these runs took. Set `RERUN = True` to run them again on this machine.
 
 # %%
+table1 = committed_experiment("table1", HOPPER_ENV, runs)
 RERUN = False
 if RERUN:
     from ddpg_lib.experiments import reproduce
-    reproduce("table1", seeds=range(10))
-results = find_results_dir()
-runs = load_runs(results)
-experiment = EXPERIMENTS["table1"]
-groups = group_runs(experiment, runs)
-first_three = group_runs(experiment, [r for r in runs if r.seed < 3])
-display(Markdown("**Seeds 0–2, as in the report** (the report's own numbers are in the *report* columns):\n\n"
-                 + markdown_table(table_rows(experiment, first_three))))
+
+    reproduce("table1", seeds=range(10), simulator=simulator_of(HOPPER_ENV), env_id=HOPPER_ENV)
+    runs = load_runs(results)
+hopper = lesson.versus_cells(table1, runs, HOPPER_ENV)  # {"DDPG": runs, "DDPG + PER": runs}, every seed
+print(lesson.run_time_line(hopper["DDPG"] + hopper["DDPG + PER"]))
+
+# %% [markdown]
+# **Seeds 0–2, as in the report.** Each seed's best evaluation — the maximum over its ~50 evaluations of
+# the 10-episode mean return, the report's metric — and their mean. With three seeds we show the seeds
+# themselves rather than an interval: a 95% bootstrap interval over three values is just their min–max
+# (a resample made of three copies of the smallest value has probability 1/27, more than the 2.5% the
+# interval leaves out at each end), so it would add nothing but a misleading name.
+
+# %%
+display(Markdown(lesson.report_table(table1, lesson.versus_cells(table1, runs, HOPPER_ENV, seeds=(0, 1, 2)))))
 
 # %% [markdown]
 # Figure 2 as each seed's curve (thin) with a star at its maximum, and the mean over seeds (bold). The
@@ -102,221 +106,248 @@ display(Markdown("**Seeds 0–2, as in the report** (the report's own numbers ar
 # seeds peak at different times — the next cell computes both.
 
 # %%
-panels = {}
-for c, members in first_three:
-    panels.setdefault(c.env_id.replace("BulletEnv-v0", ""), {})[
-        "DDPG + PER (β=0)" if c.algo == "ddpg_per" else "DDPG"] = members
+panels = lesson.figure2_panels(table1, runs, seeds=(0, 1, 2))
 plot_seeds(panels, title="Figure 2, seeds 0-2: every seed, ★ at its maximum");
-
-# %%
-lines = []
-for task, curves in panels.items():
-    for label, members in curves.items():
-        if not members:
-            continue
-        mean_curve = np.mean([r.eval_means for r in members], axis=0)
-        peak = int(np.argmax(mean_curve))
-        lines.append(f"- **{task}, {label}**: the mean curve peaks at {mean_curve[peak]:.1f} "
-                     f"(step {members[0].eval_steps[peak]:,}); the seeds' maxima are "
-                     f"{', '.join(f'{r.best:.0f} (step {r.eval_steps[r.best_index]:,})' for r in members)}, "
-                     f"whose mean, {np.mean([r.best for r in members]):.1f}, is the table's.")
-display(Markdown("**Figure 2 against Table 1.** The max of the mean is not the mean of the maxima:\n\n"
-                 + "\n".join(lines)))
+display(Markdown(lesson.max_of_mean_vs_mean_of_max(panels)))
 
 # %% [markdown]
-# ## Every seed, with confidence intervals
+# ## Every seed: the interquartile mean, its interval, and a performance profile
 #
-# The max over 50 evaluations is biased upward — it picks the luckiest of many noisy 10-episode
-# means — so the table also shows the final evaluation. The intervals are 95% percentile bootstrap
-# intervals over seeds; "PER − DDPG" is the interval of the difference of means, and Welch's test
-# does not assume equal variances.
+# Three seeds cannot settle a gap of a few hundred when one algorithm's seeds differ among themselves by
+# as much. Hopper's Table 1 cells were run on more seeds (ten where the grid is complete), and with
+# that many the field's tools apply (Agarwal et al., NeurIPS 2021, "Deep RL at the edge of the
+# statistical precipice"; `ddpg_lib.aggregate` implements them with numpy):
+#
+# - the **interquartile mean** (IQM): drop the lowest and the highest quarter of the runs, average the
+#   middle half. Robust to one lucky or unlucky seed, less noisy than the median;
+# - its **stratified bootstrap interval**: resample the runs with replacement (within each task — here
+#   there is one), recompute the IQM, and take the 2.5% and 97.5% quantiles of 10,000 resamples;
+# - the **performance profile**: for every return τ, the fraction of runs scoring above τ, with a
+#   bootstrap band. One curve above the other everywhere is a stronger statement than any average.
+#
+# The table gives both the *best* evaluation (the report's, biased upward: it picks the luckiest of ~50
+# noisy evaluations) and the *final* one (the policy the run ends with).
 
 # %%
-hopper_only = [(c, m) for c, m in groups if c.env_id == HOPPER]
-display(Markdown(markdown_table(table_rows(experiment, hopper_only))))
-for c, members in hopper_only:
-    print(f"{c.algo:9s} best per seed:", {r.seed: round(r.best) for r in members})
+if lesson.enough_seeds(hopper):
+    display(Markdown(markdown_table(iqm_rows(hopper))))
+    plot_performance_profiles(hopper, title=f"{HOPPER_ENV}: performance profiles over every committed seed");
+else:
+    print(lesson.too_few_seeds_line(hopper))
 
 # %% [markdown]
+# Two more numbers compare the algorithms, here and in lesson 6:
+#
+# - **Welch's p**: Welch's t-test of the difference of the two means, without assuming equal variances.
+#   It is the probability, *if the two algorithms had the same mean*, of a difference of sample means at
+#   least this large in either direction; a small p (conventionally below 0.05) makes "no difference"
+#   hard to believe. It leans on the means being roughly normal, which a handful of seeds cannot check.
+# - **P(X > Y)**, the probability of improvement: take a random run of X and a random run of Y; how often
+#   does X's score beat Y's (ties count half)? 0.5 means no tendency either way, 1.0 that every X run beats
+#   every Y run. It needs no normality, and with few seeds it has only a few possible values.
+
+# %%
+display(Markdown(lesson.ten_seed_reading(hopper)))
+
+# %% [markdown]
+# ## Two settings where the ranking can turn
+#
+# The report does not state every detail of its code. Two that the repository has run on Hopper:
+#
+# - the **`td3-repo` preset** — the details of the TD3 authors' DDPG code, which the report likely
+#   started from (lesson 2 and the README list them);
+# - **no random warm-up**: the protocol's defaults begin with random actions before learning; the
+#   report does not say whether it did.
+#
+# Three seeds each, so the seeds themselves, P(X > Y) and Welch's p. Each cell first says whose runs it
+# shows; a grid not yet run on this simulator is left out rather than shown from the other one.
+
+# %%
+td3 = committed_experiment_if_run("td3repo", HOPPER_ENV, runs)
+preset = None if td3 is None else lesson.versus_cells(td3, runs, HOPPER_ENV)
+if preset is not None:
+    display(Markdown(markdown_table(seed_rows(preset))))
+    display(Markdown(lesson.three_seed_reading(preset, "Under the td3-repo preset")))
+
+# %%
+ablation = committed_experiment_if_run("ablation", HOPPER_ENV, runs)
+no_warmup = None if ablation is None else lesson.versus_cells(ablation, runs, HOPPER_ENV, warmup_steps=0)
+if no_warmup is not None:
+    display(Markdown(markdown_table(seed_rows(no_warmup))))
+    display(Markdown(lesson.three_seed_reading(no_warmup, "Without the random warm-up")))
+
+# %% [markdown]
+# A perfect split of three seeds against three is the strongest result three seeds can give, and
+# chance alone produces it more often than you might think (the lines above give how often; exercise 3
+# derives it).
+#
 # ## What a Hopper return near 1000 means
 #
-# PyBullet's Hopper pays an *alive bonus* of about 1 for every step the robot has not fallen, plus a
-# small reward for forward progress, minus costs for effort and for joints at their limits. An
-# episode lasts at most 1000 steps, so **standing still for 1000 steps returns about 1000**. Every
-# evaluation records each episode's length and the torso's forward distance, and the reward split
-# into its parts; `ddpg_lib.behaviour` calls an episode *hopping* if the torso moved at least
-# 1 m forward, *standing* if it moved less but lasted at least 900 steps, and *falling* otherwise, and
-# a run's best policy by the majority of its best evaluation's episodes. The runs that record these
-# measurements (Table 1's seeds 0–2 and the td3-repo preset's, see the README):
+# Both simulators' Hoppers pay about 1 per step for not having fallen — PyBullet's *alive* bonus,
+# MuJoCo's *survive* (healthy) reward — plus a reward for forward progress, minus costs for effort (and,
+# in PyBullet, for joints at their limits). An episode lasts at most 1000 steps, so **standing still for
+# a whole episode returns about 1000**. Every evaluation records each episode's length, the torso's
+# forward distance and the reward split into its parts, and `ddpg_lib.behaviour` classifies a policy
+# from them:
 
 # %%
-rows = [row for row in behaviour_rows(runs) if row["task"] == HOPPER]
-counts = [{"algo": algo, "setting": setting, **cell} for (algo, setting), cell in behaviour_counts(rows).items()]
-display(Markdown(markdown_table(counts) + "\n" + markdown_table(
-    [{k: row[k] for k in ("algo", "setting", "seed", "best", "behaviour", "length", "forward (m)", "reward parts")}
-     for row in rows])))
+display(Markdown(lesson.behaviour_summary(runs, HOPPER_ENV)))
 
 # %% [markdown]
 # ## Standing and hopping, side by side
 #
-# Two committed actors from the same start: on the left the best of all Table 1 Hopper runs, on the
-# right a best policy that moves forward (the first run above classified *hopping*). The camera
-# follows each torso. Those actors are PyBullet's (15 observations). Where this notebook runs on
-# MuJoCo's `Hopper-v5` instead (11 observations, see the setup cell), no committed actor fits it, so
-# the cell trains a short DDPG run on MuJoCo's Hopper and shows that policy alone; its return is on
-# MuJoCo's scale and is not comparable with the tables.
+# Two committed best actors of this simulator's Hopper runs: the standing one and the hopping one with
+# the highest best evaluation (classified from their run files; a run file written before the
+# measurements existed is classified by replaying its best evaluation with its actor, the same episodes,
+# checked against the recorded returns). The table gives, for each, that best evaluation and ten fresh
+# episodes; the animation, one episode from the same start, the camera following each torso.
 
 # %%
-HOPPER_ENV = task_env("hopper")
-hopper_runs = [r for c, m in hopper_only for r in m]
-
-
-def actor_of(run):
-    return actor_path_for(run_path(TrainConfig.from_dict(run.config), results))
-
-
-def described(run):
-    return f"{run.config['algo']}, {setting_label(TrainConfig.from_dict(run.config))}, seed {run.seed} (best {run.best:.0f})"
-
-
-if HOPPER_ENV == HOPPER and hopper_runs:
-    best_run = max(hopper_runs, key=lambda r: r.best)
-    policy = load_policy(actor_of(best_run))
-    hopping = {(row["algo"], row["setting"], row["seed"]) for row in rows if row["behaviour"] == "hopping"}
-    movers = [r for r in runs if r.config["env_id"] == HOPPER and actor_of(r).exists()
-              and (r.config["algo"], setting_label(TrainConfig.from_dict(r.config)), r.seed) in hopping]
-    shown = [(policy, described(best_run))] + [(load_policy(actor_of(r)), described(r)) for r in movers[:1]]
-    animation, returns = animate_side_by_side([p for p, _ in shown], [label for _, label in shown], HOPPER_ENV,
-                                              seed=0, max_steps=reduce_in_quick(1000, 40), every=8)
-    if animation is not None:
-        print("this episode: " + "; ".join(f"{label}: return {ret:.0f}" for (_, label), ret in zip(shown, returns)))
-        display(animation)
-else:
-    short = TrainConfig(env_id=HOPPER_ENV,
-                        **quick_run(total_steps=30_000, warmup_steps=10_000, eval_every=5_000, eval_episodes=5))
-    short_run = train(short, run_path=Path("runs") / "lesson5_hopper_short.json", overwrite=True)
-    actor_file = actor_path_for(Path("runs") / "lesson5_hopper_short.json")
-    policy = load_policy(actor_file)
-    print(f"a short {short.total_steps:,}-step DDPG run on {HOPPER_ENV}: best evaluation {short_run.best:.0f}")
-    animation, episode_return = animate(policy, HOPPER_ENV, seed=0, max_steps=reduce_in_quick(1000, 40), every=6,
-                                        scale=0.6)
-    if animation is not None:
-        display(animation)
-
-# %% [markdown]
-# The policy on the left (on MuJoCo: the short run's) over ten more episodes, with its reward split
-# into parts:
+shown = lesson.shown_policies(runs, results, HOPPER_ENV)
+display(Markdown(markdown_table(lesson.measure_policies(shown, results, episodes=reduce_in_quick(10, 1)))))
 
 # %%
-from ddpg_lib import make_env
-from ddpg_lib.behaviour import describe
-from ddpg_lib.evaluation import evaluate_episodes
-
-evaluation = evaluate_episodes(policy, make_env(HOPPER_ENV, seed=0), episodes=reduce_in_quick(10, 1), seed=0)
-parts = {name: float(values.mean()) for name, values in evaluation.reward_parts.items()}
-behaviour = describe(evaluation.returns, evaluation.lengths, evaluation.distances, parts)
-display(Markdown(
-    f"**{behaviour.label}**: mean return {behaviour.mean_return:.0f} over {behaviour.mean_length:.0f} steps, "
-    f"torso {behaviour.mean_distance:.2f} m forward per episode.\n\n"
-    "| reward part | mean per episode |\n|---|---|\n"
-    + "".join(f"| {name} | {value:+.1f} |\n" for name, value in parts.items())))
+animation = lesson.animate_policies(shown, results, HOPPER_ENV, max_steps=reduce_in_quick(1000, 40))
+if animation is not None:
+    display(animation)
 
 # %% [markdown]
 # ## What the evidence does and does not support
 #
-# The numbers above are what this code measured; the README's Reproduction section discusses them
-# beside the report's. Three points hold whatever the exact values:
-#
-# - **Three seeds decide little.** DDPG on Hopper swings by hundreds between neighbouring
-#   evaluations, and runs differ by more than the report's gap. A difference "more than one standard
-#   deviation" apart over 3 seeds is not a significance test; the bootstrap interval of the
-#   difference and Welch's p-value are closer to one.
-# - **Ten seeds** (the cell below writes what they show from the run files).
-# - **The max is optimistic.** Final returns are much lower than maxima for both algorithms; a
-#   claim about the maximum is a claim about the luckiest evaluation.
-# - **Unstated details decide Hopper.** The README's ablation (no random warm-up) and the td3-repo
-#   preset change Hopper's numbers by more than the report's gap: results hinge on choices the
-#   report does not state, and on seeds.
-# - **A return near 1000 is standing.** Read every Hopper number above with the behaviour table:
-#   the alive bonus pays for staying up, not for moving.
+# Each point below is written by the next cell from the runs shown above, so it says what this
+# simulator's runs found:
 
 # %%
-from ddpg_lib.stats import bootstrap_diff_ci
-
-best = {c.algo: np.array([r.best for r in members]) for c, members in hopper_only}
-if all(best.get(a) is not None and best[a].size for a in ("ddpg", "ddpg_per")):
-    row = table_rows(experiment, hopper_only)[0]
-    low, high = bootstrap_diff_ci(best["ddpg"], best["ddpg_per"])
-    verdict = ("spans zero: the report's gap does not appear" if low < 0 < high
-               else "excludes zero: compare its sign with the report's")
-    display(Markdown(
-        f"**{best['ddpg'].size} and {best['ddpg_per'].size} seeds of Hopper**: DDPG {row['DDPG max']}, DDPG + PER "
-        f"{row['DDPG + PER max']} (max, mean ± std; the report: {row['report DDPG']} and {row['report DDPG + PER']}). "
-        f"PER − DDPG {row['PER − DDPG max, 95% CI']}: the interval {verdict}. Final evaluations: DDPG "
-        f"{row['DDPG final']}, DDPG + PER {row['DDPG + PER final']}."))
+display(Markdown(lesson.evidence(hopper, preset, no_warmup, runs, HOPPER_ENV)))
 
 # %% [markdown]
 # ## Summary
 #
-# - Over ten seeds DDPG and DDPG + PER reach the same Hopper maxima; the report's gap does not
-#   appear, and three seeds could not have shown it either way.
-# - The max over evaluations is optimistic; the final evaluation and the intervals say more.
+# - Three seeds per algorithm decide little on Hopper: seeds of one algorithm differ by as much as the
+#   report's gap. Show them as they are; a 95% bootstrap interval over three values is their min–max.
+# - With ten seeds, the interquartile mean with a stratified bootstrap interval, a performance profile,
+#   Welch's p and P(X > Y) say how far a gap is from chance — in the lines above, for this simulator.
+# - The max over evaluations is optimistic; the final evaluation says what a run ends with.
+# - Settings the report does not state (the `td3-repo` preset, the random warm-up) can turn the
+#   ranking round: a result is a result *of a protocol*.
 # - A Hopper return near 1000 can mean standing still: look at episode length and forward distance
 #   before reading a return as hopping.
 #
 # ## Exercises
 #
-# 1. Rebuild the table from seeds 3–9 only: does the sign of the difference hold?
-#    *Hint:* `group_runs(experiment, [r for r in runs if r.seed >= 3])`.
+# Where code is the answer, the cell below the question checks it: replace the `None`, rerun the cell.
+#
+# 1. Do seeds 3–9 alone tell the algorithms apart? Compute P(DDPG + PER > DDPG) of the best
+#    evaluations over seeds 3–9 only (where this simulator has them: the first line above counts the
+#    runs). *Hint:* `[r for r in hopper["DDPG"] if r.seed >= 3]`, the scores
+#    with `ddpg_lib.aggregate.scores`, and `ddpg_lib.stats.probability_of_improvement(a, b)` for P(b > a).
 #
 # <details><summary>Solution</summary>
 #
-#    Filter the runs, regroup, and call `table_rows` as above. Compare the sign of "PER − DDPG" and
-#    whether its interval spans zero with the ten-seed row: seven seeds are as unable to tell the
-#    algorithms apart as ten.
+# ```python
+# from ddpg_lib.aggregate import scores
+# from ddpg_lib.stats import probability_of_improvement
+#
+# late = {label: scores([r for r in members if r.seed >= 3]) for label, members in hopper.items()}
+# p_late = probability_of_improvement(late["DDPG"], late["DDPG + PER"])
+# ```
+# The check prints the number. On PyBullet's committed runs it stays below one half, the direction of
+# seeds 0–2 and of all ten: seven more seeds do not turn the comparison into the report's.
 #
 # </details>
-#
-# 2. Replace the max by the mean of the last five evaluations (`run.eval_means[-5:]`); recompute
-#    the intervals with `ddpg_lib.stats.bootstrap_diff_ci`.
+
+# %%
+p_late = None  # P(DDPG + PER > DDPG) over seeds 3-9
+if p_late is None:
+    print("Exercise 1: fill in `p_late`, then rerun this cell.")
+else:
+    from ddpg_lib.aggregate import scores as _scores
+    from ddpg_lib.stats import probability_of_improvement as _pi
+
+    _late = {label: _scores([r for r in members if r.seed >= 3]) for label, members in hopper.items()}
+    assert np.isclose(p_late, _pi(_late["DDPG"], _late["DDPG + PER"])), "P(b > a) with a = DDPG, b = DDPG + PER"
+    print(f"Correct: P(DDPG + PER > DDPG) over seeds 3-9 = {p_late:.2f} ({len(_late['DDPG'])} and "
+          f"{len(_late['DDPG + PER'])} seeds)")
+
+# %% [markdown]
+# 2. Replace the max by the mean of each run's last five evaluations (`run.eval_means[-5:]`), and give
+#    each algorithm's IQM of it with its interval. *Hint:* build `{label: array}` from `hopper.items()`,
+#    then `ddpg_lib.aggregate.iqm_interval(values)` returns `(IQM, low, high)`.
 #
 # <details><summary>Solution</summary>
 #
-#    `late = {a: np.array([r.eval_means[-5:].mean() for r in runs]) for a, runs in cells.items()}`,
-#    then `bootstrap_diff_ci(late["ddpg"], late["ddpg_per"])`. The late means lie far below the
-#    maxima for both algorithms (DDPG falls further), and the interval of their difference spans
-#    zero, like the maxima's.
+# ```python
+# from ddpg_lib.aggregate import iqm_interval
+#
+# late_means = {label: np.array([r.eval_means[-5:].mean() for r in members]) for label, members in hopper.items()}
+# late_iqm = {label: iqm_interval(values) for label, values in late_means.items()}
+# ```
+# The check prints them. On PyBullet's committed runs both lie far below the maxima' IQMs, and their
+# intervals overlap: the late returns do not separate the algorithms either.
 #
 # </details>
-#
-# 3. Run both algorithms on `Hopper-v5` (MuJoCo) for two seeds: is PyBullet's Hopper harder? Classify
-#    the best policies with `ddpg_lib.behaviour.best_evaluation_behaviour(run)`.
+
+# %%
+late_iqm = None  # {label: (IQM, low, high)} of the mean of the last five evaluations
+if late_iqm is None:
+    print("Exercise 2: fill in `late_iqm`, then rerun this cell.")
+else:
+    from ddpg_lib.aggregate import iqm as _iqm
+
+    for label, members in hopper.items():
+        assert np.isclose(late_iqm[label][0], _iqm([r.eval_means[-5:].mean() for r in members])), label
+        assert late_iqm[label][1] <= late_iqm[label][0] <= late_iqm[label][2], "(IQM, low, high)"
+    print("Correct: " + "; ".join(f"{label} {v[0]:.0f} [{v[1]:.0f}, {v[2]:.0f}]" for label, v in late_iqm.items()))
+
+# %% [markdown]
+# 3. The `td3-repo` preset's seeds may split perfectly (P = 1.00 or 0.00). If the two algorithms were
+#    alike, every ranking of the 3 + 3 seeds would be equally likely. What is the probability that the
+#    three seeds of one given algorithm all rank above the other three? *Hint:* count the ways to choose
+#    which three of the six ranks belong to that algorithm: `math.comb`.
 #
 # <details><summary>Solution</summary>
 #
-#    MuJoCo's Hopper gives a healthy reward of 1 per step too, plus forward velocity, and its
-#    returns are on another scale, so compare *behaviours*, not returns: the run files record
-#    length and forward distance, and `best_evaluation_behaviour` labels the best evaluation as
-#    hopping, standing or falling. Two seeds make this an anecdote, not a measurement.
+# Of the $\binom{6}{3} = 20$ equally likely choices of ranks, one puts that algorithm's three seeds on
+# top: $1/20 = 0.05$; either algorithm on top, $0.10$. A perfect split of three against three is the
+# strongest result three seeds can give, and it is still weak evidence.
+# ```python
+# import math
+#
+# chance = 1 / math.comb(6, 3)
+# ```
 #
 # </details>
-#
-# 4. How much of a standing policy's return is the alive bonus? For every measured best policy that
-#    stands (`rows` above), take its `alive` part over its return; report the smallest such share.
-#    The cell checks your number. *Hint:* the reward parts are in `row["reward parts"]` as text;
-#    `best_evaluation_behaviour(run).reward_parts` has them as numbers.
+
+# %%
+chance = None  # the probability that one given algorithm's 3 seeds rank above the other's 3
+if chance is None:
+    print("Exercise 3: fill in `chance`, then rerun this cell.")
+else:
+    import itertools
+
+    rankings = list(itertools.combinations(range(6), 3))  # which ranks the algorithm's seeds take
+    assert np.isclose(chance, sum(set(r) == {3, 4, 5} for r in rankings) / len(rankings)), "count the top ranks"
+    print(f"Correct: {chance:.2f}")
+
+# %% [markdown]
+# 4. How much of a standing policy's return is the alive bonus? For every measured best policy of this
+#    simulator's Hopper runs that stands, take the alive part of its best evaluation over its return;
+#    report the smallest share. *Hint:* `ddpg_lib.lesson_hopper.alive_share(run)` gives one run's share
+#    (PyBullet's `alive`, MuJoCo's `survive` part), `ddpg_lib.behaviour.best_evaluation_behaviour(run).label`
+#    its class; `runs` holds both simulators' runs, so keep `run.config["env_id"] == HOPPER_ENV`.
 #
 # <details><summary>Solution</summary>
 #
 # ```python
 # from ddpg_lib.behaviour import best_evaluation_behaviour
 #
-# standing = [b for b in map(best_evaluation_behaviour, runs) if b is not None and b.label == "standing"]
-# smallest_alive_share = min(b.reward_parts["alive"] / b.mean_return for b in standing)
+# standing = [r for r in runs if r.config["env_id"] == HOPPER_ENV
+#             and getattr(best_evaluation_behaviour(r), "label", None) == "standing"]
+# smallest_alive_share = min(lesson.alive_share(r) for r in standing)
 # ```
-# Even the smallest share is close to one, and some exceed one (the joint-limit cost eats into the
-# return): the progress term adds a few percent at most, so a standing policy's return is the alive
-# bonus.
+# On PyBullet's committed runs even the smallest share is close to one, and some exceed one (the
+# joint-limit cost eats into the return): progress adds a few percent at most, so a standing policy's
+# return is the alive bonus.
 #
 # </details>
 
@@ -327,8 +358,8 @@ if smallest_alive_share is None:
 else:
     from ddpg_lib.behaviour import best_evaluation_behaviour as _behaviour
 
-    shares = [b.reward_parts["alive"] / b.mean_return for b in map(_behaviour, runs)
-              if b is not None and b.label == "standing"]
+    shares = [lesson.alive_share(r) for r in runs if r.config["env_id"] == HOPPER_ENV
+              and getattr(_behaviour(r), "label", None) == "standing"]
     assert np.isclose(smallest_alive_share, min(shares)), "the minimum over the standing policies"
     print(f"Correct: at least {smallest_alive_share:.0%} of a standing policy's return is the alive bonus "
           f"({len(shares)} policies).")

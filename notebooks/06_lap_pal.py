@@ -14,7 +14,7 @@
 # ---
 
 # %% [markdown]
-# # 6. When prioritisation hurts actor-critic, and what fixes it
+# # 6. When prioritisation hurts actor-critic: LAP and PAL
 #
 # [![Open in Colab](https://colab.research.google.com/assets/colab-badge.svg)](https://colab.research.google.com/github/ddpg-per/ddpg-per/blob/main/notebooks/06_lap_pal.ipynb)
 #
@@ -22,13 +22,14 @@
 # traps the agent, on Hopper it gains nothing. Fujimoto, Meger & Precup (NeurIPS 2020, "An
 # Equivalence between Loss Functions and Non-Uniform Sampling in Experience Replay") explain one
 # reason: prioritised sampling *changes the loss* that the critic minimises. They propose **LAP**
-# (loss-adjusted prioritised replay) and **PAL** (its uniform-sampling twin). You will
+# (loss-adjusted prioritised replay) and **PAL** (its uniform-sampling twin) as a remedy; whether the
+# remedy works for DDPG on these two tasks is the question this lesson answers from runs. You will
 #
 # - derive the equivalence between non-uniform sampling and a reweighted loss in three lines;
 # - see on a fixed set of TD errors what each scheme's expected gradient aims at;
 # - check numerically that LAP and PAL have the same expected gradient;
 # - run DDPG + LAP and DDPG + PAL live, and read the committed runs on both tasks beside DDPG and
-#   DDPG + PER.
+#   DDPG + PER: where they do worse than DDPG, and where better.
 
 # %% [markdown]
 # **Setup** (the same cell in every lesson). Locally, `pip install -r requirements.txt` from the
@@ -57,27 +58,21 @@ prepare_notebook()
 # %%
 import inspect
 
-import matplotlib.pyplot as plt
 import numpy as np
 import torch
 from IPython.display import Markdown, display
 
 from ddpg_lib import LossAdjustedReplayBuffer, TrainConfig, train
+from ddpg_lib import lesson_lap as lesson
 from ddpg_lib.bootstrap import task_env
-from ddpg_lib.experiments import (
-    EXPERIMENTS,
-    behaviour_rows,
-    cell_label,
-    group_runs,
-    load_runs,
-    markdown_table,
-    table_rows,
-)
+from ddpg_lib.committed import committed_experiment
+from ddpg_lib.experiments import load_runs
 from ddpg_lib.losses import huber_loss, pal_loss
 from ddpg_lib.paths import find_results_dir
 from ddpg_lib.plotting import plot_seeds
 from ddpg_lib.quick import quick_run, reduce_in_quick
 from ddpg_lib.replay import is_weights, lap_priorities, sampling_probabilities
+from ddpg_lib.tasks import simulator_of
 
 PENDULUM = task_env("pendulum")
 
@@ -168,17 +163,7 @@ for scheme, q in aims.items():
     print(f"{scheme:15s} settles at q = {q:+.3f}; expected gradient at q = 0: {expected_gradient(0.0, scheme):+.3f}")
 
 # %%
-grid = np.linspace(-2.0, 1.0, 61)
-fig, ax = plt.subplots(figsize=(7.5, 3.6))
-for scheme in SCHEMES:
-    ax.plot(grid, [expected_gradient(q, scheme) for q in grid], label=scheme,
-            ls="--" if scheme == "PAL" else "-", lw=2.5 if scheme == "LAP" else 1.5)
-ax.axhline(0, color="black", lw=0.6)
-ax.axvline(targets.mean(), color="grey", ls=":", label="mean of the targets")
-ax.set(xlabel="estimate q", ylabel="expected gradient d/dq", title="Where each scheme's gradient vanishes")
-ax.legend(fontsize=8)
-ax.grid(alpha=0.3)
-fig.tight_layout()
+lesson.plot_expected_gradients(SCHEMES, expected_gradient, np.linspace(-2.0, 1.0, 61), targets.mean());
 
 # %% [markdown]
 # Read the curves:
@@ -217,24 +202,17 @@ for _ in range(draws):
         (grad,) = torch.autograd.grad(loss_fn(delta[torch.as_tensor(idx)]), delta)
         estimates[name] += grad.squeeze(1).numpy() / draws
 
-fig, ax = plt.subplots(figsize=(7.5, 3.4))
-order = np.argsort(td)
-ax.plot(td[order], exact[order], color="black", lw=2, label="exact: P(i) dH/dδ_i")
-for name, est in estimates.items():
-    ax.plot(td[order], est[order], ".", ms=4, alpha=0.7, label=f"{name}, mean of {draws} batches")
-ax.set(xlabel="TD error δ_i", ylabel="expected gradient w.r.t. δ_i")
-ax.legend(fontsize=8)
-ax.grid(alpha=0.3)
-fig.tight_layout()
+lesson.plot_sampled_gradients(td, exact, estimates, draws)
 for name, est in estimates.items():
     print(f"{name}: relative error {np.linalg.norm(est - exact) / np.linalg.norm(exact):.3f}")
 
 # %% [markdown]
 # ## A live run: LAP and PAL on the pendulum
 #
-# The same seed and budget as lesson 3's DDPG + PER run (30,000 steps, the last 20,000 learning), with
-# LAP and then PAL. About 2 minutes each. The log records the episode length and mean Q that lesson 3
-# used to diagnose the trap: an agent stuck in the trap has 9-step episodes.
+# The same seed and budget as lesson 3's DDPG + PER run (`budget` below: a random warm-up, then
+# learning), with LAP and then PAL; each run's summary prints its wall time. The log records the
+# episode length that lesson 3 used to diagnose the trap: an agent stuck in it has episodes of a few
+# steps, the pole falling at once.
 
 # %%
 budget = quick_run(total_steps=30_000, eval_every=2_000, eval_episodes=10, warmup_steps=10_000)
@@ -244,82 +222,67 @@ for algo in ("ddpg_lap", "ddpg_pal"):
     print(live[algo].summary())
 
 # %%
-fig, axes = plt.subplots(1, 2, figsize=(12, 3.4))
-for algo, run in live.items():
-    axes[0].plot(run.eval_steps, run.eval_means, marker="o", ms=3, label=algo)
-    axes[1].plot(run.log["step"], run.log["episode_length_mean"], label=algo)
-axes[0].set(xlabel="environment steps", ylabel="evaluation mean return")
-axes[1].set(xlabel="environment steps", ylabel="training episode length", yscale="log")
-for ax in axes:
-    ax.legend(fontsize=8)
-    ax.grid(alpha=0.3)
-fig.tight_layout()
+lesson.plot_live_runs(live);
+
+# %% [markdown]
+# **What the live runs show.** A short run says little by itself; the committed full-length runs of the
+# same settings and seed say what comes after it. The next cell names the committed runs it reads (this
+# simulator's, the one the live runs used), then says for each live run whether it left the trap, and
+# what the committed run of its seed did next:
+
+# %%
+runs = load_runs(find_results_dir())
+experiment = committed_experiment("lap", PENDULUM, runs)
+display(Markdown(lesson.live_reading(live, experiment, runs)))
+
+# %% [markdown]
+# A live run that stays trapped does not show that LAP or PAL fails, and one that gets out would not
+# show that it works: it is one seed, and the beginning of a longer run. The committed runs below have
+# three seeds at the full length.
 
 # %% [markdown]
 # ## The committed comparison on both tasks
 #
-# From `python -m ddpg_lib reproduce lap`: DDPG + LAP and DDPG + PAL, seeds 0–2, the full protocol
-# (100,000 steps, every other setting as in Table 1), beside Table 1's DDPG and DDPG + PER runs,
-# which the grid shares. Every cell is compared with DDPG: the difference of the maxima with its
-# bootstrap interval, Welch's p and the probability that a run beats a DDPG run. Each thin curve is
-# one seed, its star that seed's maximum (the table's "max" is the mean of the stars). Set
-# `RERUN = True` to run them again (12 new runs, 5–10 minutes each, spread over your cores).
+# From `python -m ddpg_lib reproduce lap` (`--simulator mujoco` for MuJoCo's twin): DDPG + LAP and
+# DDPG + PAL, seeds 0–2, the full protocol (every setting as in Table 1), beside Table 1's DDPG and
+# DDPG + PER runs, which the grid shares. Each thin curve is one seed, its star that seed's maximum.
+# Set `RERUN = True` to run them again (the line printed above says how many runs the experiment has;
+# lesson 5 prints how long one takes).
+#
+# The tables give each seed's *best* evaluation (the report's metric) and its *final* one (the policy
+# the run ends with), and compare each algorithm with DDPG by two numbers, both introduced in lesson 5:
+# **Welch's p** — the probability, if the algorithm and DDPG had the same mean, of a difference of
+# means at least this large (Welch's t-test, unequal variances; small p: a real difference) — and
+# **P(> DDPG)**, the chance that a random run of the algorithm beats a random DDPG run (0.5: no
+# tendency; 1.0: every run beats every DDPG run).
 
 # %%
 RERUN = False
 if RERUN:
     from ddpg_lib.experiments import reproduce
-    reproduce("lap")
-experiment = EXPERIMENTS["lap"]
-runs = load_runs(find_results_dir())
-groups = group_runs(experiment, [r for r in runs if r.seed in (0, 1, 2)])
-panels = {}
-for config, members in groups:
-    task, algo = cell_label(config, experiment)  # e.g. ("Hopper", "DDPG + LAP")
-    panels.setdefault(task, {})[algo] = members
-rows = table_rows(experiment, groups)
-if rows:
-    plot_seeds(panels);
-display(Markdown(markdown_table(rows)))
+
+    reproduce("lap", simulator=simulator_of(PENDULUM))
+    runs = load_runs(find_results_dir())
+plot_seeds(lesson.lap_panels(experiment, runs));
+display(Markdown(lesson.seed_tables(experiment, runs)))
 
 # %% [markdown]
 # On Hopper a return near 1000 can mean standing still (lesson 5): the alive bonus pays about 1 per
-# step. The best evaluation of each Hopper run, classified from its recorded episode lengths and
-# forward distances:
+# step. The best evaluation of each committed Hopper run of the grid (every seed with the
+# measurements), classified from its recorded episode lengths and forward distances:
 
 # %%
-hopper = [row for row in behaviour_rows(runs) if row["task"] == "HopperBulletEnv-v0"
-          and row["setting"] == "defaults" and row["seed"] in (0, 1, 2)]
-display(Markdown(markdown_table([{k: row[k] for k in ("algo", "seed", "best", "behaviour", "length", "forward (m)")}
-                                 for row in hopper])))
+display(Markdown(lesson.behaviour_table(experiment, runs)))
 
 # %% [markdown]
 # ## What the runs say
 #
-# The next cell writes its text from the table above, so it stays true when the runs change.
+# Said plainly, from the tables above (the next cell writes it from the runs, so it stays true when
+# they change and on either simulator): on the pendulum, whether each algorithm does worse than DDPG
+# at its best; on Hopper, its best and also the policy each run *ends* with.
 
 # %%
-ALGOS = ("DDPG", "DDPG + PER", "DDPG + LAP", "DDPG + PAL")
-lines = []
-for task in ("InvertedPendulum", "Hopper"):
-    found = {algo: next((r for r in rows if (r["task"], r["setting"]) == (task, algo)), None) for algo in ALGOS}
-    if not all(found.values()):
-        lines.append(f"- **{task}**: not every algorithm has runs yet.")
-        continue
-    maxima = "; ".join(f"{algo} {found[algo]['max']}" for algo in ALGOS)
-    versus = "; ".join(f"{algo} {found[algo]['this − DDPG max, 95% CI']} (P = {found[algo]['P(this > DDPG)']})"
-                       for algo in ALGOS[1:])
-    solved = ", ".join(f"{algo} {sum(r.best >= 1000 for r in panels[task][algo])}/{len(panels[task][algo])}"
-                       for algo in ALGOS)
-    lines.append(f"- **{task}**, max (mean ± std over seeds): {maxima}. Against DDPG: {versus}. "
-                 f"Seeds with a best evaluation of at least 1000: {solved}.")
-kinds = {}
-for row in hopper:
-    kinds.setdefault(row["algo"], []).append(f"{row['behaviour']} (seed {row['seed']})")
-if kinds:
-    lines.append("- **Hopper**, what the best policies do: "
-                 + "; ".join(f"{algo}: {', '.join(labels)}" for algo, labels in kinds.items()) + ".")
-display(Markdown("\n".join(lines)))
+display(Markdown(lesson.what_the_runs_say(experiment, runs)))
 
 # %% [markdown]
 # ## Summary
@@ -331,8 +294,10 @@ display(Markdown("\n".join(lines)))
 #   loss with LAP's expected gradient) aim at a point between the median and the mean of the targets,
 #   not at the mean: robust, not unbiased.
 # - LAP and PAL have the same expected gradient — checked exactly and by sampling here and in the tests.
-# - Whether that fixes DDPG on these tasks is an empirical question; the cell above answers it from
-#   the committed runs, and the README's "LAP and PAL" section discusses it.
+# - Whether that fixes DDPG on these tasks is an empirical question, and the answer can differ by
+#   task and by metric: the cell above gives it from this simulator's committed runs — which
+#   algorithms do worse than DDPG at their best, and which keep their policy to the end. A short live
+#   run cannot answer it: it shows only the beginning of a committed run.
 #
 # ## Exercises
 #
@@ -392,18 +357,39 @@ else:
     print(f"Correct: {factor:.3f}")
 
 # %% [markdown]
-# 3. Run DDPG + LAP on the pendulum with `lap_alpha=0.0`. What is left of LAP, and what does comparing
-#    it with DDPG + LAP then test? *Hint:* with $\alpha = 0$ every priority is 1.
+# 3. How much of its best does each algorithm keep on Hopper? For every committed Hopper run of the
+#    grid (every seed), take its final evaluation over its best; give the median per algorithm.
+#    *Hint:* `lesson.lap_cells(experiment, runs, experiment.envs[-1], seeds=None)` gives
+#    `{label: runs}`, and `ddpg_lib.aggregate.scores(runs, "final")` an array of finals.
 #
 # <details><summary>Solution</summary>
 #
-# With $\alpha = 0$ sampling is uniform (stratified) and only the Huber loss remains: DDPG with a Huber
-# critic loss. Set against DDPG + LAP it separates LAP's two halves, the loss and the prioritisation,
-# as lesson 3's $\alpha = 0$ control separated PER's prioritisation from its machinery:
-# `train(TrainConfig(env_id=PENDULUM, algo="ddpg_lap", lap_alpha=0.0, seed=0, **budget))`.
+# ```python
+# from ddpg_lib.aggregate import scores
+#
+# every_seed = lesson.lap_cells(experiment, runs, experiment.envs[-1], seeds=None)
+# kept = {label: float(np.median(scores(members, "final") / scores(members, "best")))
+#         for label, members in every_seed.items()}
+# ```
+# The check prints the medians. On PyBullet's committed runs the median DDPG + LAP and DDPG + PAL run
+# ends at its best, the median DDPG + PER run close to it, while the median DDPG run keeps well under
+# half of it: LAP's effect on Hopper is on what a run ends with, not on its best score — though some
+# LAP seeds collapse too, which is why the median and not the mean is asked for.
 #
 # </details>
-#
+
+# %%
+kept = None  # {label: median over runs of final / best}
+if kept is None:
+    print("Exercise 3: fill in `kept`, then rerun this cell.")
+else:
+    from ddpg_lib.aggregate import scores as _scores
+
+    for label, members in lesson.lap_cells(experiment, runs, experiment.envs[-1], seeds=None).items():
+        assert np.isclose(kept[label], np.median(_scores(members, "final") / _scores(members, "best"))), label
+    print("Correct: " + "; ".join(f"{label} {value:.2f}" for label, value in kept.items()))
+
+# %% [markdown]
 # 4. Lesson 3's trap began with terminal transitions taking a large share of the priority mass. Give one
 #    transition the error 50 and 999 others the error 0.1: what share of the mass does the first get under
 #    PER's $(|\delta| + \epsilon)^{0.6}$, and under LAP's $\max(|\delta|, 1)^{0.4}$?
@@ -429,3 +415,16 @@ else:
     assert np.isclose(shares[0], 50**0.6 / (50**0.6 + 999 * (0.1 + 1e-6) ** 0.6)), "PER's share"
     assert np.isclose(shares[1], 50**0.4 / (50**0.4 + 999)), "LAP's share"
     print(f"Correct: PER {shares[0]:.2%}, LAP {shares[1]:.2%}")
+
+# %% [markdown]
+# 5. What is left of DDPG + LAP with `lap_alpha=0.0`, and what would comparing it with DDPG + LAP
+#    test? (You can run it: the solution has the line.) *Hint:* with $\alpha = 0$ every priority is 1.
+#
+# <details><summary>Solution</summary>
+#
+# With $\alpha = 0$ sampling is uniform (stratified) and only the Huber loss remains: DDPG with a Huber
+# critic loss. Set against DDPG + LAP it separates LAP's two halves, the loss and the prioritisation,
+# as lesson 3's $\alpha = 0$ control separated PER's prioritisation from its machinery:
+# `train(TrainConfig(env_id=PENDULUM, algo="ddpg_lap", lap_alpha=0.0, seed=0, **budget))`.
+#
+# </details>

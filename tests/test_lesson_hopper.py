@@ -81,6 +81,7 @@ def test_three_seed_reading_names_a_clean_split_and_its_chance():
 def test_ten_seed_reading_says_whether_the_intervals_overlap():
     apart = lesson.ten_seed_reading(_cells([100.0 + s for s in range(10)], [900.0 + s for s in range(10)]))
     assert "the intervals do not overlap" in apart and "every DDPG + PER seed beats every DDPG seed" in apart
+    assert "Fewer than 5" in lesson.ten_seed_reading(_cells([1.0, 2.0, 3.0], [4.0, 5.0, 6.0]))
     alike = lesson.ten_seed_reading(_cells([100.0 * s for s in range(10)], [100.0 * s + 5 for s in range(10)]))
     assert "do not overlap" not in alike and "the intervals overlap" in alike
 
