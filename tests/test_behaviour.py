@@ -74,5 +74,10 @@ def test_behaviour_table_classifies_each_runs_best_evaluation(tmp_path):
     assert rows[0]["step"] == 4_000 and rows[0]["forward (m)"] == 0.45 and rows[0]["reward parts"] == "alive +1000.0"
     assert behaviour_counts(rows)[("ddpg", "defaults")] == {"hopping": 0, "standing": 1, "falling": 0}
     text = write_behaviour_table(tmp_path, [standing, hopping, preset]).read_text()
-    assert "| DDPG + PER | defaults | 1 | 0 | 0 | 1 |" in text and "at least 1 m forward" in text
+    assert "| HopperBulletEnv-v0 | DDPG + PER | defaults | 1 | 0 | 0 | 1 |" in text and "at least 1 m forward" in text
+    mujoco = _hopper_run(0, [[500, 500]], [[3.0, 2.5]])
+    mujoco.config = {**mujoco.config, "env_id": "Hopper-v5"}
+    text = write_behaviour_table(tmp_path, [standing, mujoco]).read_text()  # a count per task, never merged
+    assert "| HopperBulletEnv-v0 | DDPG | defaults | 0 | 1 | 0 | 1 |" in text
+    assert "| Hopper-v5 | DDPG | defaults | 1 | 0 | 0 | 1 |" in text
     assert write_behaviour_table(tmp_path, [pendulum]) is None  # no run with the measurements

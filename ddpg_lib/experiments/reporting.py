@@ -296,8 +296,10 @@ def write_behaviour_table(out_dir: str | os.PathLike, runs: Sequence[RunResult])
     rows = behaviour_rows(runs)
     if not rows:
         return None
-    counts = [{"algo": ALGO_LABELS[algo], "setting": setting, **cell, "runs": sum(cell.values())}
-              for (algo, setting), cell in behaviour_counts(rows).items()]
+    tasks = sorted({str(row["task"]) for row in rows})
+    counts = [{"task": task, "algo": ALGO_LABELS[algo], "setting": setting, **cell, "runs": sum(cell.values())}
+              for task in tasks
+              for (algo, setting), cell in behaviour_counts([r for r in rows if r["task"] == task]).items()]
     note = (f"The best evaluation's episodes of each run: *hopping* if the torso moved at least {HOP_METRES:g} m "
             f"forward, else *standing* if the episode lasted at least {STAND_FRACTION * EPISODE_STEPS:.0f} of "
             f"{EPISODE_STEPS} steps, else *falling*; a run's class is its episodes' majority. Columns "
