@@ -171,11 +171,14 @@ def _p_phrase(p: float) -> str:
 
 def _direction(cells: Mapping[str, Sequence[RunResult]], label: str, metric: str) -> str:
     """How ``label``'s mean compares with the first cell's (DDPG's), in words: ``does worse than`` or
-    ``does better than`` at Welch's p < 0.05, else ``is lower than, but not clearly different from,`` (or higher)."""
+    ``does better than`` at Welch's p < 0.05, ``ties with`` for equal means, else ``is lower than, but not clearly
+    different from,`` (or higher)."""
     base_label = next(iter(cells))
     base, mine = scores(cells[base_label], metric), scores(cells[label], metric)
     p = welch_p_value(base, mine)
     lower = mine.mean() < base.mean()
+    if np.isclose(mine.mean(), base.mean()):
+        return "ties with"
     if p == p and p < 0.05:
         return "does worse than" if lower else "does better than"
     return f"is {'lower' if lower else 'higher'} than, but not clearly different from,"

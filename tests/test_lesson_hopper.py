@@ -131,7 +131,7 @@ def test_alive_share_reads_either_simulators_alive_bonus():
 
 
 def test_evidence_says_when_a_setting_turns_the_ranking_round():
-    table1 = _cells([900.0, 1000.0, 950.0, 980.0], [800.0, 850.0, 870.0, 820.0])
+    table1 = _cells([900.0, 1000.0, 950.0, 980.0, 990.0], [800.0, 850.0, 870.0, 820.0, 810.0])
     preset = _cells([400.0, 500.0, 600.0], [700.0, 800.0, 900.0])
     same = _cells([900.0, 950.0, 1000.0], [700.0, 710.0, 720.0])
     text = lesson.evidence(table1, preset, same, [_measured(0, 1000.0, 1000, 0.4)], HOPPER)

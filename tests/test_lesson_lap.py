@@ -72,6 +72,9 @@ def test_what_the_runs_say_states_worse_and_better_plainly():
     assert "final evaluation over every committed seed**: DDPG 530 (6 seeds)" in text
     assert "With every seed the gap shrinks and is no longer clear." in text
     assert lesson.what_the_runs_say(get_experiment("lap"), []) == "Not every algorithm has committed runs yet."
+    solved = _grid({a: [1000.0] * 3 for a in lesson.ALGOS}, {a: [900.0, 950.0, 1000.0] for a in lesson.ALGOS},
+                   {a: [100.0, 200.0, 300.0] for a in lesson.ALGOS})
+    assert "DDPG + LAP ties with DDPG: DDPG + LAP 1000" in lesson.what_the_runs_say(get_experiment("lap"), solved)
 
 
 def test_seed_table_compares_with_ddpg_per_metric():
