@@ -33,7 +33,7 @@ from pathlib import Path
 
 CHROMIUM = "/usr/bin/chromium"
 DOCS = Path(__file__).resolve().parent
-NOTEBOOKS = DOCS.parent / "notebooks"
+LESSONS = DOCS / "lessons"  # the copies of the notebooks that the site was built from (conf.py)
 PAGE_TIMEOUT_MS = 120_000  # generous: a loaded 2-core machine can take seconds per page
 IMAGE_MIMES = ("image/png", "image/gif", "image/jpeg", "image/svg+xml")
 
@@ -70,7 +70,7 @@ def expected_images(page: str) -> int | None:
     """For a lesson page, how many image outputs its notebook stores; None for any other page."""
     if not page.startswith("lessons/") or page == "lessons/index.html":
         return None
-    notebook = NOTEBOOKS / (Path(page).stem + ".ipynb")
+    notebook = LESSONS / (Path(page).stem + ".ipynb")
     cells = json.loads(notebook.read_text(encoding="utf-8"))["cells"]
     return sum(any(m in out.get("data", {}) for m in IMAGE_MIMES)
                for cell in cells for out in cell.get("outputs", []))

@@ -59,6 +59,7 @@ napoleon_numpy_docstring = True
 html_theme = "sphinx_book_theme"
 html_title = "ddpg-per"
 html_static_path = ["_static"]
+html_css_files = ["book.css"]
 html_theme_options = {
     "repository_url": REPOSITORY,
     "use_repository_button": True,
@@ -137,7 +138,9 @@ def plain_docstrings(app, what, name, obj, options, lines: list[str]) -> None:
 
 
 def setup(app) -> None:
-    """Copy the lessons in; register the badge transform and the docstring hook."""
+    """Copy the lessons in; drop the API pages of the last build (a renamed module's page would stay and
+    fail the build); register the badge transform and the docstring hook."""
     copy_lessons()
+    shutil.rmtree(DOCS / "api" / "generated", ignore_errors=True)
     app.add_transform(LocalColabBadge)
     app.connect("autodoc-process-docstring", plain_docstrings)
