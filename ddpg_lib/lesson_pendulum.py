@@ -471,6 +471,9 @@ def trap_lines(groups: RunsByLabel) -> str:
     """Per group: how many seeds leave the trap and when, how many reach 1000, each seed's maximum."""
     lines = []
     for label, members in groups.items():
+        if not members:
+            lines.append(f"- **{label}**: no committed runs of this cell on the simulator shown yet.")
+            continue
         left = [r for r in members if r.first_step_reaching(TRAP_EXIT) is not None]
         when = f", first at steps {_steps([r.first_step_reaching(TRAP_EXIT) for r in left])}" if left else ""
         lines.append(f"- **{label}**: {len(left)} of {len(members)} seeds leave the trap (an evaluation at or above "
@@ -544,5 +547,5 @@ def trap_evidence(uniform: Sequence[RunResult], prioritized: Sequence[RunResult]
 def committed_answer(title: str, groups: RunsByLabel) -> str:
     """A collapsed Markdown block (``<details>``) with what the committed runs of ``groups`` did, for an
     exercise whose answer they hold."""
-    body = trap_lines(groups) if any(groups.values()) else "No committed runs of this cell on either simulator yet."
+    body = trap_lines(groups) if any(groups.values()) else "No committed runs of this cell on the simulator shown yet."
     return f"<details><summary>{title}</summary>\n\n{body}\n\n</details>"

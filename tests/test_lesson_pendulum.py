@@ -198,6 +198,9 @@ def test_trap_lines_seed_table_and_comparison():
     assert lines[1].startswith("- **DDPG + PER**: 1 of 3 seeds leave the trap (an evaluation at or above 100, "
                                "first at steps 4,000); 0 reach 1000")
     assert "best evaluations 30, 20, 583, final ones 9, 9, 583" in lines[1]
+    assert lp.trap_lines({"DDPG": ddpg, "missing": []}).splitlines()[1] == (
+        "- **missing**: no committed runs of this cell on the simulator shown yet.")
+    assert "No committed runs of this cell" in lp.committed_answer("What the runs did", {"missing": []})
     table = lp.seed_table({"DDPG": ddpg, "DDPG + PER": per})
     assert "| DDPG + PER | –, –, 4,000 | 30, 20, 583 | 9, 9, 583 | 0 of 3 |" in table and "95%" not in table
     line = lp.comparison_line("DDPG", ddpg, "DDPG + PER", per)
