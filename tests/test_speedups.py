@@ -98,6 +98,7 @@ def compiled_and_eager():
     return compiled, eager, stats
 
 
+@pytest.mark.slow  # compiles with TorchInductor: about a minute
 def test_compiled_update_equals_eager_update_to_rounding(compiled_and_eager):
     compiled, eager, stats = compiled_and_eager
     for got, want in stats:
@@ -115,6 +116,7 @@ def test_compiled_update_equals_eager_update_to_rounding(compiled_and_eager):
     assert moved > 1e-2
 
 
+@pytest.mark.slow  # compiles with TorchInductor: about a minute
 def test_compiled_update_checkpoints_are_the_eager_ones(compiled_and_eager):
     """Same modules and optimisers: a compiled agent's state loads into an eager one and back."""
     compiled, eager, _ = compiled_and_eager
@@ -127,6 +129,7 @@ def test_compiled_update_checkpoints_are_the_eager_ones(compiled_and_eager):
     assert other.critic_opt.state_dict()["state"].keys() == compiled.critic_opt.state_dict()["state"].keys()
 
 
+@pytest.mark.slow  # compiles with TorchInductor: about a minute
 def test_compiled_update_refuses_bad_input_and_leaves_the_agent_intact(compiled_and_eager):
     compiled, _, _ = compiled_and_eager
     before = copy.deepcopy(compiled.state_dict())
@@ -151,6 +154,7 @@ def test_compile_update_is_validated():
         TrainConfig(compile_update="yes")
 
 
+@pytest.mark.slow  # compiles with TorchInductor: about a minute
 def test_training_with_compile_update_learns_the_same_way():
     """A short pendulum run: the compiled run's losses follow the eager run's (same batches, same steps)."""
     base = dict(total_steps=600, warmup_steps=0, learning_starts=64, eval_every=600, eval_episodes=1,
@@ -175,6 +179,7 @@ def test_a_failed_compilation_says_what_to_do(monkeypatch):
         compile_pass(lambda x: (x + 1,), [torch.zeros(3)])
 
 
+@pytest.mark.slow  # compiles with TorchInductor: about a minute
 def test_a_batch_of_another_size_gets_its_own_compiled_passes(compiled_and_eager):
     compiled, _, _ = compiled_and_eager
     twin = copy.deepcopy(compiled.state_dict())
