@@ -43,7 +43,8 @@ def test_user_extras_bring_no_development_tools(extra):
 def test_dev_extra_has_every_development_tool_and_requirements_installs_it():
     assert set(DEV_TOOLS) | {"pybullet", "mujoco", "ipykernel"} <= _expanded("dev")
     lines = [line.strip() for line in (ROOT / "requirements.txt").read_text().splitlines()]
-    assert "-e .[dev]" in lines
+    assert "-e .[dev,docs]" in lines  # and the book's tools, which CI builds and checks
+    assert {"sphinx", "myst-nb", "playwright", "jupyterlab"} <= _expanded("docs")
 
 
 def test_bounds_are_lower_bounds_not_pins():
