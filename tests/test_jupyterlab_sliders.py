@@ -79,7 +79,7 @@ CLASSIC = Frontend("classic", "notebooks/", "", "#menubar .dropdown-toggle", "Ce
 def server_command(frontend: Frontend, port: int, root: Path) -> list[str]:
     """The command that starts ``frontend``'s server on 127.0.0.1:``port`` over ``root``, with no token."""
     if frontend is LAB:
-        return [sys.executable, "-m", "jupyter", "lab", "--no-browser", "--allow-root", f"--port={port}",
+        return [sys.executable, "-m", "jupyterlab", "--no-browser", "--allow-root", f"--port={port}",
                 "--ServerApp.ip=127.0.0.1", "--IdentityProvider.token=", "--ServerApp.password=",
                 f"--ServerApp.root_dir={root}", "--LabApp.news_url=None",
                 "--LabApp.check_for_updates_class=jupyterlab.NeverCheckForUpdate"]
