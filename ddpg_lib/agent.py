@@ -33,8 +33,9 @@ from ddpg_lib.config import TrainConfig
 from ddpg_lib.losses import critic_loss_for
 from ddpg_lib.networks import Actor, Critic
 from ddpg_lib.noise import GaussianNoise, OrnsteinUhlenbeckNoise
-from ddpg_lib.replay import Batch
+from ddpg_lib.replay import MAX_DIM, Batch
 from ddpg_lib.speedups import FusedAdamStep, flush_denormals, soft_update_, step_on
+from ddpg_lib.validation import finite_vector, integer, seed_value
 
 
 def resolve_device(device: str) -> torch.device:
@@ -72,8 +73,10 @@ class DDPG:
     def __init__(self, obs_dim: int, act_dim: int, action_low: ArrayLike, action_high: ArrayLike,
                  config: TrainConfig | None = None, seed: int | np.random.SeedSequence | None = None) -> None:
         self.config = config = config if config is not None else TrainConfig()
+        if not isinstance(config, TrainConfig):
+            raise TypeError(f"config must be a TrainConfig, got {type(config).__name__}")
         self.device = resolve_device(config.device)
-        self.obs_dim, self.act_dim = obs_dim, act_dim
+        self.obs_dim, self.act_dim = integer("obs_dim", obs_dim, 1, MAX_DIM), integer("act_dim", act_dim, 1, MAX_DIM)
         self.scale = ActionScale(action_low, action_high, act_dim)
         self.action_low, self.action_high = self.scale.low, self.scale.high
 
@@ -106,7 +109,7 @@ class DDPG:
         self._online_buffers = list(self.actor.buffers()) + list(self.critic.buffers())
         self._target_buffers = list(self.actor_target.buffers()) + list(self.critic_target.buffers())
 
-        self.rng = np.random.default_rng(config.seed if seed is None else seed)
+        self.rng = np.random.default_rng(config.seed if seed is None else seed_value("seed", seed))
         if config.noise == "gaussian":
             self.noise: GaussianNoise | OrnsteinUhlenbeckNoise = GaussianNoise(
                 act_dim, config.noise_std, self.rng)
@@ -118,8 +121,7 @@ class DDPG:
     # -- acting ------------------------------------------------------------------------------------
     def act(self, obs: ArrayLike, explore: bool = True) -> np.ndarray:
         """mu(s) in environment units, plus exploration noise when ``explore``, clipped to the bounds."""
-        obs_t = torch.as_tensor(np.asarray(obs, dtype=np.float32).reshape(1, self.obs_dim),
-                                device=self.device)
+        obs_t = torch.as_tensor(finite_vector("obs", obs, self.obs_dim).reshape(1, self.obs_dim), device=self.device)
         if self.config.batch_norm:
             self.actor.eval()
         with torch.no_grad():
@@ -143,6 +145,7 @@ class DDPG:
         written with none of them, and the tests hold the two equal. With ``compile_update`` the same
         steps run through :class:`ddpg_lib.compiled.CompiledUpdate`.
         """
+        self._check_batch_sizes(batch)
         if self._compiled_update is not None:
             return self._compiled_update(batch)
         _check_finite_batch(batch)
@@ -172,6 +175,15 @@ class DDPG:
             return UpdateStats(td_errors=td_error.detach().squeeze(1).cpu().numpy(),
                                critic_loss=critic_loss_value, actor_loss=actor_loss.item(),
                                mean_q=q.detach().mean().item())
+
+    def _check_batch_sizes(self, batch: Batch) -> None:
+        """``batch`` a :class:`Batch` (whose fields it checked against each other when it was built) with
+        this agent's observation and action sizes."""
+        if not isinstance(batch, Batch):
+            raise TypeError(f"batch must be a Batch (as ReplayBuffer.sample returns), got {type(batch).__name__}")
+        if batch.obs.shape[1] != self.obs_dim or batch.action.shape[1] != self.act_dim:
+            raise ValueError(f"batch.obs has {batch.obs.shape[1]} columns and batch.action {batch.action.shape[1]}; "
+                             f"this agent has obs_dim={self.obs_dim} and act_dim={self.act_dim}")
 
     def _copy_norm_statistics(self) -> None:
         with torch.no_grad():

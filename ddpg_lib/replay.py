@@ -30,8 +30,22 @@ import numpy as np
 from numpy.typing import ArrayLike
 
 from ddpg_lib._jit import jit
+from ddpg_lib.config import MAX_BATCH, MAX_BUFFER
 from ddpg_lib.sum_tree import SumTree
-from ddpg_lib.validation import finite_vector, flag, indexed_arrays, indexed_values, number, positive_int
+from ddpg_lib.validation import (
+    batch_fields,
+    finite_vector,
+    flag,
+    indexed_arrays,
+    indexed_values,
+    integer,
+    number,
+    seed_value,
+)
+
+# The largest sizes a buffer accepts (TrainConfig's bounds for the capacity and the batch, and a bound on
+# a vector's length): beyond them an argument is a mistake, which numpy would answer with a MemoryError.
+MAX_CAPACITY, MAX_SAMPLE, MAX_DIM = MAX_BUFFER, MAX_BATCH, 100_000
 
 
 def sampling_probabilities(td_errors: ArrayLike, alpha: float, eps: float = 1e-6) -> np.ndarray:
@@ -125,13 +139,17 @@ def plain_sample(stored: ArrayLike, uniforms: ArrayLike, beta: float) -> tuple[n
     return indices, weights.astype(np.float32)
 
 
-@dataclass
+@dataclass(frozen=True)
 class Batch:
     """A minibatch of transitions; row ``k`` of every array belongs to the same transition.
 
     ``terminated`` is 1.0 for a true terminal state and 0.0 otherwise (a time limit included: it
     still bootstraps), ``weights`` the importance-sampling weights (all ones for uniform replay) and
     ``indices`` the buffer slots, to hand back to ``update_priorities``.
+
+    The shapes are checked against each other once, here, where the batch is built
+    (:func:`ddpg_lib.validation.batch_fields`: numpy arrays, one row per transition, float32), and the
+    batch is frozen; ``DDPG.update`` checks the columns against the agent's sizes.
     """
 
     obs: np.ndarray  # (B, obs_dim) float32
@@ -141,6 +159,9 @@ class Batch:
     terminated: np.ndarray  # (B,) float32
     weights: np.ndarray  # (B,) float32
     indices: np.ndarray  # (B,) int64
+
+    def __post_init__(self) -> None:
+        batch_fields(self)
 
     def __len__(self) -> int:
         return int(self.indices.shape[0])
@@ -156,15 +177,16 @@ class ReplayBuffer:
     ``update_priorities`` only validates its input, so both buffers plug into the same loop.
     """
 
+    _extra_state_keys: tuple[str, ...] = ()  # what a subclass's state_dict adds
+
     def __init__(self, capacity: int, obs_dim: int, act_dim: int, seed: int | None = None) -> None:
-        self.capacity = positive_int("capacity", capacity)
-        self.obs_dim = positive_int("obs_dim", obs_dim)
-        self.act_dim = positive_int("act_dim", act_dim)
-        self.rng = np.random.default_rng(seed)
+        self.capacity = integer("capacity", capacity, 1, MAX_CAPACITY)
+        self.obs_dim, self.act_dim = integer("obs_dim", obs_dim, 1, MAX_DIM), integer("act_dim", act_dim, 1, MAX_DIM)
+        self.rng = np.random.default_rng(seed_value("seed", seed))
         # One row per transition, [obs | action | reward | next_obs | terminated], so that a minibatch is a
         # single gather; the named fields below are views into it.
         o, a = self.obs_dim, self.act_dim
-        self._storage = np.zeros((self.capacity, 2 * o + a + 2), dtype=np.float32)
+        self._storage = _zeros_for(self.capacity, 2 * o + a + 2)
         self.obs = self._storage[:, :o]
         self.action = self._storage[:, o:o + a]
         self.reward = self._storage[:, o + a]
@@ -213,6 +235,10 @@ class ReplayBuffer:
         self.rng.bit_generator.state = state["rng"]
 
     def _check_state(self, state: dict[str, Any]) -> None:
+        missing = [k for k in (*_STATE_KEYS, *self._extra_state_keys) if not isinstance(state, dict) or k not in state]
+        if missing:
+            raise ValueError(f"state must be a dict with the keys {list(_STATE_KEYS + self._extra_state_keys)}; "
+                             f"missing {missing}")
         if int(state["capacity"]) != self.capacity:
             raise ValueError(f"state has capacity {state['capacity']}, buffer has {self.capacity}")
         n = int(state["size"])
@@ -254,7 +280,8 @@ class ReplayBuffer:
 
     def _check_sample_args(self, batch_size: Any, beta: Any) -> tuple[int, float]:
         """``batch_size`` an integer >= 1, ``beta`` in ``[0, 1]``, and something to sample from."""
-        batch_size = positive_int("batch_size", batch_size)
+        if not (type(batch_size) is int and 1 <= batch_size <= MAX_SAMPLE):
+            batch_size = integer("batch_size", batch_size, 1, MAX_SAMPLE)
         if not (type(beta) is float and 0.0 <= beta <= 1.0):  # fast path for the usual float; the
             beta = number("beta", beta, ge=0.0, le=1.0)  # checker converts or refuses everything else
         if self._size == 0:
@@ -266,9 +293,22 @@ class ReplayBuffer:
         return indexed_values(indices, td_errors, self._size, names=_PRIORITY_ARGS, upper_name="len(buffer)")
 
 
+_STATE_KEYS = ("capacity", "next", "size", "obs", "action", "reward", "next_obs", "terminated", "rng")
+
+
+def _zeros_for(capacity: int, width: int) -> np.ndarray:
+    """The buffer's ``(capacity, width)`` float32 storage; ``ValueError`` naming the capacity where it
+    does not fit in memory."""
+    try:
+        return np.zeros((capacity, width), dtype=np.float32)
+    except MemoryError:
+        raise ValueError(f"capacity={capacity} transitions of {width} floats need "
+                         f"{capacity * width * 4 / 2**30:.1f} GiB, more than this machine can allocate") from None
+
+
 def _current_state_keys(state: dict[str, Any]) -> dict[str, Any]:
     """Checkpoints written before the terminal flag's rename hold it as ``done``."""
-    if "done" in state and "terminated" not in state:
+    if isinstance(state, dict) and "done" in state and "terminated" not in state:
         return {**{k: v for k, v in state.items() if k != "done"}, "terminated": state["done"]}
     return state
 
@@ -306,6 +346,8 @@ class PrioritizedReplayBuffer(ReplayBuffer):
             ``[0, len - 1)`` leaves that slot's mass out. Off by default; the ``td3-repo`` preset
             turns it on. The IS weights still use the full total, as baselines' do.
     """
+
+    _extra_state_keys = ("priorities", "max_priority", "alpha", "eps")
 
     def __init__(self, capacity: int, obs_dim: int, act_dim: int, alpha: float = 0.6,
                  eps: float = 1e-6, seed: int | None = None, skip_newest: bool = False) -> None:

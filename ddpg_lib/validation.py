@@ -251,3 +251,48 @@ def strict_flag(name: str, value: Any) -> bool:
     if not isinstance(value, bool):
         raise TypeError(f"{name} must be True or False, got {value!r}")
     return value
+
+
+# A minibatch's fields: (name, number of dimensions, dtype kinds allowed), in the order of ``Batch``.
+_BATCH_FIELDS = (("obs", 2, "f"), ("action", 2, "f"), ("reward", 1, "f"), ("next_obs", 2, "f"),
+                 ("terminated", 1, "f"), ("weights", 1, "f"), ("indices", 1, "iu"))
+_FLOAT32 = np.dtype(np.float32)
+
+
+def batch_fields(batch: Any) -> None:
+    """Raise an error naming the field unless every field of ``batch`` (a ``Batch``) is a numpy array,
+    ``obs``, ``action`` and ``next_obs`` of shape ``(B, ...)``, the others of shape ``(B,)``, with one
+    ``B >= 1`` throughout and ``next_obs`` of the shape of ``obs``; the float fields float32 (what the
+    networks compute in), ``indices`` integers. Nothing is broadcast: a ``(1,)`` reward on an 8-row batch
+    is an error, not 8 equal rewards."""
+    rows = None
+    for name, ndim, kinds in _BATCH_FIELDS:
+        value = getattr(batch, name)
+        if type(value) is not np.ndarray:
+            raise TypeError(f"batch.{name} must be a numpy array, got {type(value).__name__}")
+        if rows is None:
+            rows = value.shape[0] if value.ndim == ndim else None
+        if value.ndim != ndim or value.shape[0] != rows:
+            b = "B" if rows is None else rows
+            want = f"({b}, n)" if ndim == 2 else f"({b},)"
+            raise ValueError(f"batch.{name} must have shape {want}, one row per transition; got {value.shape}")
+        if value.dtype.kind not in kinds or (kinds == "f" and value.dtype != _FLOAT32):
+            kind = "float32" if kinds == "f" else "integers"
+            raise TypeError(f"batch.{name} must be {kind}, got dtype {value.dtype}")
+    if not rows:
+        raise ValueError("a batch must hold at least one transition, got 0")
+    if batch.next_obs.shape != batch.obs.shape:
+        raise ValueError(f"batch.next_obs must have the shape of batch.obs, {batch.obs.shape}; "
+                         f"got {batch.next_obs.shape}")
+
+
+def seed_value(name: str, value: Any) -> Any:
+    """``value`` if numpy's ``default_rng`` takes it as a seed: None, an integer >= 0 (``bool`` is not), a
+    ``SeedSequence``, a ``BitGenerator`` or a ``Generator``; else ``TypeError`` / ``ValueError``."""
+    if value is None or isinstance(value, (np.random.SeedSequence, np.random.BitGenerator, np.random.Generator)):
+        return value
+    if isinstance(value, (bool, np.bool_)) or not isinstance(value, (int, np.integer)):
+        raise TypeError(f"{name} must be None, an integer >= 0 or a numpy SeedSequence, got {value!r}")
+    if value < 0:
+        raise ValueError(f"{name} must be an integer >= 0, got {value}")
+    return value
