@@ -8,8 +8,10 @@ from __future__ import annotations
 
 import hashlib
 import json
+import math
 import os
 import platform
+import sys
 from dataclasses import dataclass, field
 from datetime import datetime, timezone
 from importlib import metadata
@@ -31,8 +33,6 @@ LOG_KEYS = ("step", "critic_loss", "actor_loss", "mean_abs_td", "mean_q", "beta"
 
 
 def package_versions() -> dict[str, str | None]:
-    import sys
-
     versions: dict[str, str | None] = {"python": sys.version.split()[0]}
     for name in TRACKED_PACKAGES:
         try:
@@ -170,22 +170,28 @@ class RunResult:
         return path
 
     @classmethod
-    def load(cls, path: str | os.PathLike) -> RunResult:
+    def load(cls, path: str | os.PathLike, require_checksum: bool = False) -> RunResult:
         """Read a run file; ``ValueError`` naming the file if it is not one, is of another format
-        version, or fails its checksum (files written before checksums existed have none)."""
+        version, fails its checksum or holds values no run can have (:func:`check_run_data`).
+
+        Every run file of this format is written with a checksum. One without (written before
+        checksums existed, or with the key removed) is refused with ``require_checksum`` (what
+        ``report`` does) and otherwise loaded with an :class:`UncheckedRunFile` warning naming it.
+        """
         try:
-            with open(path, encoding="utf-8") as f:
-                data = json.load(f)
-            if not isinstance(data, dict):
-                raise ValueError("the file holds no JSON object")
+            data = _read_json(path)
             if data.get("format_version") != FORMAT_VERSION:
                 raise ValueError(f"format version {data.get('format_version')!r}, this library reads {FORMAT_VERSION}")
             stored = data.pop("sha256", None)
             if stored is not None and stored != content_digest(data):
                 raise ValueError("checksum mismatch: the file was changed or is corrupted")
-            return cls.from_dict(data)
-        except (ValueError, KeyError, TypeError) as err:  # JSON and UTF-8 errors are ValueErrors
+            check_run_data(data)
+            run = cls.from_dict(data)
+        except (ValueError, KeyError, TypeError, OverflowError, RecursionError) as err:
             raise ValueError(f"{path}: not a readable run file ({type(err).__name__}: {err})") from None
+        if stored is None:
+            _unchecked(path, require_checksum)
+        return run
 
     def summary(self) -> str:
         c = self.config
@@ -217,3 +223,173 @@ def content_digest(data: dict[str, Any]) -> str:
     """sha256 of a run file's content in canonical JSON (sorted keys), the checksum field excluded."""
     canonical = json.dumps({k: v for k, v in data.items() if k != "sha256"}, sort_keys=True, allow_nan=True)
     return hashlib.sha256(canonical.encode()).hexdigest()
+
+
+# -- what a run file may hold ---------------------------------------------------------------------------
+STATUSES = ("partial", "complete")
+# Config fields every run file has named since the first (later fields take their defaults when missing).
+REQUIRED_CONFIG = ("env_id", "algo", "seed", "beta_schedule", "total_steps", "eval_every", "eval_episodes")
+
+
+class UncheckedRunFile(UserWarning):
+    """A run file without a checksum was loaded: nothing vouches for its content."""
+
+
+def _read_json(path: str | os.PathLike) -> dict[str, Any]:
+    """The JSON object in ``path`` (``ValueError`` if it holds something else, ``RecursionError`` if
+    nested too deeply; ``OSError`` as ``open`` raises it)."""
+    with open(path, encoding="utf-8") as f:
+        data = json.load(f)
+    if not isinstance(data, dict):
+        raise ValueError("the file holds no JSON object")
+    return data
+
+
+def _unchecked(path: str | os.PathLike, require_checksum: bool) -> None:
+    """Refuse (``require_checksum``) or warn about a run file that has no checksum, naming it."""
+    message = (f"{path}: no sha256 checksum, so its content cannot be verified (every run file of format "
+               f"{FORMAT_VERSION} is written with one); if its content is right, add one with "
+               f"ddpg_lib.results.add_checksum({str(path)!r})")
+    if require_checksum:
+        raise ValueError(message)
+    import warnings
+
+    warnings.warn(message, UncheckedRunFile, stacklevel=3)
+
+
+def check_run_data(data: dict[str, Any]) -> None:
+    """Raise ``ValueError`` naming the field where a run file's content is not what training writes:
+    the status, a valid config, evaluation steps that increase on the config's schedule within
+    ``total_steps``, finite returns with one row per evaluation (lengths, distances and reward parts of
+    the same shapes), a log of equal-length number columns, and non-negative finite timings."""
+    from ddpg_lib.config import TrainConfig
+
+    if data.get("status") not in STATUSES:
+        raise ValueError(f"status must be one of {list(STATUSES)}, got {data.get('status')!r}")
+    if not isinstance(data.get("config"), dict):
+        raise ValueError(f"config must be a JSON object, got {data.get('config')!r}")
+    missing = [k for k in REQUIRED_CONFIG if k not in data["config"]]
+    if missing:
+        raise ValueError(f"config lacks {missing}, which every run file names")
+    try:
+        config = TrainConfig.from_dict(data["config"])
+    except (ValueError, TypeError) as err:
+        raise ValueError(f"config: {err}") from None
+    steps = _check_eval_steps(data.get("eval_steps"), config.total_steps, config.eval_every)
+    returns = _number_rows("eval_returns", data.get("eval_returns"), len(steps))
+    if not np.isfinite(returns).all():
+        raise ValueError("eval_returns must be finite, got NaN or infinity")
+    _check_measurements(data, returns.shape, len(steps))
+    _check_log(data.get("log"), config.total_steps)
+    for name in ("wall_time", "eval_time"):
+        value = data.get(name, 0.0)
+        if not _is_number(value) or not math.isfinite(value) or value < 0:
+            raise ValueError(f"{name} must be a finite number >= 0, got {value!r}")
+    for name, kind in (("versions", dict), ("machine", dict), ("created", str)):
+        if not isinstance(data.get(name), kind):
+            raise ValueError(f"{name} must be a JSON {'object' if kind is dict else 'string'}, got {data.get(name)!r}")
+
+
+def _is_number(value: Any) -> bool:
+    return isinstance(value, (int, float)) and not isinstance(value, bool)
+
+
+def _check_eval_steps(steps: Any, total_steps: int, every: int) -> list[int]:
+    """``steps`` if it is a list of integers that increase, each a multiple of ``every`` or ``total_steps``."""
+    if not isinstance(steps, list) or not all(isinstance(s, int) and not isinstance(s, bool) for s in steps):
+        raise ValueError(f"eval_steps must be a list of integers, got {str(steps)[:80]}")
+    if any(b <= a for a, b in zip(steps, steps[1:])):
+        raise ValueError("eval_steps must increase from one evaluation to the next")
+    off = [s for s in steps if not 0 < s <= total_steps or (s % every and s != total_steps)]
+    if off:
+        raise ValueError(f"eval_steps must be multiples of eval_every={every} in [1, total_steps={total_steps}] "
+                         f"(or total_steps itself), got {off[0]}")
+    return steps
+
+
+def _number_rows(name: str, rows: Any, count: int) -> np.ndarray:
+    """``rows`` as a ``(count, width)`` float64 matrix if it is ``count`` lists of ``width >= 1``
+    numbers each (NaN and infinity pass here); an empty list for ``count = 0``."""
+    if not isinstance(rows, list) or len(rows) != count:
+        got = f"{len(rows)} rows" if isinstance(rows, list) else repr(rows)[:80]
+        raise ValueError(f"{name} must have one row per evaluation ({count}), got {got}")
+    widths = {len(row) if isinstance(row, list) else -1 for row in rows}
+    if len(widths) > 1 or widths & {-1, 0}:
+        raise ValueError(f"{name} must be rows of one length >= 1, got rows of lengths {sorted(widths)}")
+    if not all(_is_number(x) for row in rows for x in row):
+        raise ValueError(f"{name} must hold numbers only")
+    return np.asarray(rows, dtype=np.float64).reshape(count, -1) if count else np.zeros((0, 0))
+
+
+def _check_measurements(data: dict[str, Any], shape: tuple[int, ...], count: int) -> None:
+    """Episode lengths (integers >= 0) and forward distances (finite or NaN, for tasks without one)
+    absent, empty or of the returns' ``shape``; each reward part one finite number per evaluation."""
+    for name in ("eval_lengths", "eval_distances"):
+        rows = data.get(name, [])
+        if rows == []:
+            continue
+        values = _number_rows(name, rows, count)
+        if values.shape != shape:
+            raise ValueError(f"{name} must have the shape of eval_returns {shape}, got {values.shape}")
+        if np.isinf(values).any() or (name == "eval_lengths" and not _whole_non_negative(values)):
+            raise ValueError(f"{name} holds a value no episode can have")
+    parts = data.get("eval_reward_parts", {})
+    if not isinstance(parts, dict):
+        raise ValueError(f"eval_reward_parts must be a JSON object, got {parts!r}"[:120])
+    for part, values in parts.items():
+        if not isinstance(values, list) or len(values) != count or not all(
+                _is_number(v) and math.isfinite(v) for v in values):
+            raise ValueError(f"eval_reward_parts[{part!r}] must be one finite number per evaluation ({count})")
+
+
+def _whole_non_negative(values: np.ndarray) -> bool:
+    return bool(np.isfinite(values).all() and (values >= 0).all() and (values == np.round(values)).all())
+
+
+def _check_log(log: Any, total_steps: int) -> None:
+    """The log: lists of numbers of one length (NaN where an interval had nothing), its steps finite,
+    increasing and within ``total_steps``."""
+    if not isinstance(log, dict) or not all(isinstance(v, list) for v in log.values()):
+        raise ValueError("log must be a JSON object of lists")
+    if len({len(v) for v in log.values()}) > 1:
+        raise ValueError("log columns must have one length")
+    if not all(_is_number(x) for column in log.values() for x in column):
+        raise ValueError("log must hold numbers only")
+    steps = np.asarray(log.get("step", []), dtype=np.float64)
+    if not (np.isfinite(steps).all() and (np.diff(steps) > 0).all() and ((steps > 0) & (steps <= total_steps)).all()):
+        raise ValueError(f"log steps must be finite, increasing and in [1, total_steps={total_steps}]")
+
+
+
+def add_checksum(path: str | os.PathLike) -> bool:
+    """Give a run file written before checksums existed its ``sha256``, changing nothing else: the key
+    goes in as the last line of the JSON object and every other byte stays as it was. The content must
+    pass :func:`check_run_data` first. False (nothing written) for a file with a valid checksum already."""
+    text = Path(path).read_text(encoding="utf-8")
+    try:
+        data = json.loads(text)
+        if not isinstance(data, dict) or data.get("format_version") != FORMAT_VERSION:
+            raise ValueError(f"not a run file of format version {FORMAT_VERSION}")
+        if "sha256" in data:
+            RunResult.load(path)  # verified, left alone
+            return False
+        check_run_data(data)
+    except (ValueError, KeyError, TypeError, OverflowError, RecursionError) as err:
+        raise ValueError(f"{path}: no checksum added ({type(err).__name__}: {err})") from None
+    atomic_write_text(path, _with_checksum_line(path, text, content_digest(data)))
+    return True
+
+
+def _with_checksum_line(path: str | os.PathLike, text: str, digest: str) -> str:
+    """``text`` (a run file as ``save`` lays it out) with ``"sha256": digest`` added as its last key;
+    checked to hold the same values and, that line aside, the same bytes."""
+    end = text.rstrip().rfind("}")
+    if end < 1 or text[end - 1] != "\n":
+        raise ValueError(f"{path}: not laid out as run files are written (indent=1); no checksum added")
+    line = ',\n "sha256": ' + json.dumps(digest)
+    new = text[:end - 1] + line + text[end - 1:]
+    parsed = json.loads(new)
+    if parsed.pop("sha256") != digest or content_digest(parsed) != digest or new.replace(line, "", 1) != text:
+        raise ValueError(f"{path}: adding the checksum would change the file; no checksum added")
+    return new
+
