@@ -29,19 +29,44 @@ Groups = list[tuple[TrainConfig, list[RunResult]]]
 
 def load_runs(out_dir: str | os.PathLike) -> list[RunResult]:
     """Every complete run file under ``<out_dir>/runs`` (or in ``out_dir`` itself where it has no
-    ``runs/``, as ``train``'s output folder); unreadable ones are skipped and named on stderr."""
+    ``runs/``, as ``train``'s output folder). Whatever cannot be trusted is skipped and named on stderr,
+    one line each, while the others are loaded: a damaged or invalid file, one without its checksum, a
+    folder or a dangling link named ``*.json``, a file that cannot be read."""
     runs = []
     folder = Path(out_dir, "runs") if Path(out_dir, "runs").is_dir() else Path(out_dir)  # or run files themselves
     for path in sorted(folder.glob("*.json")):
-        try:
-            run = RunResult.load(path)
-        except ValueError as err:  # one damaged file must not stop a report of the others
-            print(f"skipping {err}", file=sys.stderr)
-            continue
-        if run.status == "complete":
-            run.config = TrainConfig.from_dict(run.config).to_dict()  # fields added since take their defaults
+        run = _load_or_name(path)
+        if run is not None and run.status == "complete":
             runs.append(run)
     return runs
+
+
+def _load_or_name(path: Path) -> RunResult | None:
+    """The run in ``path`` with its config completed (fields added since take their defaults), or None
+    after naming on stderr why it was skipped; one odd entry must not stop a report of the others."""
+    odd = _not_a_file(path)
+    if odd is not None:
+        print(f"skipping {path}: {odd}", file=sys.stderr)
+        return None
+    try:
+        run = RunResult.load(path, require_checksum=True)
+        run.config = TrainConfig.from_dict(run.config).to_dict()
+    except ValueError as err:
+        print(f"skipping {err}", file=sys.stderr)
+        return None
+    except OSError as err:
+        print(f"skipping {path}: {err.strerror or err}", file=sys.stderr)
+        return None
+    return run
+
+
+def _not_a_file(path: Path) -> str | None:
+    """Why ``path`` is no file to read (a folder, a dangling link, a pipe, ...), or None for a regular file."""
+    if path.is_file():
+        return None
+    if path.is_symlink() and not path.exists():
+        return "a link to nothing (dangling symlink)"
+    return "a folder, not a run file" if path.is_dir() else "not a regular file"
 
 
 def group_runs(experiment: Experiment, runs: Sequence[RunResult]) -> Groups:
