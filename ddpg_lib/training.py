@@ -21,8 +21,11 @@ exactly as if it had never stopped.
 from __future__ import annotations
 
 import os
+import signal
+import tempfile
 import time
-from collections.abc import Callable
+from collections.abc import Callable, Iterator
+from contextlib import contextmanager
 from dataclasses import asdict, dataclass, field
 from pathlib import Path
 from typing import Any
@@ -31,7 +34,7 @@ import numpy as np
 import torch
 
 from ddpg_lib.agent import DDPG, UpdateStats
-from ddpg_lib.checkpoint import load_checkpoint, save_checkpoint
+from ddpg_lib.checkpoint import check_training_state, load_checkpoint, save_checkpoint
 from ddpg_lib.config import TrainConfig
 from ddpg_lib.envs import env_dims, make_env
 from ddpg_lib.evaluation import evaluate_episodes
@@ -210,7 +213,8 @@ class TrainingLoop:
         self.run.add_evaluation(self.step, result.returns, result.lengths, result.distances, result.reward_parts)
         mean = float(result.returns.mean())
         if self.best_actor_path is not None and mean >= self.run.best:
-            save_actor(self.agent, self.best_actor_path, env_id=cfg.env_id, step=self.step, eval_mean=mean)
+            with naming_target(self.best_actor_path):
+                save_actor(self.agent, self.best_actor_path, env_id=cfg.env_id, step=self.step, eval_mean=mean)
         elapsed = time.perf_counter() - started
         self.run.eval_time += elapsed
         self._interval_started += elapsed  # evaluation time does not count towards steps/s
@@ -239,21 +243,32 @@ class TrainingLoop:
                         where: str = "the checkpoint") -> TrainingLoop:
         """A loop that continues exactly where :meth:`to_checkpoint` left off (``config`` must match;
         ``where`` names the checkpoint in the error otherwise)."""
-        differs = config_differences(TrainConfig.from_dict(state["config"]), config)
+        differs = config_differences(_checkpoint_config(state, where), config, ignore=_execution_fields())
         if differs:
             raise ValueError(f"resume: {where} was made with a different config ({differs}); "
                              "use the same settings, or --overwrite to start afresh")
         loop = cls(config, best_actor_path)
-        loop.agent.load_state_dict(state["agent"])
-        loop.buffer.load_state_dict(state["buffer"])
-        loop.run = RunResult.from_dict(state["run"])
-        loop.step, loop.episode = state["step"], state["episode"]
-        loop.episode_return, loop.episode_length = state["ep_return"], state["ep_len"]
-        loop.episode_actions = list(state["episode_actions"])
-        loop.interval = IntervalStats(**state["interval"])
+        try:
+            loop._restore(state)
+        except (ValueError, KeyError, TypeError, RuntimeError) as err:  # torch: a shape mismatch is a RuntimeError
+            loop.close()
+            raise ValueError(f"resume: {where} holds a state no run of this config can reach ({err}); refusing "
+                             "to resume from it: delete it, or train with --overwrite to start afresh") from None
         loop.obs = _replay_episode(loop.env, config.seed, loop.episode, loop.episode_actions, state["obs"])
         loop.start_clock()
         return loop
+
+    def _restore(self, state: dict[str, Any]) -> None:
+        """Load a checkpoint's state, checked first (:func:`~ddpg_lib.checkpoint.check_training_state`)."""
+        check_training_state(state, self.config, self.agent.obs_dim, self.agent.act_dim)
+        self.agent.load_state_dict(state["agent"])
+        self.buffer.load_state_dict(state["buffer"])
+        self.run = RunResult.from_dict(state["run"])
+        self.run.config = self.config.to_dict()  # the execution fields (checkpoint_every, ...) may have changed
+        self.step, self.episode = state["step"], state["episode"]
+        self.episode_return, self.episode_length = state["ep_return"], state["ep_len"]
+        self.episode_actions = list(state["episode_actions"])
+        self.interval = IntervalStats(**state["interval"])
 
     def finish(self) -> RunResult:
         self.run.wall_time = time.perf_counter() - self._started
@@ -284,8 +299,10 @@ def train(config: TrainConfig, run_path: str | os.PathLike | None = None, resume
             (with ``resume``) or refused, and a checkpoint is resumed (``resume``) or refused.
 
     Ctrl-C (SIGINT, SIGTERM, or a ``KeyboardInterrupt`` from ``callback``) finishes the current step,
-    writes a checkpoint if there is a place for it, and raises ``KeyboardInterrupt``. A second signal
-    stops at once, leaving the last checkpoint as it was.
+    writes a checkpoint if there is a place for it, and raises ``KeyboardInterrupt`` whose ``signum``
+    says which signal (:func:`interrupted_by`). A second signal stops at once, leaving the last
+    checkpoint as it was. The folders of the run file and the checkpoint are checked to be writable
+    before the run starts; a write that fails (a full disk, ``ulimit -f``) names the file it was writing.
     """
     ckpt = _checkpoint_file(config, run_path, resume, checkpoint_path)
     if not overwrite:
@@ -296,6 +313,8 @@ def train(config: TrainConfig, run_path: str | os.PathLike | None = None, resume
             raise FileExistsError(f"a checkpoint of an unfinished run exists at {ckpt}: resume=True "
                                   "(--resume) continues it, overwrite=True (--overwrite) starts afresh")
     best_actor = actor_path_for(run_path) if run_path is not None else None
+    for folder in {Path(p).parent for p in (run_path, ckpt) if p is not None}:
+        check_writable(folder)  # before the run, not after it
     if resume and ckpt is not None and ckpt.exists():
         loop = TrainingLoop.from_checkpoint(load_checkpoint(ckpt), config, best_actor,
                                            where=f"the checkpoint at {ckpt}")
@@ -304,7 +323,8 @@ def train(config: TrainConfig, run_path: str | os.PathLike | None = None, resume
     _run_loop(loop, ckpt, progress, callback)
     run = loop.finish()
     if run_path is not None:
-        run.save(run_path)
+        with naming_target(run_path):
+            run.save(run_path)
     if ckpt is not None and ckpt.exists():
         ckpt.unlink()
     return run
@@ -316,7 +336,7 @@ def _run_loop(loop: TrainingLoop, ckpt: Path | None, progress: bool, callback: C
     bar = progress_bar(total=cfg.total_steps, initial=loop.step, desc=f"{cfg.env_id} {cfg.algo} seed {cfg.seed}",
                        unit="step", disable=not progress, mininterval=0.5, smoothing=0.05)
     try:
-        with DeferredInterrupt() as stop:
+        with _RecordingInterrupt() as stop:
             while not loop.finished:
                 evaluation = loop.advance()
                 if evaluation is not None:
@@ -328,12 +348,65 @@ def _run_loop(loop: TrainingLoop, ckpt: Path | None, progress: bool, callback: C
                     except KeyboardInterrupt:
                         stop.requested = True
                 if ckpt is not None and (loop.checkpoint_due() or stop.requested):
-                    save_checkpoint(loop.to_checkpoint(), ckpt)
+                    with naming_target(ckpt):
+                        save_checkpoint(loop.to_checkpoint(), ckpt)
                 if stop.requested:
-                    raise KeyboardInterrupt
+                    raise interrupted_by(stop.signum)
     finally:
         loop.close()
         bar.close()
+
+
+def interrupted_by(signum: int, message: str | None = None) -> KeyboardInterrupt:
+    """The ``KeyboardInterrupt`` a run (or a grid) stopped by signal ``signum`` raises once its checkpoint
+    is written, with ``signum`` as an attribute (SIGINT for a ``KeyboardInterrupt`` from the callback).
+    Of that exact type, not a subclass: uncaught, it exits the process as Ctrl-C does (status 130)."""
+    interrupt = KeyboardInterrupt(message or f"interrupted by {signal.Signals(signum).name}")
+    interrupt.signum = signum  # type: ignore[attr-defined]
+    return interrupt
+
+
+class _RecordingInterrupt(DeferredInterrupt):
+    """:class:`~ddpg_lib.interrupts.DeferredInterrupt` that also records which signal asked to stop."""
+
+    signum: int = signal.SIGINT
+
+    def _handle(self, signum: int, frame: Any) -> None:
+        self.signum = signum
+        super()._handle(signum, frame)
+
+
+def check_writable(folder: str | os.PathLike) -> None:
+    """Create ``folder`` if needed and write (then remove) an empty file in it; ``OSError`` naming the
+    folder if that fails, so that a run learns it cannot be saved before it starts, not after it ends."""
+    folder = Path(folder)
+    try:
+        folder.mkdir(parents=True, exist_ok=True)
+        with tempfile.TemporaryFile(dir=folder):
+            pass
+    except OSError as err:
+        raise OSError(err.errno, f"cannot write in the output folder ({err.strerror or err})", str(folder)) from None
+
+
+@contextmanager
+def naming_target(path: str | os.PathLike) -> Iterator[None]:
+    """Re-raise an ``OSError`` of the block (a full disk, a file size limit) naming ``path``, the file being
+    written, rather than its temporary file or nothing."""
+    try:
+        yield
+    except OSError as err:
+        if err.filename == str(path):
+            raise
+        raise OSError(err.errno, f"cannot write {Path(path).name} ({err.strerror or err})", str(path)) from None
+
+
+def _checkpoint_config(state: Any, where: str) -> TrainConfig:
+    """The config a checkpoint was made with, or ``ValueError`` naming ``where`` if it holds none."""
+    try:
+        return TrainConfig.from_dict(state["config"])
+    except (KeyError, TypeError, ValueError) as err:
+        raise ValueError(f"resume: {where} holds no valid config ({type(err).__name__}: {err}); delete it, "
+                         "or train with --overwrite to start afresh") from None
 
 
 def _checkpoint_file(config: TrainConfig, run_path: str | os.PathLike | None, resume: bool,
@@ -349,10 +422,18 @@ def _checkpoint_file(config: TrainConfig, run_path: str | os.PathLike | None, re
     return checkpoint_path_for(run_path) if run_path is not None else None
 
 
-def config_differences(old: TrainConfig, new: TrainConfig) -> str:
-    """``field: old -> new`` for every field that differs, or an empty string."""
+def config_differences(old: TrainConfig, new: TrainConfig, ignore: tuple[str, ...] = ()) -> str:
+    """``field: old -> new`` for every field but those in ``ignore`` that differs, or an empty string."""
     return ", ".join(f"{f}: {getattr(old, f)!r} -> {getattr(new, f)!r}" for f in old.to_dict()
-                     if getattr(old, f) != getattr(new, f))
+                     if f not in ignore and getattr(old, f) != getattr(new, f))
+
+
+def _execution_fields() -> tuple[str, ...]:
+    """The fields that set how a run is executed, not what it computes (``checkpoint_every``, ...): a
+    run may resume with other values of them."""
+    from ddpg_lib.experiments.naming import EXECUTION_FIELDS
+
+    return EXECUTION_FIELDS
 
 
 def _existing_finished_run(config: TrainConfig, run_path: str | os.PathLike | None,
@@ -366,7 +447,7 @@ def _existing_finished_run(config: TrainConfig, run_path: str | os.PathLike | No
         return None
     if not resume:
         raise FileExistsError(f"{run_path} holds a finished run; overwrite=True (--overwrite) trains it again")
-    differs = config_differences(TrainConfig.from_dict(existing.config), config)
+    differs = config_differences(TrainConfig.from_dict(existing.config), config, ignore=_execution_fields())
     if differs:
         raise ValueError(f"resume: {run_path} holds a finished run with another config ({differs}); "
                          "--overwrite replaces it")
