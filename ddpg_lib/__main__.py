@@ -151,12 +151,28 @@ def resolve_run_file(spec: Path, runs_dir: Path = RUNS_DIR) -> Path:
 
 def _train(args: argparse.Namespace) -> int:
     from ddpg_lib.experiments import run_id
-    from ddpg_lib.results import RunResult
 
     config = _config_from_args(args)
     if args.out.exists() and not args.out.is_dir():
         raise UsageError(f"--out: {args.out} is a file, not a folder")
     path = args.out / f"{run_id(config)}.json"
+    from ddpg_lib.locks import lock_owner, lock_path_for, run_lock
+
+    with run_lock(path) as mine:  # the per-run lock reproduce takes: one process trains a run at a time
+        if not mine:
+            owner = lock_owner(path)
+            who = owner.describe() if owner is not None else "owner unknown"
+            raise UsageError(f"{path} is being trained by another process ({who}): wait for it, or delete "
+                             f"{lock_path_for(path)} if that process is gone")
+        return _train_locked(args, config, path)
+
+
+def _train_locked(args: argparse.Namespace, config: TrainConfig, path: Path) -> int:
+    """``train`` of ``config`` into ``path`` while holding its lock; Ctrl-C exits 130, SIGTERM 143."""
+    import signal
+
+    from ddpg_lib.results import RunResult
+
     if args.resume and not args.overwrite and path.exists() and RunResult.load(path).status == "complete":
         print(f"{path} is already a finished run with this config: nothing to do")
         print(f"see it with: {show_command(path)}")
@@ -166,10 +182,11 @@ def _train(args: argparse.Namespace) -> int:
     try:
         run = train(config, run_path=path, resume=args.resume, progress=not args.no_progress,
                     overwrite=args.overwrite)
-    except KeyboardInterrupt:
-        print(f"\ninterrupted; checkpoint at {checkpoint_path_for(path)}; continue with the same "
-              f"command plus --resume", file=sys.stderr)
-        return 130
+    except KeyboardInterrupt as err:  # 128 + the signal, as a shell reports it: SIGINT 130, SIGTERM 143
+        signum = getattr(err, "signum", signal.SIGINT)
+        print(f"\ninterrupted by {signal.Signals(signum).name}; checkpoint at {checkpoint_path_for(path)}; "
+              "continue with the same command plus --resume", file=sys.stderr)
+        return 128 + signum
     print(run.summary())
     print(f"run file: {path}")
     print(f"next: {show_command(path)}")
@@ -177,11 +194,20 @@ def _train(args: argparse.Namespace) -> int:
 
 
 def _show(args: argparse.Namespace) -> int:
+    import warnings
+
     from ddpg_lib.plotting import plot_run
-    from ddpg_lib.results import RunResult
+    from ddpg_lib.results import RunResult, UncheckedRunFile
 
     run_file = resolve_run_file(args.run_file)
-    run = RunResult.load(run_file)
+    with warnings.catch_warnings(record=True) as caught:  # a file without checksum: said in one line
+        warnings.simplefilter("always", UncheckedRunFile)
+        run = RunResult.load(run_file)
+    for warning in caught:
+        if issubclass(warning.category, UncheckedRunFile):
+            print(f"warning: {warning.message}", file=sys.stderr)
+        else:
+            warnings.showwarning(warning.message, warning.category, warning.filename, warning.lineno)
     if run_file != args.run_file:
         print(f"run file: {run_file}")
     print(run.summary())

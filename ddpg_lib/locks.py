@@ -1,19 +1,48 @@
 """One run, one process: a lock file beside each run file while it trains.
 
-``<run>.lock`` is created atomically (``O_CREAT | O_EXCL``) and holds the owner's host name and
-process id. A second ``reproduce`` on the same folder finds the lock and leaves that run to its
-owner, so concurrent invocations split a grid instead of repeating it. A lock whose process is
-gone (killed, machine restarted) is stale: it is detected on this host and taken over.
+``<run>.lock`` is created atomically (``O_CREAT | O_EXCL``) and records its owner: host name, process
+id, when it was taken and, on Linux, which process that pid was (boot and start time, so that a pid
+reused by another process is not mistaken for the owner). A second ``reproduce`` or ``train`` of the
+same run finds the lock and leaves that run to its owner, so concurrent invocations split a grid
+instead of repeating it. A lock whose process is gone (killed, machine restarted, pid reused) is
+stale: it is detected on this host and taken over. A lock this host cannot vouch for either way (a
+live pid without the record of its start, another host's) is left alone, and :func:`lock_owner`
+says who holds it.
 """
 
 from __future__ import annotations
 
 import json
 import os
+import signal
 import socket
+import threading
+import time
 from collections.abc import Iterator
-from contextlib import contextmanager
+from contextlib import contextmanager, nullcontext
+from dataclasses import dataclass
+from datetime import datetime, timezone
 from pathlib import Path
+from typing import Any
+
+
+@dataclass(frozen=True)
+class LockOwner:
+    """Who holds a run's lock: ``host``, ``pid``, since when (``started``, seconds since the epoch) and
+    the pid's process identity (``process``, None where unrecorded or not Linux)."""
+
+    host: str
+    pid: int
+    started: float
+    process: str | None = None
+
+    def describe(self) -> str:
+        since = datetime.fromtimestamp(self.started, timezone.utc).isoformat(timespec="seconds")
+        return f"host {self.host}, pid {self.pid}, since {since}"
+
+    def age(self) -> float:
+        """Seconds since the lock was taken."""
+        return time.time() - self.started
 
 
 def lock_path_for(run_path: str | os.PathLike) -> Path:
@@ -22,15 +51,64 @@ def lock_path_for(run_path: str | os.PathLike) -> Path:
 
 @contextmanager
 def run_lock(run_path: str | os.PathLike) -> Iterator[bool]:
-    """Yield True while this process holds the run's lock, False if another live process holds it."""
+    """Yield True while this process holds the run's lock, False if another live process holds it.
+
+    While the lock is held, SIGTERM raises ``KeyboardInterrupt`` (with ``signum`` 15), as Ctrl-C does,
+    instead of ending the process on the spot, so that the lock is released whatever stops the process
+    short of SIGKILL (a training loop defers both signals to the end of its step on its own).
+    """
     path = lock_path_for(run_path)
     path.parent.mkdir(parents=True, exist_ok=True)
     acquired = _try_create(path) or (_is_stale(path) and _take_over(path))
     try:
-        yield acquired
+        with _sigterm_raises() if acquired else nullcontext():
+            yield acquired
     finally:
         if acquired:
             path.unlink(missing_ok=True)
+
+
+@contextmanager
+def _sigterm_raises() -> Iterator[None]:
+    """SIGTERM raises ``KeyboardInterrupt`` while the block runs (main thread only; ignored stays ignored)."""
+    def interrupt(signum: int, frame: Any) -> None:
+        stop = KeyboardInterrupt(f"interrupted by {signal.Signals(signum).name}")
+        stop.signum = signum  # type: ignore[attr-defined]
+        raise stop
+
+    main = threading.current_thread() is threading.main_thread()
+    previous = signal.getsignal(signal.SIGTERM) if main else signal.SIG_IGN
+    if previous is not signal.SIG_IGN:
+        signal.signal(signal.SIGTERM, interrupt)
+    try:
+        yield
+    finally:
+        if previous is not signal.SIG_IGN:
+            signal.signal(signal.SIGTERM, signal.SIG_DFL if previous is None else previous)  # None: set outside Python
+
+
+def lock_owner(run_path: str | os.PathLike) -> LockOwner | None:
+    """The owner recorded in the run's lock, or None where there is no lock or it records none (garbage)."""
+    return _read_owner(lock_path_for(run_path))
+
+
+def _read_owner(path: Path) -> LockOwner | None:
+    """The owner in lock file ``path``; a lock of the older format (host and pid alone) dates from the
+    file's modification time."""
+    try:
+        record = json.loads(path.read_text())
+        started = record.get("started", path.stat().st_mtime)
+        return LockOwner(host=str(record["host"]), pid=int(record["pid"]), started=float(started),
+                         process=record.get("process"))
+    except (OSError, ValueError, KeyError, TypeError, AttributeError, OverflowError):
+        return None
+
+
+def owner_is_running(owner: LockOwner) -> bool:
+    """True only where the owner is verifiably alive: a process of this host with the recorded pid and
+    the recorded process identity (so neither a dead owner nor a reused pid counts)."""
+    return (owner.host == socket.gethostname() and owner.process is not None
+            and _pid_alive(owner.pid) and _process_identity(owner.pid) == owner.process)
 
 
 def _try_create(path: Path) -> bool:
@@ -39,26 +117,48 @@ def _try_create(path: Path) -> bool:
     except FileExistsError:
         return False
     with os.fdopen(fd, "w") as f:
-        json.dump({"host": socket.gethostname(), "pid": os.getpid()}, f)
+        json.dump({"host": socket.gethostname(), "pid": os.getpid(), "started": time.time(),
+                   "process": _process_identity(os.getpid())}, f)
     return True
 
 
 def _is_stale(path: Path) -> bool:
-    """True if the lock's owner is a process of this host that no longer runs (or the file is garbage)."""
-    try:
-        owner = json.loads(path.read_text())
-        host, pid = owner["host"], int(owner["pid"])
-    except (OSError, ValueError, KeyError, TypeError):
-        return True
-    if host != socket.gethostname():
+    """True if the lock's owner is a process of this host that no longer runs, its pid now belongs to
+    another process, or the file records no owner (garbage)."""
+    owner = _read_owner(path)
+    if owner is None:
+        return True  # garbage, or released meanwhile: either way, try to take it
+    if owner.host != socket.gethostname():
         return False  # another machine's process: we cannot tell, so we leave it alone
+    if not _pid_alive(owner.pid):
+        return True
+    return owner.process is not None and _process_identity(owner.pid) not in (None, owner.process)
+
+
+def _pid_alive(pid: int) -> bool:
+    if pid <= 0:
+        return False  # 0 and negative pids name process groups, never one owner
     try:
         os.kill(pid, 0)
     except ProcessLookupError:
-        return True
-    except PermissionError:
         return False
-    return False
+    except PermissionError:
+        return True  # another user's process
+    except OverflowError:
+        return False
+    return True
+
+
+def _process_identity(pid: int) -> str | None:
+    """``<boot id>:<start time>`` of process ``pid`` (Linux ``/proc``), None where it cannot be read:
+    unique to one process on one host, unlike its pid, which the system reuses."""
+    try:
+        boot = Path("/proc/sys/kernel/random/boot_id").read_text().strip()
+        stat = Path(f"/proc/{pid}/stat").read_text()
+        start = stat.rsplit(")", 1)[1].split()[19]  # field 22, starttime; the name before ")" may hold spaces
+    except (OSError, IndexError):
+        return None
+    return f"{boot}:{start}"
 
 
 def _take_over(path: Path) -> bool:
