@@ -17,11 +17,15 @@ the ``pip install`` that is missing.
 from __future__ import annotations
 
 import importlib
+import json
 import os
+import re
 import subprocess
 import sys
 import time
 from pathlib import Path
+
+from ddpg_lib.files import atomic_write_text
 
 # The GitHub repository, ``owner/name``: the setup cell clones it, the "Open in Colab" badges link
 # to it. A fork changes it everywhere with ``python -m ddpg_lib.bootstrap set-repo OWNER/NAME``.
@@ -134,25 +138,88 @@ def _install_extra(extra: str) -> None:
     print(f"installed the {extra} extra in {time.perf_counter() - started:.0f} s")
 
 
-def set_repo(slug: str, root: Path | None = None) -> list[Path]:
-    """Replace the repository slug in this file, the README and every lesson (for a fork)."""
-    if slug.count("/") != 1 or not all(slug.split("/")):
+# GitHub's rules: an owner (user or organisation) has 1-39 letters, digits or single hyphens, neither
+# first nor last; a repository name 1-100 letters, digits, ".", "-" or "_", other than "." and "..".
+OWNER_PATTERN = re.compile(r"[A-Za-z0-9](?:-?[A-Za-z0-9]){0,38}")
+NAME_PATTERN = re.compile(r"[A-Za-z0-9._-]{1,100}")
+_SLUG_LINE = re.compile(r'^REPO_SLUG = "([^"\n]*)"$', re.MULTILINE)
+
+
+def check_slug(slug: str) -> str:
+    """``slug`` if it is a GitHub ``owner/name``, else ``ValueError`` saying which rule it breaks."""
+    if not isinstance(slug, str) or slug.count("/") != 1:
         raise ValueError(f"slug must look like owner/name, got {slug!r}")
-    root = root or Path(__file__).resolve().parent.parent
-    files = [Path(__file__), root / "README.md", *sorted((root / "notebooks").glob("[0-9]*.*"))]
-    changed = []
+    owner, name = slug.split("/")
+    if len(owner) > 39 or not OWNER_PATTERN.fullmatch(owner):
+        raise ValueError(f"slug: the owner {owner!r} must be 1-39 letters, digits or single hyphens, "
+                         "not starting or ending with a hyphen (GitHub's rule)")
+    if not NAME_PATTERN.fullmatch(name) or name in (".", "..") or name.lower().endswith(".git"):
+        raise ValueError(f"slug: the repository name {name!r} must be 1-100 letters, digits, '.', '-' or '_', "
+                         "not '.', '..' or ending in .git (GitHub's rule)")
+    return slug
+
+
+def set_repo(slug: str, root: Path | None = None) -> list[Path]:
+    """Replace the repository slug in this file and in the README and every lesson under ``root``
+    (default: this checkout), for a fork; returns the files changed.
+
+    The slug is checked against GitHub's rules first, and every new text is checked to still parse
+    (the notebooks as JSON, this file as Python) before anything is written. Each file is written
+    atomically, this one last, so that an interrupted run leaves every file whole and running the
+    command again (it reads the current slug from this file) finishes the job or undoes it.
+    """
+    check_slug(slug)
+    root = Path(root) if root is not None else Path(__file__).resolve().parent.parent
+    source = Path(__file__).resolve()
+    current = _current_slug(source)
+    files = [root / "README.md", *sorted((root / "notebooks").glob("[0-9]*.*")), source]
+    new_texts = {}
     for path in files:
-        if not path.exists():
-            continue
-        text = path.read_text()
-        if REPO_SLUG in text:
-            path.write_text(text.replace(REPO_SLUG, slug))
-            changed.append(path)
-    return changed
+        text = path.read_text(encoding="utf-8") if path.is_file() else ""
+        if current != slug and current in text:
+            new_texts[path] = _still_valid(path, text.replace(current, slug))
+    for path, text in new_texts.items():
+        atomic_write_text(path, text)
+    return list(new_texts)
+
+
+def _current_slug(source: Path) -> str:
+    """The slug that ``REPO_SLUG = "..."`` in ``source`` holds (what an earlier ``set-repo`` wrote)."""
+    found = _SLUG_LINE.search(source.read_text(encoding="utf-8"))
+    if found is None:
+        raise ValueError(f"{source}: no REPO_SLUG line to read the current slug from")
+    return found.group(1)
+
+
+def _still_valid(path: Path, text: str) -> str:
+    """``text`` if it still parses as what ``path`` is (JSON for ``.ipynb``, Python for ``.py``)."""
+    try:
+        if path.suffix == ".ipynb":
+            json.loads(text)
+        elif path.suffix == ".py":
+            compile(text, str(path), "exec")
+    except (ValueError, SyntaxError) as err:
+        raise ValueError(f"{path}: the new slug would break the file ({type(err).__name__}: {err}); "
+                         "nothing was written") from None
+    return text
+
+
+def _main(argv: list[str]) -> int:
+    """``set-repo OWNER/NAME``: one line on success per file, one line on stderr and exit code 2 on error."""
+    if len(argv) != 2 or argv[0] != "set-repo":
+        print("usage: python -m ddpg_lib.bootstrap set-repo OWNER/NAME", file=sys.stderr)
+        return 2
+    try:
+        changed = set_repo(argv[1])
+    except (ValueError, OSError) as err:
+        print(f"error: {err}", file=sys.stderr)
+        return 2
+    for path in changed:
+        print(f"updated {path}")
+    if not changed:
+        print(f"the repository is {argv[1]} already: nothing to change")
+    return 0
 
 
 if __name__ == "__main__":
-    if len(sys.argv) != 3 or sys.argv[1] != "set-repo":
-        sys.exit("usage: python -m ddpg_lib.bootstrap set-repo OWNER/NAME")
-    for changed_file in set_repo(sys.argv[2]):
-        print(f"updated {changed_file}")
+    sys.exit(_main(sys.argv[1:]))
