@@ -22,6 +22,7 @@ from numpy.typing import ArrayLike
 
 from ddpg_lib.replay import is_weights, sampling_probabilities  # the PER formulas; widgets plot them
 from ddpg_lib.schedules import parse_schedule
+from ddpg_lib.validation import finite_array, integer, number
 
 
 def figure_png(draw: Callable[..., None], figsize: tuple[float, float] = (7.0, 3.4), **values: Any) -> bytes:
@@ -54,9 +55,31 @@ def float_slider(name: str, low: float, high: float, step: float, default: float
     its name in full and its readout with the digits that tell its values apart."""
     import ipywidgets as widgets
 
+    check_slider(name, low, high, step, default)
     return widgets.FloatSlider(value=default, min=low, max=high, step=step, description=name,
                                continuous_update=False, readout_format=readout_format(low, high, step, default),
                                layout=widgets.Layout(width=SLIDER_WIDTH), style={"description_width": "initial"})
+
+
+def check_slider(name: str, low: float, high: float, step: float, default: float) -> None:
+    """``ValueError`` naming the slider unless its ends, step and default are finite numbers with
+    ``low < high``, ``0 < step <= high - low`` and ``low <= default <= high``."""
+    low, high, step, default = (number(f"slider {name!r}: {part}", value) for part, value in
+                                (("min", low), ("max", high), ("step", step), ("default", default)))
+    if not low < high:
+        raise ValueError(f"slider {name!r}: min must be below max, got min={low}, max={high}")
+    if not 0 < step <= high - low:
+        raise ValueError(f"slider {name!r}: step must be in (0, max - min], got {step}")
+    if not low <= default <= high:
+        raise ValueError(f"slider {name!r}: default must be in [min, max] = [{low}, {high}], got {default}")
+
+
+def _td_errors(values: ArrayLike) -> np.ndarray:
+    """``values`` as |delta|, largest first, if they are at least one finite number, else ``ValueError``."""
+    td = finite_array("td_errors", values)
+    if td.size == 0:
+        raise ValueError("td_errors must hold at least one TD error, got none")
+    return np.sort(np.abs(td))[::-1]
 
 
 class SliderPlot:
@@ -75,7 +98,13 @@ class SliderPlot:
         self.widget = widgets.VBox([row, self.image])
 
     def values(self) -> dict[str, float]:
-        return {name: float(s.value) for name, s in self.sliders.items()}
+        """The sliders' values; ``ValueError`` naming one set to NaN or infinity (a slider clamps to its
+        range, but not NaN)."""
+        values = {name: float(s.value) for name, s in self.sliders.items()}
+        for name, value in values.items():
+            if not np.isfinite(value):
+                raise ValueError(f"slider {name!r} must hold a finite number, got {value}")
+        return values
 
     def render(self) -> bytes:
         return figure_png(self.draw, self.figsize, **self.values())
@@ -94,7 +123,7 @@ class SliderPlot:
 
 def alpha_widget(td_errors: ArrayLike) -> SliderPlot:
     """How alpha flattens (0: uniform) or sharpens (1: proportional) the sampling distribution."""
-    td = np.sort(np.abs(np.asarray(td_errors, dtype=np.float64)))[::-1]
+    td = _td_errors(td_errors)
 
     def draw(fig: plt.Figure, alpha: float) -> None:
         ax = fig.subplots()
@@ -109,7 +138,7 @@ def alpha_widget(td_errors: ArrayLike) -> SliderPlot:
 
 def beta_widget(td_errors: ArrayLike, alpha: float = 0.6) -> SliderPlot:
     """How beta sets the importance-sampling weights that undo the bias of prioritised sampling."""
-    td = np.sort(np.abs(np.asarray(td_errors, dtype=np.float64)))[::-1]
+    td, alpha = _td_errors(td_errors), number("alpha", alpha, ge=0.0, le=10.0)
     probs = sampling_probabilities(td, alpha)
 
     def draw(fig: plt.Figure, beta: float) -> None:
@@ -123,6 +152,8 @@ def beta_widget(td_errors: ArrayLike, alpha: float = 0.6) -> SliderPlot:
 
 def schedule_widget(total_steps: int = 100_000) -> SliderPlot:
     """Draw linear beta schedules over a run, beside the report's Figure 1 schedules."""
+    total_steps = integer("total_steps", total_steps, 1, 10**9)
+
     def draw(fig: plt.Figure, beta_start: float, beta_end: float) -> None:
         ax = fig.subplots()
         steps = np.linspace(0, total_steps, 201)
