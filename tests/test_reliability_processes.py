@@ -1,0 +1,267 @@
+"""Nothing lost between processes, round two: a lock says who holds it and since when, and a grid that skips
+a run for a lock it cannot vouch for says so and exits non-zero; ``reproduce`` forwards SIGTERM and Ctrl-C to
+its runs, waits for their checkpoints and exits 143 / 130 naming what to resume; ``train`` takes the per-run
+lock too."""
+
+from __future__ import annotations
+
+import json
+import os
+import signal
+import socket
+import subprocess
+import sys
+import time
+from pathlib import Path
+
+import pytest
+
+from ddpg_lib import RunResult, TrainConfig
+from ddpg_lib.__main__ import main
+from ddpg_lib.experiments import experiment_configs, run_configs, run_path
+from ddpg_lib.experiments.running import RunsNotFinished
+from ddpg_lib.locks import lock_owner, lock_path_for, owner_is_running, run_lock
+
+
+def tiny_configs(count: int = 2, **kw) -> list[TrainConfig]:
+    budget = dict(total_steps=150, eval_every=75, eval_episodes=1, warmup_steps=50, buffer_size=300, log_every=75)
+    return experiment_configs("figure1", seeds=[0], **{**budget, **kw})[:count]
+
+
+def _forge_lock(path: Path, **record) -> None:
+    lock_path_for(path).parent.mkdir(parents=True, exist_ok=True)
+    lock_path_for(path).write_text(json.dumps({"host": socket.gethostname(), **record}))
+
+
+def _dead_pid() -> int:
+    return int(subprocess.run([sys.executable, "-c", "import os; print(os.getpid())"], capture_output=True,
+                              text=True).stdout)
+
+
+# -- what a lock records, and when it is stale ---------------------------------------------------------------
+def test_a_lock_records_host_pid_start_time_and_process(tmp_path):
+    run = tmp_path / "run.json"
+    before = time.time()
+    with run_lock(run) as mine:
+        record = json.loads(lock_path_for(run).read_text())
+        owner = lock_owner(run)
+    assert mine and record["host"] == socket.gethostname() and record["pid"] == os.getpid()
+    assert before - 1 <= record["started"] <= time.time() + 1
+    assert owner is not None and owner.pid == os.getpid() and owner_is_running(owner)
+    assert str(os.getpid()) in owner.describe() and "since" in owner.describe()
+
+
+@pytest.mark.parametrize("record", [dict(pid=1, process="0:0"), dict(pid=os.getppid(), process="not-that-process")],
+                         ids=["pid-1-reused", "parent-pid-reused"])
+def test_a_lock_whose_pid_now_belongs_to_another_process_is_taken_over(tmp_path, record):
+    run = tmp_path / "run.json"
+    _forge_lock(run, started=time.time(), **record)
+    with run_lock(run) as mine:
+        assert mine and lock_owner(run).pid == os.getpid()
+
+
+@pytest.mark.parametrize("record", [dict(pid=_dead_pid(), started=0.0), dict(pid=-4), dict(pid=0),
+                                    dict(pid=2**80), dict(pid="x")], ids=["dead", "negative", "zero", "huge", "text"])
+def test_a_lock_of_no_live_owner_is_taken_over(tmp_path, record):
+    run = tmp_path / "run.json"
+    _forge_lock(run, **record)
+    with run_lock(run) as mine:
+        assert mine
+
+
+def test_a_lock_this_host_cannot_vouch_for_is_left_alone(tmp_path):
+    run = tmp_path / "run.json"
+    _forge_lock(run, pid=1)  # the older format: a live pid, nothing to tell its process by
+    with run_lock(run) as mine:
+        assert not mine
+    lock_path_for(run).write_text(json.dumps({"host": "elsewhere", "pid": 12, "started": time.time()}))
+    with run_lock(run) as mine:
+        assert not mine and not owner_is_running(lock_owner(run))
+    assert lock_path_for(run).exists()  # left as it was
+
+
+# -- a grid that skips a locked run says so -----------------------------------------------------------------
+@pytest.mark.parametrize("record,words", [
+    (dict(pid=1), ["pid 1", "delete the lock"]),
+    (dict(pid=1, started=time.time() - 3 * 86400), ["pid 1", "stale"]),
+    (dict(pid=7, started=time.time()), []),  # another host's: see below
+], ids=["forged-live-pid", "older-than-a-run", "another-host"])
+def test_a_run_skipped_for_a_lock_is_named_and_the_grid_fails(tmp_path, record, words):
+    configs = tiny_configs()
+    locked = run_path(configs[1], tmp_path)
+    _forge_lock(locked, **record)
+    if not words:
+        lock_path_for(locked).write_text(json.dumps({"host": "elsewhere", **record}))
+        words = ["host elsewhere", "pid 7"]
+    with pytest.raises(RunsNotFinished, match="1 skipped, locked by another process") as caught:
+        run_configs(configs, tmp_path, jobs=1, progress=False)
+    message = str(caught.value)
+    assert locked.stem in message and str(lock_path_for(locked)) in message
+    assert all(word in message for word in words), message
+    assert run_path(configs[0], tmp_path).exists() and not locked.exists()  # the other run was trained
+
+
+def test_cli_reproduce_that_skips_a_locked_run_exits_2_naming_it(tmp_path, capsys, monkeypatch):
+    monkeypatch.setenv("DDPG_LIB_QUICK", "1")
+    from ddpg_lib.quick import QUICK_BUDGET
+
+    args = ["reproduce", "alpha0", "--total-steps", "150", "--jobs", "1", "--out", str(tmp_path), "--no-progress"]
+    config = experiment_configs("alpha0", seeds=[0], **{**QUICK_BUDGET, "total_steps": 150})[0]  # as reproduce does
+    _forge_lock(run_path(config, tmp_path), pid=1)
+    assert main(args) == 2
+    err = capsys.readouterr().err.strip().splitlines()[-1]
+    assert err.startswith("error:") and run_path(config, tmp_path).stem in err and "pid 1" in err
+
+
+@pytest.mark.slow
+def test_a_run_another_process_is_training_is_waited_for(tmp_path):
+    """A second grid on the same folder waits for the run the first holds, then counts it as done."""
+    config = tiny_configs(1)[0]
+    holder = ("import sys, time\nfrom ddpg_lib import TrainConfig, train\nfrom ddpg_lib.locks import run_lock\n"
+              f"config = TrainConfig.from_dict({config.to_dict()!r})\n"
+              "with run_lock(sys.argv[1]) as mine:\n    time.sleep(3)\n"
+              "    train(config, run_path=sys.argv[1], progress=False)\n")
+    path = run_path(config, tmp_path)
+    path.parent.mkdir(parents=True)
+    proc = subprocess.Popen([sys.executable, "-c", holder, str(path)])
+    try:
+        deadline = time.monotonic() + 60
+        while not lock_path_for(path).exists() and time.monotonic() < deadline:
+            time.sleep(0.05)
+        run_configs([config], tmp_path, jobs=1, progress=False)  # returns once the other has finished it
+        assert path.exists() and RunResult.load(path).status == "complete"
+    finally:
+        proc.wait(timeout=120)
+    assert proc.returncode == 0
+
+
+# -- train takes the per-run lock --------------------------------------------------------------------------
+QUICK = ["--total-steps", "240", "--eval-every", "120", "--eval-episodes", "1", "--warmup-steps", "80",
+         "--buffer-size", "500", "--no-progress"]
+
+
+def _cli_run_path(out: Path) -> Path:
+    from ddpg_lib.__main__ import _config_from_args, build_parser
+    from ddpg_lib.experiments import run_id
+
+    return out / f"{run_id(_config_from_args(build_parser().parse_args(['train', *QUICK])))}.json"
+
+
+def test_cli_train_of_a_run_another_process_holds_is_one_line_and_trains_nothing(tmp_path, capsys):
+    path = _cli_run_path(tmp_path)
+    with run_lock(path) as mine:  # held as a concurrent train or reproduce would hold it
+        assert mine
+        assert main(["train", *QUICK, "--out", str(tmp_path)]) == 2
+        assert main(["train", *QUICK, "--out", str(tmp_path), "--overwrite"]) == 2  # not even with --overwrite
+    err = capsys.readouterr().err.strip().splitlines()
+    assert len(err) == 2 and all(line.startswith("error:") for line in err)
+    assert "being trained by another process" in err[0] and f"pid {os.getpid()}" in err[0]
+    assert not path.exists() and not lock_path_for(path).exists()
+
+
+def test_cli_train_releases_its_lock_when_done_and_when_interrupted(tmp_path, monkeypatch):
+    path = _cli_run_path(tmp_path)
+    assert main(["train", *QUICK, "--out", str(tmp_path)]) == 0
+    assert path.exists() and not lock_path_for(path).exists()
+
+    import ddpg_lib.training as training
+
+    real = training.TrainingLoop.advance
+
+    def interrupted(self):
+        if self.step == 100:
+            raise KeyboardInterrupt
+        return real(self)
+
+    monkeypatch.setattr(training.TrainingLoop, "advance", interrupted)
+    assert main(["train", *QUICK, "--out", str(tmp_path), "--overwrite"]) == 130
+    assert not lock_path_for(path).exists()
+
+
+LONG = ["--total-steps", "20000", "--warmup-steps", "20000", "--eval-every", "10000", "--eval-episodes", "1",
+        "--buffer-size", "500", "--checkpoint-every", "500", "--no-progress"]  # all warm-up: cheap steps
+
+
+@pytest.mark.slow
+def test_a_second_train_of_a_run_in_progress_is_refused_and_sigterm_exits_143(tmp_path):
+    code = ("import sys\nfrom ddpg_lib.__main__ import main\n"
+            "sys.exit(main(['train', *sys.argv[2:], '--out', sys.argv[1]]))")
+    first = subprocess.Popen([sys.executable, "-c", code, str(tmp_path), *LONG], stdout=subprocess.PIPE,
+                             stderr=subprocess.PIPE, text=True)
+    second = None
+    try:
+        deadline = time.monotonic() + 120
+        while not list(tmp_path.glob("*.ckpt")) and time.monotonic() < deadline and first.poll() is None:
+            time.sleep(0.05)  # training, past its first checkpoint
+        assert first.poll() is None and list(tmp_path.glob("*.lock"))
+        second = subprocess.Popen([sys.executable, "-c", code, str(tmp_path), *LONG, "--overwrite"],
+                                  stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+        _, refused = second.communicate(timeout=120)
+        assert second.returncode == 2 and "being trained by another process" in refused
+        assert f"pid {first.pid}" in refused and first.poll() is None  # the first one trains on, untouched
+        first.send_signal(signal.SIGTERM)
+        _, err = first.communicate(timeout=120)
+        assert first.returncode == 143 and "interrupted by SIGTERM" in err and "--resume" in err
+        assert list(tmp_path.glob("*.ckpt")) and not list(tmp_path.glob("*.lock"))
+    finally:
+        for proc in (first, second):  # a process the old code left training: ours, stopped by its pid
+            if proc is not None and proc.poll() is None:
+                proc.kill()
+                proc.wait()
+
+
+# -- signals to reproduce reach its runs ---------------------------------------------------------------
+GRID = ("import sys\nfrom ddpg_lib.__main__ import main\n"
+        "sys.exit(main(['reproduce', 'figure1', '--total-steps', '10000', '--jobs', sys.argv[2], '--out', sys.argv[1],"
+        " '--no-progress']))")  # quick mode: all warm-up, a checkpoint every 1000 steps
+
+
+def _alive(pid: int) -> bool:
+    try:
+        os.kill(pid, 0)
+    except ProcessLookupError:
+        return False
+    stat = Path(f"/proc/{pid}/stat")
+    return not (stat.exists() and stat.read_text().rsplit(")", 1)[1].split()[0] == "Z")  # a zombie has exited
+
+
+def _owners(runs: Path) -> list[int]:
+    """The pids in the runs' locks (a lock being written is skipped)."""
+    pids = []
+    for lock in runs.glob("*.lock"):
+        try:
+            pids.append(int(json.loads(lock.read_text())["pid"]))
+        except (OSError, ValueError, KeyError):
+            pass
+    return pids
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("sig,code,jobs", [(signal.SIGTERM, 143, "2"), (signal.SIGINT, -signal.SIGINT, "2"),
+                                           (signal.SIGTERM, 143, "1")], ids=["sigterm", "sigint", "sigterm-one-job"])
+# SIGINT: Python's exit for an unhandled Ctrl-C, killed by SIGINT (a shell reports 130, as for train)
+def test_a_signal_to_reproduce_reaches_its_runs_which_checkpoint_and_resume(tmp_path, sig, code, jobs):
+    env = {**os.environ, "DDPG_LIB_QUICK": "1"}
+    proc = subprocess.Popen([sys.executable, "-c", GRID, str(tmp_path), jobs], env=env, stdout=subprocess.PIPE,
+                            stderr=subprocess.PIPE, text=True)
+    runs, owners = tmp_path / "runs", []
+    try:
+        deadline = time.monotonic() + 120
+        while len(list(runs.glob("*.ckpt"))) < int(jobs) and time.monotonic() < deadline and proc.poll() is None:
+            time.sleep(0.1)
+        owners = _owners(runs)
+        assert owners and proc.poll() is None, "no run was in progress to interrupt"
+        proc.send_signal(sig)  # to the grid's process alone, as a scheduler or `kill PID` sends it
+        _, err = proc.communicate(timeout=120)
+        assert proc.returncode == code, err
+        assert f"interrupted by {signal.Signals(sig).name}" in err and "run the same command again" in err
+        assert not any(_alive(pid) for pid in owners)  # every run stopped with the grid, none runs on unseen
+        assert not list(runs.glob("*.lock")) and list(runs.glob("*.ckpt"))
+        again = subprocess.run([sys.executable, "-c", GRID, str(tmp_path), jobs], env=env, capture_output=True,
+                               text=True, timeout=600)
+        assert again.returncode == 0, again.stderr
+        assert len([f for f in runs.glob("*.json") if RunResult.load(f).status == "complete"]) == 4
+    finally:
+        for pid in owners + [proc.pid]:  # a run the old code left running: ours, stopped by its pid
+            if _alive(pid):
+                os.kill(pid, signal.SIGKILL)
