@@ -19,13 +19,16 @@
 # [![Open in Colab](https://colab.research.google.com/assets/colab-badge.svg)](https://colab.research.google.com/github/ddpg-per/ddpg-per/blob/main/notebooks/03_adding_per.ipynb)
 #
 # **Goal.** Replace DDPG's uniform replay by proportional prioritized replay (Schaul et al., 2015)
-# and see what it does. You will
+# and see what it does on the pendulum (the simulator the next cell names; the committed results come
+# from the same one). You will
 #
+# - read PER's pseudocode beside the functions that implement it, and its three operations written
+#   plainly: a new transition's priority, the stratified sample, the importance-sampling weights;
 # - turn TD errors into priorities, $p_i = |\delta_i| + \epsilon$, stored as $p_i^\alpha$;
-# - see where the importance-sampling weights enter the critic loss;
-# - watch how the stored priorities are distributed during training, and which transitions carry
-#   the most;
-# - compare DDPG and DDPG + PER on the pendulum over the committed full runs.
+# - watch, in three live runs, what the actor and the stored priorities do, and tell a trapped actor
+#   from one that balances;
+# - compare DDPG, DDPG + PER and the α = 0 control seed by seed over the committed full runs, and see
+#   how far three seeds carry a conclusion.
 
 # %% [markdown]
 # **Setup** (the same cell in every lesson). Locally, `pip install -r requirements.txt` from the
@@ -54,50 +57,114 @@ prepare_notebook()
 # %%
 import inspect
 
-import matplotlib.pyplot as plt
 import numpy as np
-import torch
 from IPython.display import Markdown, display
 
-from ddpg_lib import PrioritizedReplayBuffer, TrainConfig, train
+from ddpg_lib import TrainConfig, make_env, train
+from ddpg_lib.agent import textbook_update
 from ddpg_lib.bootstrap import task_env
-from ddpg_lib.envs import pole_lean
-from ddpg_lib.experiments import EXPERIMENTS, group_runs, load_runs, markdown_table, table_rows
+from ddpg_lib.committed import cell_runs, committed_experiment
+from ddpg_lib.envs import env_dims, pole_lean
+from ddpg_lib.experiments import load_runs
+from ddpg_lib.lesson_pendulum import (
+    TrapProbe,
+    committed_answer,
+    comparison_line,
+    continuation_line,
+    live_lines,
+    one_at_a_time_report,
+    plot_live,
+    plot_priority_snapshots,
+    seed_table,
+    snapshot_steps,
+    top_priority_table,
+    trap_evidence,
+)
 from ddpg_lib.paths import find_results_dir
 from ddpg_lib.plotting import plot_seeds
 from ddpg_lib.quick import quick_mode, quick_run
+from ddpg_lib.replay import is_weights, plain_add, plain_sample, plain_update_priorities
 
 PENDULUM = task_env("pendulum")
+OBS_DIM, ACT_DIM = env_dims(make_env(PENDULUM))
+print(f"task {PENDULUM}: observations of {OBS_DIM} numbers, actions of {ACT_DIM}")
 
 # %% [markdown]
-# ## Priorities from TD errors
+# ## The algorithm
 #
-# After each update the critic's TD errors $\delta_i = y_i - Q(s_i, a_i)$ become the new priorities of
-# the sampled transitions: $p_i = |\delta_i| + \epsilon$ with $\epsilon = 10^{-6}$, so none is ever 0,
-# stored as $p_i^\alpha$ with $\alpha = 0.6$. A new transition enters at the largest priority seen so far,
-# so it is replayed at least once soon. Sampling is stratified: the total mass is cut into 64 equal
-# segments and one prefix sum is drawn in each.
+# PER (Schaul et al., 2015, Algorithm 1) was written for Double DQN; here it is in our notation with
+# DDPG's update (lesson 2), each line with the function that does it. $q_i = p_i^\alpha$ is what the
+# buffer stores for transition $i$, $N$ the number of transitions stored.
+#
+# 1. Start with an empty buffer and the largest priority seen so far $p_{\max} = 1$.
+#    — `PrioritizedReplayBuffer.__init__`
+# 2. For every environment step (act, step, as in lesson 2):
+#    1. **store** the transition with the largest priority so far, $q_{\text{new}} = p_{\max}^\alpha$.
+#       — `PrioritizedReplayBuffer.add`; plainly, `plain_add`
+#    2. **sample** $B$ transitions with $P(i) = q_i / \sum_k q_k$, stratified: one draw in each of $B$
+#       equal slices of the total mass. — `PrioritizedReplayBuffer.sample`; plainly, `plain_sample`
+#    3. **weigh** each drawn transition by $w_i = (N P(i))^{-\beta} / \max_j (N P(j))^{-\beta}$.
+#       — inside `sample`; plainly, `is_weights`
+#    4. **TD errors** from DDPG's target: $\delta_i = r_i + \gamma (1 - d_i) Q'(s'_i, \mu'(s'_i)) - Q(s_i, a_i)$.
+#       — `textbook_update`, steps 1–2
+#    5. **critic step** on $\frac{1}{B}\sum_i w_i \delta_i^2$ (the paper accumulates $w_i \delta_i \nabla Q$,
+#       the same direction). — `textbook_update`, step 2
+#    6. **new priorities** $p_i = |\delta_i| + \epsilon$, stored as $q_i = p_i^\alpha$;
+#       $p_{\max} \leftarrow \max(p_{\max}, p_i)$. — `PrioritizedReplayBuffer.update_priorities`;
+#       plainly, `plain_update_priorities`
+#    7. **actor step and soft target updates**, as in DDPG (the paper's DQN copies its target network
+#       from time to time instead). — `textbook_update`, steps 3–4
+#
+# The paper replays every $K$ steps and sets $p_i = |\delta_i|$; the report's code, and ours, replays
+# every step ($K = 1$) and adds $\epsilon$ so that no transition is ever left out. The training loop is
+# lesson 2's; only `make_buffer` and the weights change.
+#
+# ## The three operations, written plainly
+#
+# The buffer does these on a sum tree (lesson 1), with every argument checked; the functions below are
+# the same arithmetic on a plain array `stored` of the $q_i$, and a test holds them equal to the buffer.
 
 # %%
-print(inspect.getsource(PrioritizedReplayBuffer.update_priorities))
+print(inspect.getsource(plain_add))
+print(inspect.getsource(plain_update_priorities))
+
+# %%
+print(inspect.getsource(plain_sample))
+print(inspect.getsource(is_weights))
 
 # %% [markdown]
-# The numbers themselves are computed in one compiled loop, the *priority kernel*, which also checks
-# every index and TD error on the way (the floor is LAP's, lesson 6; PER's is 0):
+# **Replayed early, not certainly.** A new transition enters at $p_{\max}^\alpha$, the largest priority,
+# so it is among the likeliest to be drawn — but with thousands of transitions stored, even the
+# largest share of the mass is a small probability. A buffer of random priorities, one new transition,
+# and many batches drawn with `plain_sample`:
 
 # %%
-from ddpg_lib.replay import _priority_kernel
-
-print(inspect.getsource(_priority_kernel.py_func))
+rng = np.random.default_rng(0)
+n, alpha, batch_size = 10_000, 0.6, 64
+raw = np.abs(rng.standard_normal(n)) + 1e-6  # p_i = |delta_i| + eps
+stored = np.zeros(n + 1)
+stored[:n] = raw ** alpha
+plain_add(stored, n, max_priority=raw.max(), alpha=alpha)  # the new transition, in the last slot
+p_new = stored[n] / stored.sum()
+batches = 5_000
+hits = sum(n in plain_sample(stored, rng.random(batch_size), beta=0.0)[0] for _ in range(batches))
+print(f"P(new) = {p_new:.5f}, {p_new / (1 / (n + 1)):.1f} times the uniform 1/N; expected draws per batch "
+      f"B P(new) = {batch_size * p_new:.3f}; it was in {hits} of {batches} batches ({hits / batches:.1%})")
+within = 100
+print(f"were nothing else to change, the chance that it is drawn within the next {within} steps (a batch each): "
+      f"1 - (1 - B P(new))^{within} = {1 - (1 - batch_size * p_new) ** within:.0%}")
 
 # %% [markdown]
-# The weights enter the critic loss $L_Q = \frac{1}{B}\sum_i w_i (y_i - Q(s_i, a_i))^2$ — one line of the
-# update:
+# So "new transitions are replayed soon" means *likely within the next stretch of batches* (the last
+# line), not *in the next one*; once it has been drawn, its priority becomes its own $|\delta| + \epsilon$.
+# (In training, $p_{\max}$ is the largest TD error of the whole run so far, often far above the typical
+# one, which raises the new transition's share.)
+#
+# The weights enter the critic loss $L_Q = \frac{1}{B}\sum_i w_i (y_i - Q(s_i, a_i))^2$ — in
+# `textbook_update`, these lines:
 
 # %%
-from ddpg_lib import DDPG
-
-print("\n".join(line for line in inspect.getsource(DDPG.update).splitlines() if "weights" in line))
+print("\n".join(line for line in inspect.getsource(textbook_update).splitlines() if "weights" in line))
 
 # %% [markdown]
 # The report's runs use $\beta = 0$: all weights are one, so PER changes *which* transitions the critic
@@ -105,192 +172,190 @@ print("\n".join(line for line in inspect.getsource(DDPG.update).splitlines() if 
 #
 # ## DDPG, DDPG + PER and the α = 0 control, live
 #
-# Three runs on the same seed and budget as lesson 2's DDPG run (30,000 steps, the first 10,000 random):
-# DDPG, DDPG + PER, and the **α = 0 control** — the same prioritised buffer with $\alpha = 0$, so every
-# stored priority is $p^0 = 1$ and sampling is uniform (stratified): everything of PER but the
-# prioritisation. A callback measures, every 500 steps after the warm-up, what the logs do not:
-# $|\mu(s)|$ on the 1,000 newest states (1 means the actor's tanh is saturated at a bound) and the share
-# of the priority mass held by terminal transitions (the pole fell). About 2–3 minutes per run.
+# Three runs on the same seed and budget as lesson 2's DDPG run: DDPG, DDPG + PER, and the **α = 0
+# control** — the same prioritised buffer with $\alpha = 0$, so every stored priority is $p^0 = 1$ and
+# sampling is uniform (stratified): everything of PER but the prioritisation. A callback (`TrapProbe`)
+# measures, every few hundred steps after the warm-up, what the logs do not, on the newest states $s$
+# of the buffer:
+#
+# - $\overline{|\mu|}$, the mean of $|\mu(s)|$: near 1 when the actor's tanh is saturated, at either bound;
+# - $|\overline{\mu}|$, the absolute value of the mean of $\mu(s)$: near 1 only when the actor pushes the
+#   same way in every state — *pinned* at one bound;
+# - the share of the priority mass held by terminal transitions (the pole fell), and their share of
+#   the transitions.
+#
+# Each run prints its wall time in its progress bar.
 
 # %%
 budget = quick_run(total_steps=30_000, eval_every=2_000, eval_episodes=10, warmup_steps=10_000)
 total, warmup = budget["total_steps"], budget["warmup_steps"]
 every = 500 if not quick_mode() else 100
-snapshot_steps = [warmup + every, (warmup + total) // 2 // every * every, total]
-
-
-def make_probe(record, snapshots=None):
-    """A training callback that fills ``record`` (and ``snapshots`` of the buffer, if given)."""
-    def probe(step, agent, buffer):
-        if step < warmup or step % every:
-            return
-        n = len(buffer)
-        recent = torch.as_tensor(buffer.obs[max(0, n - 1_000):n])
-        with torch.no_grad():
-            record["abs_mu"].append(agent.actor(recent).abs().mean().item())
-        record["step"].append(step)
-        if isinstance(buffer, PrioritizedReplayBuffer):
-            p, terminal = buffer.priorities(), buffer.terminated[:n] == 1.0
-            record["terminal_share"].append(p[terminal].sum() / p.sum())
-            record["terminal_fraction"].append(terminal.mean())
-            if snapshots is not None and step in snapshot_steps:
-                snapshots[step] = dict(priority=p.copy(), terminated=buffer.terminated[:n].copy(),
-                                       obs=buffer.obs[:n].copy())
-    return probe
-
-
 variants = {"DDPG": dict(algo="ddpg"), "DDPG + PER": dict(algo="ddpg_per"),
             "PER, α = 0": dict(algo="ddpg_per", alpha=0.0)}
-live, probes, snapshots = {}, {}, {}
+live, probes = {}, {}
 for label, fields in variants.items():
-    probes[label] = {"step": [], "abs_mu": [], "terminal_share": [], "terminal_fraction": []}
-    callback = make_probe(probes[label], snapshots if label == "DDPG + PER" else None)
-    live[label] = train(TrainConfig(env_id=PENDULUM, seed=0, **fields, **budget), callback=callback)
-    print(f"{label:12s} best {live[label].best:7.1f}   final {live[label].final:7.1f}")
+    probes[label] = TrapProbe(warmup, every, snapshot_steps(warmup, total, every) if label == "DDPG + PER" else ())
+    live[label] = train(TrainConfig(env_id=PENDULUM, seed=0, **fields, **budget), callback=probes[label])
 
 # %%
-fig, axes = plt.subplots(1, 5, figsize=(19, 3.3))
-for colour, (label, run) in zip(("C0", "C1", "C2"), live.items()):
-    axes[0].plot(run.eval_steps, run.eval_means, marker="o", ms=3, color=colour, label=label)
-    axes[1].plot(run.log["step"], run.log["episode_length_mean"], color=colour, label=label)
-    axes[2].plot(run.log["step"], run.log["mean_q"], color=colour, label=label)
-    axes[3].plot(probes[label]["step"], probes[label]["abs_mu"], color=colour, label=label)
-    if probes[label]["terminal_share"]:
-        axes[4].plot(probes[label]["step"], probes[label]["terminal_share"], color=colour, label=f"{label}: mass")
-        axes[4].plot(probes[label]["step"], probes[label]["terminal_fraction"], ls=":", color=colour,
-                     label=f"{label}: count")
-titles = ["evaluation return", "training episode length", "mean Q(s, a) of the batches", "|μ(s)|, newest states",
-          "terminal transitions' share"]
-for ax, title in zip(axes, titles):
-    ax.set(title=title, xlabel="environment steps")
-    ax.grid(alpha=0.3)
-    ax.legend(fontsize=7)
-axes[1].set_yscale("log")
-fig.tight_layout()
+plot_live(live, probes);
 
 # %% [markdown]
-# What these runs did (written from their logs and probes):
+# What these runs did (written from their logs and probes; the terminal shares are means over all
+# the probes of a run):
 
 # %%
-def trapped_share(label):
-    """Fraction of the probed steps at which the actor was saturated (|mu| > 0.95 on the newest states)."""
-    return np.mean(np.array(probes[label]["abs_mu"]) > 0.95) if probes[label]["abs_mu"] else float("nan")
-
-
-lines = [f"- **{label}**: best evaluation {run.best:.0f}, final {run.final:.0f}; training episodes "
-         f"{np.nanmin(run.log['episode_length_mean'][warmup // 1000:]):.0f}–"
-         f"{np.nanmax(run.log['episode_length_mean'][warmup // 1000:]):.0f} steps long after the warm-up; "
-         f"actor saturated at {trapped_share(label):.0%} of the probes"
-         + (f"; terminal transitions {np.mean(probes[label]['terminal_fraction']):.1%} of the buffer, "
-            f"{np.mean(probes[label]['terminal_share']):.1%} of the priority mass"
-            if probes[label]["terminal_share"] else "") + "."
-         for label, run in live.items()]
-display(Markdown("\n".join(lines)))
+display(Markdown(live_lines(live, probes)))
 
 # %% [markdown]
-# **The trap.** Right after the warm-up the actor's output saturates at a bound ($|\mu(s)| \to 1$), the
-# pole falls within about 9 steps, and the buffer fills with short episodes whose terminal transitions
-# have no bootstrap — their targets are the reward alone, which the critic fits worst. Prioritisation
-# then hands these transitions a larger share of the replay than their share of the buffer, and the
-# critic keeps fitting falls; a run that does not leave the saturated policy early stays there. Uniform
-# replay (DDPG) and the α = 0 control see the same buffer without that over-weighting. The README's "Why
-# DDPG + PER fails on the pendulum here" has the checks that ruled out the other suspects, and lesson 6
-# the reason prioritised squared errors behave this way.
+# **Trapped, and balancing.** A run is *trapped* while its evaluations stay below 100 (a tenth of the
+# perfect 1000). In a trapped run the actor is pinned: $|\overline{\mu}|$ near 1 means it pushes the cart
+# the same way whatever the pole does, so the pole falls within a few steps, and the buffer fills with
+# short episodes whose terminal transitions have no bootstrap — their targets are the reward alone.
+# Saturation alone ($\overline{|\mu|}$ near 1) does not tell a trapped actor from a good one: a policy that
+# balances can be *bang-bang*, switching between the two bounds with the pole's lean. Its tanh is
+# saturated too, but its mean action is near 0: where a run balances that way, its solid line in the
+# fourth panel stays high while its dashed one drops. That is why the lines above give both measures,
+# and why "pinned" is the one that marks the trap. Where prioritisation gives terminal transitions a larger share of the priority mass
+# than of the buffer (fifth panel, solid against dotted), the critic spends more of its updates fitting
+# falls.
 #
 # **Where the priority mass sits.** The stored priorities of the DDPG + PER run at three steps:
 
 # %%
-fig, axes = plt.subplots(1, len(snapshots), figsize=(13, 3.2), sharey=True)
-for ax, (step, snap) in zip(np.atleast_1d(axes), snapshots.items()):
-    p = snap["priority"]
-    ax.hist(np.log10(p), bins=60, color="tab:purple")
-    top = np.sort(p)[::-1]
-    share = top[: max(1, p.size // 100)].sum() / p.sum()
-    ax.set(title=f"step {step:,}: top 1% hold {share:.0%} of the mass", xlabel="log10 stored priority p^α")
-np.atleast_1d(axes)[0].set_ylabel("transitions")
-fig.tight_layout()
+snapshots = probes["DDPG + PER"].snapshots
+plot_priority_snapshots(snapshots);
 
 # %% [markdown]
-# **Which transitions carry the most?** The top 1% of priority against the whole buffer: how often they
-# are terminal, and how far the pole leans ($|\sin\theta|$ of the pole angle, read from the observation
-# by `pole_lean`).
+# **Which transitions carry the most?** At the last snapshot only (the end of the run), the top 1% of
+# priority against the whole buffer: how often they are terminal, how far the pole leans ($|\sin\theta|$
+# of the pole angle, read from the observation by `pole_lean`), and how many are among the newest.
 
 # %%
-snap = snapshots[max(snapshots)]
-p = snap["priority"]
-top = p >= np.quantile(p, 0.99)
-lean = pole_lean(PENDULUM, snap["obs"])
-print(f"{'':24s}{'top 1%':>10s}{'all':>10s}")
-print(f"{'terminal fraction':24s}{snap['terminated'][top].mean():10.3f}{snap['terminated'].mean():10.3f}")
-print(f"{'mean |lean|':24s}{lean[top].mean():10.3f}{lean.mean():10.3f}")
-print(f"{'newest 10% of buffer':24s}{(np.flatnonzero(top) >= 0.9 * p.size).mean():10.3f}{0.1:10.3f}")
+last = max(snapshots)
+snap = snapshots[last]
+display(Markdown(top_priority_table(snap, pole_lean(PENDULUM, snap["obs"]), last)))
 
 # %% [markdown]
-# ## The committed runs: 100,000 steps, seeds 0–2
+# ## The committed runs: the full budget, three seeds
 #
 # Both algorithms from `python -m ddpg_lib reproduce table1` and the α = 0 control from
-# `reproduce alpha0`, every seed with a star at its maximum. Set `RERUN = True` to run them again,
-# about 7 minutes each.
+# `reproduce alpha0`, on the simulator this notebook runs (the first lines say which). Set `RERUN = True`
+# to run them again into `my_results/` (each committed run's wall time is in its run file, `wall_time`).
 
 # %%
 RERUN = False
 if RERUN:
     from ddpg_lib.experiments import reproduce
-    reproduce("table1")
-    reproduce("alpha0")
-runs = load_runs(find_results_dir())
-groups = group_runs(EXPERIMENTS["table1"], runs)
-pendulum = {("DDPG + PER (β=0)" if c.algo == "ddpg_per" else "DDPG"): members
-            for c, members in groups if c.env_id == "InvertedPendulumBulletEnv-v0" and members}
-for _, members in group_runs(EXPERIMENTS["alpha0"], runs):
-    if members:
-        pendulum["DDPG + PER machinery, α=0"] = members
-if pendulum:
-    plot_seeds({"InvertedPendulum, 100k steps": pendulum});
-lines = []
-for label, members in pendulum.items():
-    left = [r for r in members if r.first_step_reaching(100) is not None]
-    lines.append(f"- **{label}**: {len(left)} of {len(members)} seeds leave the trap (an evaluation above 100"
-                 + (f", first at steps {', '.join(f'{r.first_step_reaching(100):,}' for r in left)}" if left else "")
-                 + f"); {sum(r.best >= 1000 for r in members)} reach 1000; maxima "
-                 + ", ".join(f"{r.best:.0f}" for r in members) + ".")
-display(Markdown("\n".join(lines)))
+    from ddpg_lib.tasks import simulator_of
 
-# %%
-display(Markdown(markdown_table([r for r in table_rows(EXPERIMENTS["table1"], groups) if r["environment"] == "InvertedPendulum"])))
+    for name in ("table1", "alpha0"):
+        reproduce(name, simulator=simulator_of(PENDULUM), env_id=PENDULUM, out_dir="my_results")
+runs = load_runs("my_results" if RERUN else find_results_dir())
+table1 = committed_experiment("table1", PENDULUM, runs)
+alpha0 = committed_experiment("alpha0", PENDULUM, runs)
+pendulum = {"DDPG": cell_runs(table1, runs, "pendulum", "ddpg"),
+            "DDPG + PER (β = 0)": cell_runs(table1, runs, "pendulum", "ddpg_per"),
+            "PER's buffer, α = 0": cell_runs(alpha0, runs, "pendulum", "ddpg_per", alpha=0.0)}
+if alpha0.simulator != table1.simulator:  # never one table of two simulators' runs
+    print("The α = 0 control is left out below: its committed runs are another simulator's.")
+    pendulum["PER's buffer, α = 0"] = []
+if any(pendulum.values()):
+    plot_seeds({f"{PENDULUM}, committed runs": {k: v for k, v in pendulum.items() if v}});
+display(Markdown(seed_table(pendulum)))
 
 # %% [markdown]
+# Each seed is shown, not a mean with an interval: with three seeds, a 95% bootstrap interval of the
+# mean is little more than the lowest and highest seed (a resample that repeats one seed three times
+# has probability 1/27 > 2.5%), so it would claim a precision that three runs do not have.
+#
+# The live runs above are the first steps of the committed seed-0 runs, if the machine and library
+# reproduce them exactly — these lines check that, and say what the committed runs did after the
+# live budget:
+
+# %%
+for label, cell in zip(live, pendulum):  # DDPG, DDPG + PER, the α = 0 control
+    print(continuation_line(label, live[label], pendulum[cell]))
+
+# %% [markdown]
+# **Two statistics, and one count.** *Welch's p* is the p-value of Welch's t-test on the seeds' best
+# evaluations: if the two algorithms had the same mean, how often would a difference of means at
+# least this large (relative to its standard error, without assuming equal variances) arise by chance?
+# With three seeds, bounded returns and one group often all at 1000, its assumptions hardly hold: read it
+# as rough. *P(X > Y)*, the probability of improvement (Agarwal et al., 2021), is the share of pairs —
+# one seed of X, one of Y — in which X's run beats Y's (ties count half): 1 means every run of X beat
+# every run of Y. *Fisher's exact p* tests the counts of seeds that left the trap: how often counts at
+# least this lopsided arise if both have the same chance of leaving it; with three seeds per group it
+# can never be small, as its last figure shows.
+
+# %%
+ddpg, per, control = pendulum.values()
+print(comparison_line("DDPG", ddpg, "DDPG + PER", per))
+print(comparison_line("PER's buffer, α = 0", control, "DDPG + PER", per))
+display(Markdown(trap_evidence(ddpg, per, control)))
+
+# %% [markdown]
+# **What the evidence shows, and what it does not.** The α = 0 control is the experiment that separates
+# the prioritisation from the buffer's machinery (the sum tree, the stratified sample, the priority
+# updates): everything is PER's except $\alpha$. The verdict above compares it with PER on these seeds;
+# three seeds per cell make it a lead, not a result — no split of three against three could make Fisher's
+# test significant. The live α = 0 run is one seed for a third of the budget: a trapped live control
+# says little on its own, and its committed continuation (the lines above) says whether it left later.
+#
+# Details of the critic can move PER's trap too. The one-at-a-time grid of lesson 2 (each detail of the
+# `td3-repo` preset on alone and off alone, DDPG + PER, a shorter budget, three seeds; the line above
+# its table says which simulator ran it) counts the seeds that leave the trap:
+
+# %%
+onebyone = committed_experiment("td3repo_onebyone", PENDULUM, runs)
+display(Markdown(one_at_a_time_report(onebyone, runs, threshold=100, goal="leave the trap")))
+
+# %% [markdown]
+# Where a detail lets every seed of DDPG + PER leave the trap (the verdict names it, if any does), the
+# trap is not PER's fate but the outcome of PER *together with* our critic's defaults: the bias decay
+# pulls the critic's values towards 0, the PyTorch-default final layer starts the networks elsewhere.
+# Read the two verdicts together: if the control leaves the trap more often than PER *and* a critic
+# detail frees PER, then the prioritisation makes the trap likelier on these seeds without acting alone.
+#
 # ## Summary
 #
-# - PER replays transitions in proportion to $(|\delta| + \epsilon)^\alpha$; new ones enter at the
-#   maximum priority; one compiled kernel computes and checks the stored values.
-# - The top 1% of transitions hold several times their share of the priority mass, and terminal
-#   transitions are over-represented among them.
-# - Right after the warm-up the actor saturates in every run. DDPG leaves that trap and reaches 1000,
-#   live and in the committed runs; DDPG + PER stays in it on most seeds. The α = 0 control — the
-#   same code without the prioritisation — leaves it on every committed seed, at about the steps
-#   where DDPG does (the generated lines above), though not within the live run's 30,000 steps.
-#   So the prioritisation, not the buffer's machinery, keeps PER trapped. The report found 1000 for
-#   both algorithms.
+# - PER samples transitions in proportion to $q_i = (|\delta_i| + \epsilon)^\alpha$, stratified; new ones
+#   enter at the largest priority so far, which makes an early replay likely, not certain; the weights
+#   $w_i = (N P(i))^{-\beta} / \max_j (N P(j))^{-\beta}$ are all one at the report's $\beta = 0$.
+# - A trapped actor is *pinned* at one bound; saturation alone also marks bang-bang control, which
+#   can balance.
+# - The top 1% of the stored priorities can hold many times their share of the mass; the histograms'
+#   titles and the table say how much in this run, and how often those transitions are terminal.
+# - Seed by seed, the committed runs say how often each of DDPG, DDPG + PER and the α = 0 control
+#   left the trap; three seeds make any such comparison a lead, and the one-at-a-time grid shows that
+#   critic details can free PER from it. The report found 1000 for both algorithms.
 #
 # ## Exercises
 #
-# 1. Between the α = 0 control and PER's α = 0.6 lies a whole range. Train DDPG + PER with
-#    `alpha=0.3` on the same seed and budget: does it leave the trap? *Hint:* reuse `make_probe` and
-#    compare `probes[...]["abs_mu"]`.
+# 1. In the live runs, a trap (where there is one) begins right after the warm-up. Train DDPG + PER with
+#    `warmup_steps=0` on the same seed and budget: does it leave the trap? *Hint:* pass a `TrapProbe`
+#    as the callback and look at `probe.one_sided` beside `run.eval_means`.
 #
 # <details><summary>Solution</summary>
 #
-#    `train(TrainConfig(env_id=PENDULUM, algo="ddpg_per", alpha=0.3, seed=0, **budget), callback=...)`.
-#    A smaller α flattens the priorities ($p^{0.3}$ spans the square root of $p^{0.6}$'s range), so
-#    terminal transitions get less extra replay; whether that is enough on one seed is exactly what
-#    the run tells you — and one seed is an anecdote: try two more before concluding.
+#    `train(TrainConfig(env_id=PENDULUM, algo="ddpg_per", seed=0, **{**budget, "warmup_steps": 0}),
+#    callback=TrapProbe(0, every))`. Without the warm-up the buffer starts with the
+#    untrained actor's own transitions and learning starts at once, so the first falls are
+#    prioritised from the first step. One seed is an anecdote: the committed ablation
+#    (`reproduce ablation`) has three, printed collapsed below.
 #
 # </details>
-#
-# 2. From the last snapshot of the DDPG + PER run, compute the share of the priority mass held by
-#    terminal transitions and their share of the transitions. The cell below checks your numbers.
-#    *Hint:* `snap["priority"]` and `snap["terminated"] == 1.0`.
+
+# %%
+ablation = committed_experiment("ablation", PENDULUM, runs)
+display(Markdown(committed_answer("What the committed runs did (DDPG + PER, warmup_steps=0)", {
+    "warmup_steps=0": cell_runs(ablation, runs, "pendulum", "ddpg_per", warmup_steps=0),
+    "defaults": cell_runs(ablation, runs, "pendulum", "ddpg_per", warmup_steps=10_000)})))
+
+# %% [markdown]
+# 2. From the last snapshot of the DDPG + PER run (the end of the live run), compute the share of the
+#    priority mass held by terminal transitions and their share of the transitions. The cell below
+#    checks your numbers. *Hint:* `snap["priority"]` and `snap["terminated"] == 1.0`.
 #
 # <details><summary>Solution</summary>
 #
@@ -298,7 +363,7 @@ display(Markdown(markdown_table([r for r in table_rows(EXPERIMENTS["table1"], gr
 # terminal = snap["terminated"] == 1.0
 # mass_share, count_share = snap["priority"][terminal].sum() / snap["priority"].sum(), terminal.mean()
 # ```
-# The first exceeds the second: prioritisation replays the falls more often than they happened.
+# Where the first exceeds the second, prioritisation replays the falls more often than they happened.
 #
 # </details>
 
@@ -307,17 +372,23 @@ mass_share = count_share = None  # your two numbers
 if mass_share is None:
     print("Exercise 2: fill in `mass_share` and `count_share`, then rerun this cell.")
 else:
-    assert np.isclose(mass_share, probes["DDPG + PER"]["terminal_share"][-1]), "share of the priority mass"
-    assert np.isclose(count_share, probes["DDPG + PER"]["terminal_fraction"][-1]), "share of the transitions"
-    print(f"Correct: terminal transitions are {count_share:.1%} of the buffer and hold {mass_share:.1%} of the mass.")
+    assert np.isclose(mass_share, probes["DDPG + PER"].terminal_share[-1]), "share of the priority mass"
+    assert np.isclose(count_share, probes["DDPG + PER"].terminal_fraction[-1]), "share of the transitions"
+    print(f"Correct: at the last snapshot terminal transitions are {count_share:.1%} of the buffer and hold "
+          f"{mass_share:.1%} of the mass.")
 
 # %% [markdown]
-# 3. Set `beta_schedule="constant:1"`: which transitions get the smallest weights, and why?
+# 3. With $\beta = 1$ (`beta_schedule="constant:1"`), which transitions get the smallest weights, and
+#    why? *Hint:* write $P(i) = q_i / \sum_k q_k$ in $w_i = (N P(i))^{-\beta} / \max_j (N P(j))^{-\beta}$
+#    and cancel what you can; then try `is_weights(snap["priority"] / snap["priority"].sum(), 1.0)`.
 #
 # <details><summary>Solution</summary>
 #
-#    $w_i = (\min_k p_k^\alpha / p_i^\alpha)^\beta$: with $\beta = 1$ the transitions with the largest
-#    priorities — the largest TD errors, often terminal ones — get the smallest weights, exactly
-#    undoing how much more often they are drawn, so the expected loss is the uniform one again.
+#    $N$ and $\sum_k q_k$ cancel between the numerator and the normalising constant
+#    $1/\max_j (N P(j))^{-\beta}$, whose maximum is at the smallest stored priority:
+#    $w_i = (N P(i))^{-\beta} / \max_j (N P(j))^{-\beta} = (\min_j q_j / q_i)^\beta$. With $\beta = 1$ the
+#    transitions with the largest priorities — the largest TD errors, often terminal ones — get the
+#    smallest weights, exactly undoing how much more often they are drawn, so the expected loss is the
+#    uniform one again (up to the constant $1/\max_j w_j$, which only scales the step size).
 #
 # </details>
