@@ -313,7 +313,7 @@ def measure_policies(shown: Sequence[tuple[str, RunResult]], results: str | os.P
 
 
 def animate_policies(shown: Sequence[tuple[str, RunResult]], results: str | os.PathLike, env_id: str,
-                     max_steps: int = 1000, every: int = 8) -> Any:
+                     max_steps: int = 1000, every: int = 12, size: tuple[int, int] = (360, 270)) -> Any:
     """One episode of each shown policy from the same start, side by side (an IPython image, or None
     where the machine cannot render); prints each episode's return."""
     from ddpg_lib.render import animate_side_by_side
@@ -324,7 +324,7 @@ def animate_policies(shown: Sequence[tuple[str, RunResult]], results: str | os.P
     policies = [load_policy(committed_actor(run, results)) for _, run in shown]
     with one_torch_thread():
         animation, returns = animate_side_by_side(policies, labels, env_id, seed=0, max_steps=max_steps,
-                                                  every=every)
+                                                  every=every, size=size)
     if animation is not None:
         print("this episode: " + "; ".join(f"{label}: return {ret:.0f}" for label, ret in zip(labels, returns)))
     return animation
