@@ -9,8 +9,8 @@ run() { python -m ddpg_lib reproduce "$@" --no-progress; }
 
 run table1 --simulator mujoco                                   # Table 1 + Figure 2: 12 runs
 run lap --simulator mujoco                                      # LAP and PAL, both tasks: 12 more
-run figure1 --simulator mujoco                                  # the beta schedules: 9 more
-run alpha0 --simulator mujoco                                   # the alpha = 0 control: 3
-run td3repo_onebyone_ddpg                                       # PyBullet, 40k steps: which preset detail costs DDPG
+run td3repo_onebyone_ddpg                                       # PyBullet, 40k steps: which preset detail costs DDPG (lesson 02)
 run table1 --simulator mujoco --env-id Hopper-v5 --seeds 3-9    # the Hopper ten seeds: 14 more
 run td3repo --simulator mujoco                                  # the td3-repo preset: 12
+run alpha0 --simulator mujoco                                   # the alpha = 0 control: 3
+run figure1 --simulator mujoco                                  # the beta schedules: 9 more
