@@ -2,6 +2,9 @@
 ``tests/golden/``. Code changes that must not alter what a run computes are checked against them
 bit for bit (``tests/test_golden.py``).
 
+The files record the torch version that made them: bit-identity is promised for that version (the
+pinned CI torch); another torch may round differently, and the test says so instead of a bare mismatch.
+
 Regenerate only in a commit that changes the computation on purpose, and say so in that commit:
 ``python tests/golden_runs.py [CASE ...]`` (a new case alone: name it).
 """
@@ -16,6 +19,7 @@ import numpy as np
 import torch
 
 from ddpg_lib import TrainConfig, train
+from ddpg_lib.config import with_preset
 
 GOLDEN_DIR = Path(__file__).resolve().parent / "golden"
 CASES = {
@@ -25,12 +29,21 @@ CASES = {
 # The opt-in independent generators of the agent and the buffer (TrainConfig.independent_rngs).
 CASES["InvertedPendulumBulletEnv-v0__ddpg_per__independent_rngs"] = dict(
     env_id="InvertedPendulumBulletEnv-v0", algo="ddpg_per", independent_rngs=True)
+# LAP and PAL (their own buffer and critic loss), and the td3-repo preset's five details at once.
+for _algo in ("ddpg_lap", "ddpg_pal"):
+    CASES[f"InvertedPendulumBulletEnv-v0__{_algo}"] = dict(env_id="InvertedPendulumBulletEnv-v0", algo=_algo)
+CASES["InvertedPendulumBulletEnv-v0__ddpg_per__preset-td3-repo"] = dict(
+    env_id="InvertedPendulumBulletEnv-v0", algo="ddpg_per", preset="td3-repo")
 SHORT = dict(total_steps=1_500, warmup_steps=500, eval_every=500, eval_episodes=2, buffer_size=5_000,
              log_every=500, checkpoint_every=0)
 
 
 def golden_config(case: str) -> TrainConfig:
-    return TrainConfig(**CASES[case], **SHORT)
+    fields = dict(CASES[case])
+    preset = fields.pop("preset", None)
+    if preset is None:
+        return TrainConfig(**fields, **SHORT)
+    return with_preset(preset, **fields, **SHORT)
 
 
 def network_digest(agent) -> str:
@@ -52,7 +65,7 @@ def run_case(case: str) -> dict:
             agents.append(agent)
 
     run = train(golden_config(case), progress=False, callback=keep_agent)
-    return {"eval_steps": run.eval_steps, "eval_returns": run.eval_returns.tolist(),
+    return {"torch_version": torch.__version__, "eval_steps": run.eval_steps, "eval_returns": run.eval_returns.tolist(),
             "critic_loss": run.log["critic_loss"], "mean_q": run.log["mean_q"],
             "networks_sha256": network_digest(agents[0])}
 
