@@ -1,13 +1,13 @@
 """The DDPG update written in JAX + optax as one jitted function: the peer that ``update_speed.py`` times.
 
-The same update as :meth:`ddpg_lib.agent.DDPG.update` in the CleanRL-JAX style, at the same sizes:
+The same update as :meth:`ddpg_lib.core.agent.DDPG.update` in the CleanRL-JAX style, at the same sizes:
 
 1. y = r + gamma (1 - d) Q'(s', mu'(s'))
 2. critic step on mean (y - Q(s, a))^2, Adam(1e-3) with L2 decay 1e-2 on the weight matrices only
 3. actor step on -mean Q(s, mu(s)) through the updated critic, Adam(1e-4)
 4. soft updates theta' <- theta' + tau (theta - theta')
 
-Networks as ``ddpg_lib.networks``: actor obs -> 400 -> 300 -> act (ReLU, ReLU, tanh); critic
+Networks as ``ddpg_lib.core.networks``: actor obs -> 400 -> 300 -> act (ReLU, ReLU, tanh); critic
 obs -> 400, then ``W_h h + W_a a + b`` -> 300 -> 1. Plain pytrees of arrays, no neural-network
 library. It takes numpy batches and returns numpy TD errors and Python floats, as ours does, so the
 two are timed on the same terms. Only for benchmarking: ``pip install -e .[bench]``.

@@ -29,7 +29,7 @@ import numpy as np  # noqa: E402
 import torch  # noqa: E402
 
 from ddpg_lib import DDPG, Batch, ReplayBuffer, TrainConfig  # noqa: E402
-from ddpg_lib.agent import textbook_update  # noqa: E402
+from ddpg_lib.core.agent import textbook_update  # noqa: E402
 
 torch.set_num_threads(1)
 OBS, ACT, BATCH = 15, 3, 64
@@ -111,7 +111,7 @@ def jax_update() -> Update | None:
 def previous_default_update() -> Update:
     """``DDPG.update`` as it was before ``FusedAdamStep``: the critic steps by ``backward()`` and
     ``Adam.step()``, the actor by its own gradients and ``Adam.step()`` (same values, bit for bit)."""
-    from ddpg_lib.speedups import flush_denormals, soft_update_
+    from ddpg_lib.core.speedups import flush_denormals, soft_update_
 
     old = agent()
     actor_params = list(old.actor.parameters())
@@ -148,15 +148,15 @@ def compiled_textbook_update(mode: str | None) -> Update:
 def compile_update_through_dynamo(data: list[Batch], **options: object) -> Update:
     """``compile_update``'s two passes through ``torch.compile(fullgraph=True)`` (TorchDynamo captures
     the graph and checks its guards on every call) instead of ``make_fx`` once."""
-    import ddpg_lib.compiled
+    import ddpg_lib.core.compiled
 
     compiled = agent(compile_update=True)
-    library_compile_pass = ddpg_lib.compiled.compile_pass
-    ddpg_lib.compiled.compile_pass = lambda fn, example: torch.compile(fn, fullgraph=True, options=options)
+    library_compile_pass = ddpg_lib.core.compiled.compile_pass
+    ddpg_lib.core.compiled.compile_pass = lambda fn, example: torch.compile(fn, fullgraph=True, options=options)
     try:
         compiled.update(data[0])  # builds (and compiles) the passes
     finally:
-        ddpg_lib.compiled.compile_pass = library_compile_pass
+        ddpg_lib.core.compiled.compile_pass = library_compile_pass
     return compiled.update
 
 

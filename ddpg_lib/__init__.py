@@ -17,39 +17,39 @@ __version__ = "0.1.0"
 
 # Each public name and the module that defines it.
 _EXPORTS = {
-    "DDPG": "ddpg_lib.agent",
-    "TrainConfig": "ddpg_lib.config",
-    "make_env": "ddpg_lib.envs",
-    "evaluate": "ddpg_lib.evaluation",
-    "Actor": "ddpg_lib.networks",
-    "Critic": "ddpg_lib.networks",
-    "Batch": "ddpg_lib.replay",
-    "LossAdjustedReplayBuffer": "ddpg_lib.replay",
-    "PrioritizedReplayBuffer": "ddpg_lib.replay",
-    "ReplayBuffer": "ddpg_lib.replay",
-    "RunResult": "ddpg_lib.results",
-    "SumTree": "ddpg_lib.sum_tree",
-    "train": "ddpg_lib.training",
+    "DDPG": "ddpg_lib.core.agent",
+    "TrainConfig": "ddpg_lib.core.config",
+    "make_env": "ddpg_lib.run.envs",
+    "evaluate": "ddpg_lib.run.evaluation",
+    "Actor": "ddpg_lib.core.networks",
+    "Critic": "ddpg_lib.core.networks",
+    "Batch": "ddpg_lib.core.replay",
+    "LossAdjustedReplayBuffer": "ddpg_lib.core.replay",
+    "PrioritizedReplayBuffer": "ddpg_lib.core.replay",
+    "ReplayBuffer": "ddpg_lib.core.replay",
+    "RunResult": "ddpg_lib.run.results",
+    "SumTree": "ddpg_lib.core.sum_tree",
+    "train": "ddpg_lib.run.training",
 }
 
 __all__ = ["DDPG", "Actor", "Batch", "Critic", "LossAdjustedReplayBuffer", "PrioritizedReplayBuffer", "ReplayBuffer",
            "RunResult", "SumTree", "TrainConfig", "__version__", "evaluate", "make_env", "train"]
 
 if TYPE_CHECKING:  # for type checkers and IDEs: the names as plain imports
-    from ddpg_lib.agent import DDPG
-    from ddpg_lib.config import TrainConfig
-    from ddpg_lib.envs import make_env
-    from ddpg_lib.evaluation import evaluate
-    from ddpg_lib.networks import Actor, Critic
-    from ddpg_lib.replay import Batch, LossAdjustedReplayBuffer, PrioritizedReplayBuffer, ReplayBuffer
-    from ddpg_lib.results import RunResult
-    from ddpg_lib.sum_tree import SumTree
-    from ddpg_lib.training import train
+    from ddpg_lib.core.agent import DDPG
+    from ddpg_lib.core.config import TrainConfig
+    from ddpg_lib.core.networks import Actor, Critic
+    from ddpg_lib.core.replay import Batch, LossAdjustedReplayBuffer, PrioritizedReplayBuffer, ReplayBuffer
+    from ddpg_lib.core.sum_tree import SumTree
+    from ddpg_lib.run.envs import make_env
+    from ddpg_lib.run.evaluation import evaluate
+    from ddpg_lib.run.results import RunResult
+    from ddpg_lib.run.training import train
 
 
 def __getattr__(name: str) -> Any:
     """Import the module defining the public ``name`` on first access and cache the value here; a
-    submodule's name (``ddpg_lib.agent``) imports that submodule, as the eager package once did."""
+    submodule's name (``ddpg_lib.core.agent``) imports that submodule, as the eager package once did."""
     if name in _EXPORTS:
         value = getattr(importlib.import_module(_EXPORTS[name]), name)
         globals()[name] = value

@@ -14,10 +14,10 @@ import sys
 from collections.abc import Sequence
 from pathlib import Path
 
-from ddpg_lib.config import PRESETS, TrainConfig, field_docs
+from ddpg_lib.core.config import PRESETS, TrainConfig, field_docs
+from ddpg_lib.core.tasks import SIMULATORS
 from ddpg_lib.experiments import GridIncomplete
-from ddpg_lib.quick import QUICK_RUN, quick_mode
-from ddpg_lib.tasks import SIMULATORS
+from ddpg_lib.experiments.quick import QUICK_RUN, quick_mode
 
 RUNS_DIR = Path("runs")  # where ``train`` writes by default, and where ``show`` looks up a run id
 
@@ -156,7 +156,7 @@ def _train(args: argparse.Namespace) -> int:
     if args.out.exists() and not args.out.is_dir():
         raise UsageError(f"--out: {args.out} is a file, not a folder")
     path = args.out / f"{run_id(config)}.json"
-    from ddpg_lib.locks import lock_owner, lock_path_for, run_lock
+    from ddpg_lib.experiments.locks import lock_owner, lock_path_for, run_lock
 
     with run_lock(path) as mine:  # the per-run lock reproduce takes: one process trains a run at a time
         if not mine:
@@ -171,13 +171,13 @@ def _train_locked(args: argparse.Namespace, config: TrainConfig, path: Path) -> 
     """``train`` of ``config`` into ``path`` while holding its lock; Ctrl-C exits 130, SIGTERM 143."""
     import signal
 
-    from ddpg_lib.results import RunResult
+    from ddpg_lib.run.results import RunResult
 
     if args.resume and not args.overwrite and path.exists() and RunResult.load(path).status == "complete":
         print(f"{path} is already a finished run with this config: nothing to do")
         print(f"see it with: {show_command(path)}")
         return 0
-    from ddpg_lib.training import checkpoint_path_for, train  # torch and the simulator load here
+    from ddpg_lib.run.training import checkpoint_path_for, train  # torch and the simulator load here
 
     try:
         run = train(config, run_path=path, resume=args.resume, progress=not args.no_progress,
@@ -196,8 +196,8 @@ def _train_locked(args: argparse.Namespace, config: TrainConfig, path: Path) -> 
 def _show(args: argparse.Namespace) -> int:
     import warnings
 
-    from ddpg_lib.plotting import plot_run
-    from ddpg_lib.results import RunResult, UncheckedRunFile
+    from ddpg_lib.experiments.plotting import plot_run
+    from ddpg_lib.run.results import RunResult, UncheckedRunFile
 
     run_file = resolve_run_file(args.run_file)
     with warnings.catch_warnings(record=True) as caught:  # a file without checksum: said in one line
@@ -228,7 +228,7 @@ def _reproduce(args: argparse.Namespace) -> int:
         raise UsageError(f"--total-steps must be >= 1, got {args.total_steps}")
     ray = None
     if args.ray is not None:
-        from ddpg_lib.ray_runner import RayOptions
+        from ddpg_lib.experiments.ray_runner import RayOptions
 
         if args.retries < 0:
             raise UsageError(f"--retries must be >= 0, got {args.retries}")

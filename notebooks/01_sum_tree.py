@@ -45,14 +45,14 @@ import os
 import subprocess
 import sys
 
-REPO = "ddpg-per/ddpg-per"  # GitHub owner/name; for a fork: python -m ddpg_lib.bootstrap set-repo OWNER/NAME
+REPO = "ddpg-per/ddpg-per"  # GitHub owner/name; for a fork: python -m ddpg_lib.lessons.notebook_setup set-repo OWNER/NAME
 if "google.colab" in sys.modules:
     if not os.path.isdir("ddpg-per"):
         url = os.environ.get("DDPG_LIB_REPO_URL", f"https://github.com/{REPO}")
         subprocess.run(["git", "clone", "--depth", "1", "--quiet", url, "ddpg-per"], check=True)
         subprocess.run([sys.executable, "-m", "pip", "install", "--quiet", "-e", "ddpg-per"], check=True)
     sys.path.insert(0, os.path.abspath("ddpg-per"))
-from ddpg_lib.bootstrap import prepare_notebook
+from ddpg_lib.lessons.notebook_setup import prepare_notebook
 
 prepare_notebook()
 
@@ -64,8 +64,8 @@ import numpy as np
 from IPython.display import Markdown, display
 
 from ddpg_lib import PrioritizedReplayBuffer, SumTree
-from ddpg_lib.quick import quick_mode, reduce_in_quick
-from ddpg_lib.widgets import alpha_widget, beta_widget, is_weights, sampling_probabilities
+from ddpg_lib.experiments.quick import quick_mode, reduce_in_quick
+from ddpg_lib.lessons.widgets import alpha_widget, beta_widget, is_weights, sampling_probabilities
 
 rng = np.random.default_rng(0)
 
@@ -141,7 +141,7 @@ print(f"root = {tiny.nodes[1]:.3f}, sum of leaves = {priorities.sum():.3f}")
 
 
 # %%
-from ddpg_lib.lesson_sum_tree import draw_tree
+from ddpg_lib.lessons.sum_tree import draw_tree
 
 fig, ax = plt.subplots(figsize=(10, 3.5))
 draw_tree(tiny.nodes, tiny.capacity, ax)
@@ -153,11 +153,11 @@ ax.set_title("a sum tree: leaves (yellow) are priorities, every parent is the su
 # is skipped — subtract it — and the descent goes right. Each red node below carries the $s$ left over
 # on arrival; the leaf it reaches satisfies $\sum_{k<i} p_k \le s < \sum_{k \le i} p_k$ for the $s$ it
 # started with. Drag the slider, the fraction $s / \text{total}$ (in a static viewer you see 0.4).
-# (`draw_tree`, which draws these pictures, is in `ddpg_lib/lesson_sum_tree.py` with the lesson's other
+# (`draw_tree`, which draws these pictures, is in `ddpg_lib/lessons/sum_tree.py` with the lesson's other
 # plotting helpers.)
 
 # %%
-from ddpg_lib.widgets import SliderPlot
+from ddpg_lib.lessons.widgets import SliderPlot
 
 cumulative = np.concatenate([[0.0], np.cumsum(priorities)])
 
@@ -199,7 +199,7 @@ print("largest gap:", np.abs(freq - exact).max().round(4))
 # Python runs. Here is the descent:
 
 # %%
-from ddpg_lib.sum_tree import _find_kernel
+from ddpg_lib.core.sum_tree import _find_kernel
 
 print(inspect.getsource(_find_kernel.py_func))
 
@@ -225,7 +225,7 @@ print("batched find:", tree.find(rng.random(10) * tree.total))
 # line of prefix sums (coloured bands: the leaves' intervals; grey ticks: the 64 segments).
 
 # %%
-from ddpg_lib.lesson_sum_tree import plot_count_spread, plot_strata, stratified_reading
+from ddpg_lib.lessons.sum_tree import plot_count_spread, plot_strata, stratified_reading
 
 B = 64
 
@@ -284,7 +284,7 @@ display(Markdown(stratified_reading(exact, cumulative, plain, stratified)))
 # the measurements.
 
 # %%
-from ddpg_lib.lesson_sum_tree import costs_reading, costs_table, operation_costs, plot_costs
+from ddpg_lib.lessons.sum_tree import costs_reading, costs_table, operation_costs, plot_costs
 
 sizes = [10**3, 10**4, 10**5, 10**6] if not quick_mode() else [10**3, 10**4, 10**5]
 costs = [operation_costs(n, calls=reduce_in_quick(100, 20)) for n in sizes]
@@ -400,7 +400,7 @@ beta_widget(td_errors, alpha=0.6)
 # </details>
 
 # %%
-from ddpg_lib.lesson_sum_tree import drift_report
+from ddpg_lib.lessons.sum_tree import drift_report
 
 
 class DeltaSumTree(TinySumTree):

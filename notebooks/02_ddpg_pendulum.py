@@ -43,14 +43,14 @@ import os
 import subprocess
 import sys
 
-REPO = "ddpg-per/ddpg-per"  # GitHub owner/name; for a fork: python -m ddpg_lib.bootstrap set-repo OWNER/NAME
+REPO = "ddpg-per/ddpg-per"  # GitHub owner/name; for a fork: python -m ddpg_lib.lessons.notebook_setup set-repo OWNER/NAME
 if "google.colab" in sys.modules:
     if not os.path.isdir("ddpg-per"):
         url = os.environ.get("DDPG_LIB_REPO_URL", f"https://github.com/{REPO}")
         subprocess.run(["git", "clone", "--depth", "1", "--quiet", url, "ddpg-per"], check=True)
         subprocess.run([sys.executable, "-m", "pip", "install", "--quiet", "-e", "ddpg-per"], check=True)
     sys.path.insert(0, os.path.abspath("ddpg-per"))
-from ddpg_lib.bootstrap import prepare_notebook
+from ddpg_lib.lessons.notebook_setup import prepare_notebook
 
 prepare_notebook()
 
@@ -61,13 +61,15 @@ from pathlib import Path
 from IPython.display import Markdown, display
 
 from ddpg_lib import DDPG, Actor, Critic, TrainConfig, make_env, train
-from ddpg_lib.agent import textbook_update
-from ddpg_lib.bootstrap import task_env
-from ddpg_lib.committed import cell_runs, committed_experiment
-from ddpg_lib.config import PRESETS
-from ddpg_lib.envs import env_dims
+from ddpg_lib.core.agent import textbook_update
+from ddpg_lib.core.config import PRESETS
 from ddpg_lib.experiments import load_runs
-from ddpg_lib.lesson_pendulum import (
+from ddpg_lib.experiments.plotting import plot_run, plot_seeds
+from ddpg_lib.experiments.quick import quick_run, reduce_in_quick
+from ddpg_lib.lessons.committed import cell_runs, committed_experiment
+from ddpg_lib.lessons.notebook_setup import task_env
+from ddpg_lib.lessons.paths import find_results_dir
+from ddpg_lib.lessons.pendulum import (
     committed_answer,
     fall_lines,
     one_at_a_time_report,
@@ -78,12 +80,10 @@ from ddpg_lib.lesson_pendulum import (
     source_between,
     wall_time_line,
 )
-from ddpg_lib.paths import find_results_dir
-from ddpg_lib.plotting import plot_run, plot_seeds
-from ddpg_lib.policy import actor_path_for, load_policy
-from ddpg_lib.quick import quick_run, reduce_in_quick
-from ddpg_lib.render import animate
-from ddpg_lib.training import TrainingLoop
+from ddpg_lib.lessons.render import animate
+from ddpg_lib.run.envs import env_dims
+from ddpg_lib.run.policy import actor_path_for, load_policy
+from ddpg_lib.run.training import TrainingLoop
 
 PENDULUM = task_env("pendulum")
 env = make_env(PENDULUM)
@@ -111,7 +111,7 @@ print(Critic(OBS_DIM, ACT_DIM))
 # `obs_layer` is obs → 400; the second layer is split in two, `joint_obs` (400 → 300) and
 # `joint_action` (act → 300, no bias), whose sum is one linear layer on the concatenation
 # $[h(s), a]$: $W_h h + W_a a + b$. `out` is 300 → 1. `DirectSequential` is `nn.Sequential` with one
-# speed trick ([`ddpg_lib/speedups.py`](https://github.com/ddpg-per/ddpg-per/blob/main/ddpg_lib/speedups.py)):
+# speed trick ([`ddpg_lib/core/speedups.py`](https://github.com/ddpg-per/ddpg-per/blob/main/ddpg_lib/core/speedups.py)):
 # it calls each layer's `forward` itself and skips the `Identity` slots. The same actor in the plain
 # form of the text:
 
@@ -133,7 +133,7 @@ print("parameters:", sum(p.numel() for p in plain_actor.parameters()), "plain,",
 #
 # 1. Create the critic $Q(s, a)$ and the actor $\mu(s)$ with random weights, and target copies
 #    $Q' \leftarrow Q$, $\mu' \leftarrow \mu$. — `DDPG.__init__`
-# 2. Create an empty replay buffer $R$. — `make_buffer` (`ddpg_lib/training.py`)
+# 2. Create an empty replay buffer $R$. — `make_buffer` (`ddpg_lib/run/training.py`)
 # 3. For every environment step $t$:
 #    1. **act**: $a_t = \mathrm{clip}(\mu(s_t) + \varepsilon_t)$ with exploration noise $\varepsilon_t$;
 #       during the first `warmup_steps`, a uniformly random action instead (ours, not the paper's: see
@@ -168,7 +168,7 @@ print(inspect.getsource(TrainingLoop.advance))
 #    targets trail the learned networks by about $1/\tau$ updates, which keeps $y_i$ from chasing itself.
 #
 # It returns $\delta_i = y_i - Q(s_i, a_i)$ (lesson 3 turns these into priorities) and the losses. Here is
-# `textbook_update` from `ddpg_lib/agent.py`: the same four steps, in the same order, with PyTorch's
+# `textbook_update` from `ddpg_lib/core/agent.py`: the same four steps, in the same order, with PyTorch's
 # plain `zero_grad()`, `backward()` and `step()`:
 
 # %%
@@ -176,8 +176,8 @@ print(inspect.getsource(textbook_update))
 
 # %% [markdown]
 # Training calls `DDPG.update`, which computes the same update (a test holds the two equal) with the CPU
-# speed tricks of [`ddpg_lib/speedups.py`](https://github.com/ddpg-per/ddpg-per/blob/main/ddpg_lib/speedups.py)
-# and its checks ([`ddpg_lib/agent.py`](https://github.com/ddpg-per/ddpg-per/blob/main/ddpg_lib/agent.py)).
+# speed tricks of [`ddpg_lib/core/speedups.py`](https://github.com/ddpg-per/ddpg-per/blob/main/ddpg_lib/core/speedups.py)
+# and its checks ([`ddpg_lib/core/agent.py`](https://github.com/ddpg-per/ddpg-per/blob/main/ddpg_lib/core/agent.py)).
 # The values the run uses (its `TrainConfig`):
 
 # %%
@@ -244,8 +244,8 @@ if animation is not None:
 # %%
 RERUN = False
 if RERUN:
+    from ddpg_lib.core.tasks import simulator_of
     from ddpg_lib.experiments import reproduce
-    from ddpg_lib.tasks import simulator_of
 
     reproduce("table1", simulator=simulator_of(PENDULUM), env_id=PENDULUM, out_dir="my_results")
 runs = load_runs("my_results" if RERUN else find_results_dir())

@@ -43,14 +43,14 @@ import os
 import subprocess
 import sys
 
-REPO = "ddpg-per/ddpg-per"  # GitHub owner/name; for a fork: python -m ddpg_lib.bootstrap set-repo OWNER/NAME
+REPO = "ddpg-per/ddpg-per"  # GitHub owner/name; for a fork: python -m ddpg_lib.lessons.notebook_setup set-repo OWNER/NAME
 if "google.colab" in sys.modules:
     if not os.path.isdir("ddpg-per"):
         url = os.environ.get("DDPG_LIB_REPO_URL", f"https://github.com/{REPO}")
         subprocess.run(["git", "clone", "--depth", "1", "--quiet", url, "ddpg-per"], check=True)
         subprocess.run([sys.executable, "-m", "pip", "install", "--quiet", "-e", "ddpg-per"], check=True)
     sys.path.insert(0, os.path.abspath("ddpg-per"))
-from ddpg_lib.bootstrap import prepare_notebook
+from ddpg_lib.lessons.notebook_setup import prepare_notebook
 
 prepare_notebook()
 
@@ -61,12 +61,15 @@ import numpy as np
 from IPython.display import Markdown, display
 
 from ddpg_lib import TrainConfig, make_env, train
-from ddpg_lib.agent import textbook_update
-from ddpg_lib.bootstrap import task_env
-from ddpg_lib.committed import cell_runs, committed_experiment
-from ddpg_lib.envs import env_dims, pole_lean
+from ddpg_lib.core.agent import textbook_update
+from ddpg_lib.core.replay import is_weights, plain_add, plain_sample, plain_update_priorities
 from ddpg_lib.experiments import load_runs
-from ddpg_lib.lesson_pendulum import (
+from ddpg_lib.experiments.plotting import plot_seeds
+from ddpg_lib.experiments.quick import quick_mode, quick_run
+from ddpg_lib.lessons.committed import cell_runs, committed_experiment
+from ddpg_lib.lessons.notebook_setup import task_env
+from ddpg_lib.lessons.paths import find_results_dir
+from ddpg_lib.lessons.pendulum import (
     TrapProbe,
     committed_answer,
     comparison_line,
@@ -80,10 +83,7 @@ from ddpg_lib.lesson_pendulum import (
     top_priority_table,
     trap_evidence,
 )
-from ddpg_lib.paths import find_results_dir
-from ddpg_lib.plotting import plot_seeds
-from ddpg_lib.quick import quick_mode, quick_run
-from ddpg_lib.replay import is_weights, plain_add, plain_sample, plain_update_priorities
+from ddpg_lib.run.envs import env_dims, pole_lean
 
 PENDULUM = task_env("pendulum")
 OBS_DIM, ACT_DIM = env_dims(make_env(PENDULUM))
@@ -246,8 +246,8 @@ display(Markdown(top_priority_table(snap, pole_lean(PENDULUM, snap["obs"]), last
 # %%
 RERUN = False
 if RERUN:
+    from ddpg_lib.core.tasks import simulator_of
     from ddpg_lib.experiments import reproduce
-    from ddpg_lib.tasks import simulator_of
 
     for name in ("table1", "alpha0"):
         reproduce(name, simulator=simulator_of(PENDULUM), env_id=PENDULUM, out_dir="my_results")

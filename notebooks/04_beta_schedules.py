@@ -44,14 +44,14 @@ import os
 import subprocess
 import sys
 
-REPO = "ddpg-per/ddpg-per"  # GitHub owner/name; for a fork: python -m ddpg_lib.bootstrap set-repo OWNER/NAME
+REPO = "ddpg-per/ddpg-per"  # GitHub owner/name; for a fork: python -m ddpg_lib.lessons.notebook_setup set-repo OWNER/NAME
 if "google.colab" in sys.modules:
     if not os.path.isdir("ddpg-per"):
         url = os.environ.get("DDPG_LIB_REPO_URL", f"https://github.com/{REPO}")
         subprocess.run(["git", "clone", "--depth", "1", "--quiet", url, "ddpg-per"], check=True)
         subprocess.run([sys.executable, "-m", "pip", "install", "--quiet", "-e", "ddpg-per"], check=True)
     sys.path.insert(0, os.path.abspath("ddpg-per"))
-from ddpg_lib.bootstrap import prepare_notebook
+from ddpg_lib.lessons.notebook_setup import prepare_notebook
 
 prepare_notebook()
 
@@ -59,14 +59,14 @@ prepare_notebook()
 import numpy as np
 from IPython.display import Markdown, display
 
-from ddpg_lib.bootstrap import task_env
-from ddpg_lib.committed import cell_runs, committed_experiment
+from ddpg_lib.core.replay import is_weights, sampling_probabilities
 from ddpg_lib.experiments import group_runs, load_runs
-from ddpg_lib.lesson_beta import estimate_histogram, estimates_table, leaves_trap, run_times, seeds_table
-from ddpg_lib.paths import find_results_dir
-from ddpg_lib.plotting import plot_seeds
-from ddpg_lib.replay import is_weights, sampling_probabilities
-from ddpg_lib.widgets import SliderPlot, schedule_widget
+from ddpg_lib.experiments.plotting import plot_seeds
+from ddpg_lib.lessons.beta import estimate_histogram, estimates_table, leaves_trap, run_times, seeds_table
+from ddpg_lib.lessons.committed import cell_runs, committed_experiment
+from ddpg_lib.lessons.notebook_setup import task_env
+from ddpg_lib.lessons.paths import find_results_dir
+from ddpg_lib.lessons.widgets import SliderPlot, schedule_widget
 
 # %% [markdown]
 # ## Where β matters: a mean from prioritised samples
@@ -176,7 +176,7 @@ print(run_times([run for members in schedules.values() for run in members]))
 # trap (defined below).
 
 # %%
-from ddpg_lib.lesson_beta import mark_warmup_and_trap, schedule_label
+from ddpg_lib.lessons.beta import mark_warmup_and_trap, schedule_label
 
 if schedules:
     curves = {f"β {schedule_label(spec)}": members for spec, members in schedules.items()}
@@ -203,7 +203,7 @@ display(Markdown(seeds_table(schedules, figure1.report_outcomes)))
 # runs show, from the run files:
 
 # %%
-from ddpg_lib.lesson_beta import schedule_verdict
+from ddpg_lib.lessons.beta import schedule_verdict
 
 display(Markdown(schedule_verdict(schedules)))
 

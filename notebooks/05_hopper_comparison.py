@@ -42,14 +42,14 @@ import os
 import subprocess
 import sys
 
-REPO = "ddpg-per/ddpg-per"  # GitHub owner/name; for a fork: python -m ddpg_lib.bootstrap set-repo OWNER/NAME
+REPO = "ddpg-per/ddpg-per"  # GitHub owner/name; for a fork: python -m ddpg_lib.lessons.notebook_setup set-repo OWNER/NAME
 if "google.colab" in sys.modules:
     if not os.path.isdir("ddpg-per"):
         url = os.environ.get("DDPG_LIB_REPO_URL", f"https://github.com/{REPO}")
         subprocess.run(["git", "clone", "--depth", "1", "--quiet", url, "ddpg-per"], check=True)
         subprocess.run([sys.executable, "-m", "pip", "install", "--quiet", "-e", "ddpg-per"], check=True)
     sys.path.insert(0, os.path.abspath("ddpg-per"))
-from ddpg_lib.bootstrap import prepare_notebook
+from ddpg_lib.lessons.notebook_setup import prepare_notebook
 
 prepare_notebook()
 
@@ -57,15 +57,15 @@ prepare_notebook()
 import numpy as np
 from IPython.display import Markdown, display
 
-from ddpg_lib import lesson_hopper as lesson
-from ddpg_lib.aggregate import iqm_rows, plot_performance_profiles, seed_rows
-from ddpg_lib.bootstrap import task_env
-from ddpg_lib.committed import committed_experiment, committed_experiment_if_run
+from ddpg_lib.core.tasks import simulator_of
 from ddpg_lib.experiments import load_runs, markdown_table
-from ddpg_lib.paths import find_results_dir
-from ddpg_lib.plotting import plot_seeds
-from ddpg_lib.quick import reduce_in_quick
-from ddpg_lib.tasks import simulator_of
+from ddpg_lib.experiments.aggregate import iqm_rows, plot_performance_profiles, seed_rows
+from ddpg_lib.experiments.plotting import plot_seeds
+from ddpg_lib.experiments.quick import reduce_in_quick
+from ddpg_lib.lessons import hopper as lesson
+from ddpg_lib.lessons.committed import committed_experiment, committed_experiment_if_run
+from ddpg_lib.lessons.notebook_setup import task_env
+from ddpg_lib.lessons.paths import find_results_dir
 
 HOPPER_ENV = task_env("hopper")
 results = find_results_dir()
@@ -116,7 +116,7 @@ display(Markdown(lesson.max_of_mean_vs_mean_of_max(panels)))
 # Three seeds cannot settle a gap of a few hundred when one algorithm's seeds differ among themselves by
 # as much. Hopper's Table 1 cells were run on more seeds (ten where the grid is complete), and with
 # that many the field's tools apply (Agarwal et al., NeurIPS 2021, "Deep RL at the edge of the
-# statistical precipice"; `ddpg_lib.aggregate` implements them with numpy):
+# statistical precipice"; `ddpg_lib.experiments.aggregate` implements them with numpy):
 #
 # - the **interquartile mean** (IQM): drop the lowest and the highest quarter of the runs, average the
 #   middle half. Robust to one lucky or unlucky seed, less noisy than the median;
@@ -187,7 +187,7 @@ if no_warmup is not None:
 # MuJoCo's *survive* (healthy) reward — plus a reward for forward progress, minus costs for effort (and,
 # in PyBullet, for joints at their limits). An episode lasts at most 1000 steps, so **standing still for
 # a whole episode returns about 1000**. Every evaluation records each episode's length, the torso's
-# forward distance and the reward split into its parts, and `ddpg_lib.behaviour` classifies a policy
+# forward distance and the reward split into its parts, and `ddpg_lib.experiments.gaits` classifies a policy
 # from them:
 
 # %%
@@ -240,13 +240,13 @@ display(Markdown(lesson.evidence(hopper, preset, no_warmup, runs, HOPPER_ENV)))
 # 1. Do seeds 3–9 alone tell the algorithms apart? Compute P(DDPG + PER > DDPG) of the best
 #    evaluations over seeds 3–9 only (where this simulator has them: the first line above counts the
 #    runs). *Hint:* `[r for r in hopper["DDPG"] if r.seed >= 3]`, the scores
-#    with `ddpg_lib.aggregate.scores`, and `ddpg_lib.stats.probability_of_improvement(a, b)` for P(b > a).
+#    with `ddpg_lib.experiments.aggregate.scores`, and `ddpg_lib.experiments.stats.probability_of_improvement(a, b)` for P(b > a).
 #
 # <details><summary>Solution</summary>
 #
 # ```python
-# from ddpg_lib.aggregate import scores
-# from ddpg_lib.stats import probability_of_improvement
+# from ddpg_lib.experiments.aggregate import scores
+# from ddpg_lib.experiments.stats import probability_of_improvement
 #
 # late = {label: scores([r for r in members if r.seed >= 3]) for label, members in hopper.items()}
 # p_late = probability_of_improvement(late["DDPG"], late["DDPG + PER"])
@@ -261,8 +261,8 @@ p_late = None  # P(DDPG + PER > DDPG) over seeds 3-9
 if p_late is None:
     print("Exercise 1: fill in `p_late`, then rerun this cell.")
 else:
-    from ddpg_lib.aggregate import scores as _scores
-    from ddpg_lib.stats import probability_of_improvement as _pi
+    from ddpg_lib.experiments.aggregate import scores as _scores
+    from ddpg_lib.experiments.stats import probability_of_improvement as _pi
 
     _late = {label: _scores([r for r in members if r.seed >= 3]) for label, members in hopper.items()}
     assert np.isclose(p_late, _pi(_late["DDPG"], _late["DDPG + PER"])), "P(b > a) with a = DDPG, b = DDPG + PER"
@@ -272,12 +272,12 @@ else:
 # %% [markdown]
 # 2. Replace the max by the mean of each run's last five evaluations (`run.eval_means[-5:]`), and give
 #    each algorithm's IQM of it with its interval. *Hint:* build `{label: array}` from `hopper.items()`,
-#    then `ddpg_lib.aggregate.iqm_interval(values)` returns `(IQM, low, high)`.
+#    then `ddpg_lib.experiments.aggregate.iqm_interval(values)` returns `(IQM, low, high)`.
 #
 # <details><summary>Solution</summary>
 #
 # ```python
-# from ddpg_lib.aggregate import iqm_interval
+# from ddpg_lib.experiments.aggregate import iqm_interval
 #
 # late_means = {label: np.array([r.eval_means[-5:].mean() for r in members]) for label, members in hopper.items()}
 # late_iqm = {label: iqm_interval(values) for label, values in late_means.items()}
@@ -292,7 +292,7 @@ late_iqm = None  # {label: (IQM, low, high)} of the mean of the last five evalua
 if late_iqm is None:
     print("Exercise 2: fill in `late_iqm`, then rerun this cell.")
 else:
-    from ddpg_lib.aggregate import iqm as _iqm
+    from ddpg_lib.experiments.aggregate import iqm as _iqm
 
     for label, members in hopper.items():
         assert np.isclose(late_iqm[label][0], _iqm([r.eval_means[-5:].mean() for r in members])), label
@@ -332,14 +332,14 @@ else:
 # %% [markdown]
 # 4. How much of a standing policy's return is the alive bonus? For every measured best policy of this
 #    simulator's Hopper runs that stands, take the alive part of its best evaluation over its return;
-#    report the smallest share. *Hint:* `ddpg_lib.lesson_hopper.alive_share(run)` gives one run's share
-#    (PyBullet's `alive`, MuJoCo's `survive` part), `ddpg_lib.behaviour.best_evaluation_behaviour(run).label`
+#    report the smallest share. *Hint:* `ddpg_lib.lessons.hopper.alive_share(run)` gives one run's share
+#    (PyBullet's `alive`, MuJoCo's `survive` part), `ddpg_lib.experiments.gaits.best_evaluation_behaviour(run).label`
 #    its class; `runs` holds both simulators' runs, so keep `run.config["env_id"] == HOPPER_ENV`.
 #
 # <details><summary>Solution</summary>
 #
 # ```python
-# from ddpg_lib.behaviour import best_evaluation_behaviour
+# from ddpg_lib.experiments.gaits import best_evaluation_behaviour
 #
 # standing = [r for r in runs if r.config["env_id"] == HOPPER_ENV
 #             and getattr(best_evaluation_behaviour(r), "label", None) == "standing"]
@@ -356,7 +356,7 @@ smallest_alive_share = None  # your answer
 if smallest_alive_share is None:
     print("Exercise 4: fill in `smallest_alive_share`, then rerun this cell.")
 else:
-    from ddpg_lib.behaviour import best_evaluation_behaviour as _behaviour
+    from ddpg_lib.experiments.gaits import best_evaluation_behaviour as _behaviour
 
     shares = [lesson.alive_share(r) for r in runs if r.config["env_id"] == HOPPER_ENV
               and getattr(_behaviour(r), "label", None) == "standing"]

@@ -44,14 +44,14 @@ import os
 import subprocess
 import sys
 
-REPO = "ddpg-per/ddpg-per"  # GitHub owner/name; for a fork: python -m ddpg_lib.bootstrap set-repo OWNER/NAME
+REPO = "ddpg-per/ddpg-per"  # GitHub owner/name; for a fork: python -m ddpg_lib.lessons.notebook_setup set-repo OWNER/NAME
 if "google.colab" in sys.modules:
     if not os.path.isdir("ddpg-per"):
         url = os.environ.get("DDPG_LIB_REPO_URL", f"https://github.com/{REPO}")
         subprocess.run(["git", "clone", "--depth", "1", "--quiet", url, "ddpg-per"], check=True)
         subprocess.run([sys.executable, "-m", "pip", "install", "--quiet", "-e", "ddpg-per"], check=True)
     sys.path.insert(0, os.path.abspath("ddpg-per"))
-from ddpg_lib.bootstrap import prepare_notebook
+from ddpg_lib.lessons.notebook_setup import prepare_notebook
 
 prepare_notebook()
 
@@ -63,16 +63,16 @@ import torch
 from IPython.display import Markdown, display
 
 from ddpg_lib import LossAdjustedReplayBuffer, TrainConfig, train
-from ddpg_lib import lesson_lap as lesson
-from ddpg_lib.bootstrap import task_env
-from ddpg_lib.committed import committed_experiment
+from ddpg_lib.core.losses import huber_loss, pal_loss
+from ddpg_lib.core.replay import is_weights, lap_priorities, sampling_probabilities
+from ddpg_lib.core.tasks import simulator_of
 from ddpg_lib.experiments import load_runs
-from ddpg_lib.losses import huber_loss, pal_loss
-from ddpg_lib.paths import find_results_dir
-from ddpg_lib.plotting import plot_seeds
-from ddpg_lib.quick import quick_run, reduce_in_quick
-from ddpg_lib.replay import is_weights, lap_priorities, sampling_probabilities
-from ddpg_lib.tasks import simulator_of
+from ddpg_lib.experiments.plotting import plot_seeds
+from ddpg_lib.experiments.quick import quick_run, reduce_in_quick
+from ddpg_lib.lessons import lap as lesson
+from ddpg_lib.lessons.committed import committed_experiment
+from ddpg_lib.lessons.notebook_setup import task_env
+from ddpg_lib.lessons.paths import find_results_dir
 
 PENDULUM = task_env("pendulum")
 
@@ -360,12 +360,12 @@ else:
 # 3. How much of its best does each algorithm keep on Hopper? For every committed Hopper run of the
 #    grid (every seed), take its final evaluation over its best; give the median per algorithm.
 #    *Hint:* `lesson.lap_cells(experiment, runs, experiment.envs[-1], seeds=None)` gives
-#    `{label: runs}`, and `ddpg_lib.aggregate.scores(runs, "final")` an array of finals.
+#    `{label: runs}`, and `ddpg_lib.experiments.aggregate.scores(runs, "final")` an array of finals.
 #
 # <details><summary>Solution</summary>
 #
 # ```python
-# from ddpg_lib.aggregate import scores
+# from ddpg_lib.experiments.aggregate import scores
 #
 # every_seed = lesson.lap_cells(experiment, runs, experiment.envs[-1], seeds=None)
 # kept = {label: float(np.median(scores(members, "final") / scores(members, "best")))
@@ -383,7 +383,7 @@ kept = None  # {label: median over runs of final / best}
 if kept is None:
     print("Exercise 3: fill in `kept`, then rerun this cell.")
 else:
-    from ddpg_lib.aggregate import scores as _scores
+    from ddpg_lib.experiments.aggregate import scores as _scores
 
     for label, members in lesson.lap_cells(experiment, runs, experiment.envs[-1], seeds=None).items():
         assert np.isclose(kept[label], np.median(_scores(members, "final") / _scores(members, "best"))), label

@@ -19,7 +19,7 @@ import numpy as np
 import torch
 
 from ddpg_lib import TrainConfig, train
-from ddpg_lib.config import with_preset
+from ddpg_lib.core.config import with_preset
 
 GOLDEN_DIR = Path(__file__).resolve().parent / "golden"
 CASES = {

@@ -5,7 +5,8 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from ddpg_lib.aggregate import (
+from ddpg_lib.core.config import TrainConfig
+from ddpg_lib.experiments.aggregate import (
     iqm,
     iqm_interval,
     iqm_rows,
@@ -16,8 +17,7 @@ from ddpg_lib.aggregate import (
     seed_rows,
     stratified_resamples,
 )
-from ddpg_lib.config import TrainConfig
-from ddpg_lib.results import RunResult
+from ddpg_lib.run.results import RunResult
 
 
 def _run(seed: int, means: list[float]) -> RunResult:

@@ -6,8 +6,8 @@ import numpy as np
 import pytest
 
 from ddpg_lib import TrainConfig, train
-from ddpg_lib.behaviour import HOP_METRES, STAND_FRACTION, best_evaluation_behaviour, classify_episode, describe
-from ddpg_lib.results import RunResult
+from ddpg_lib.experiments.gaits import HOP_METRES, STAND_FRACTION, best_evaluation_behaviour, classify_episode, describe
+from ddpg_lib.run.results import RunResult
 
 
 @pytest.mark.parametrize("length,distance,expected", [
@@ -58,7 +58,7 @@ def _hopper_run(seed: int, lengths: list[list[int]], distances: list[list[float]
 
 
 def test_behaviour_table_classifies_each_runs_best_evaluation(tmp_path):
-    from ddpg_lib.config import with_preset
+    from ddpg_lib.core.config import with_preset
     from ddpg_lib.experiments.reporting import behaviour_counts, behaviour_rows, write_behaviour_table
 
     standing = _hopper_run(0, [[100, 100], [1000, 1000]], [[2.0, 2.0], [0.4, 0.5]])  # best: the 2nd evaluation

@@ -36,7 +36,7 @@ ROOT = Path(__file__).resolve().parent.parent
 SIM = Path(__file__).resolve().parent / "colab_sim"
 LESSONS = sorted(p.stem for p in (ROOT / "notebooks").glob("[0-9]*.ipynb"))
 WITH_SIMULATOR = [name for name in LESSONS if 'task_env("' in (ROOT / "notebooks" / f"{name}.py").read_text()]
-# The lessons that show committed results: each prints which simulator's (ddpg_lib.committed).
+# The lessons that show committed results: each prints which simulator's (ddpg_lib.lessons.committed).
 WITH_RESULTS = [name for name in LESSONS if "committed_experiment(" in (ROOT / "notebooks" / f"{name}.py").read_text()]
 SHOWN = "Committed results shown: {}"
 # What Colab has before any cell runs (ipywidgets: Colab has long shipped 7.7.x).

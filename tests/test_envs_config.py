@@ -8,8 +8,8 @@ import numpy as np
 import pytest
 
 from ddpg_lib import TrainConfig, make_env
-from ddpg_lib.envs import SUPPORTED_IDS, env_dims
-from ddpg_lib.schedules import parse_schedule
+from ddpg_lib.core.schedules import parse_schedule
+from ddpg_lib.run.envs import SUPPORTED_IDS, env_dims
 
 
 @pytest.mark.parametrize("env_id, obs_dim, act_dim, high", [

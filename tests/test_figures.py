@@ -10,8 +10,8 @@ import matplotlib.pyplot as plt
 import pytest
 
 from ddpg_lib.experiments import write_outputs
-from ddpg_lib.plotting import LEGEND_WIDTH, ReproducibleFigure, plot_groups, plot_run, plot_seeds
-from ddpg_lib.results import RunResult
+from ddpg_lib.experiments.plotting import LEGEND_WIDTH, ReproducibleFigure, plot_groups, plot_run, plot_seeds
+from ddpg_lib.run.results import RunResult
 
 RUNS = Path(__file__).resolve().parent.parent / "results" / "runs"
 PENDULUM_DDPG = [RUNS / f"InvertedPendulumBulletEnv-v0__ddpg__seed{seed}.json" for seed in (0, 1, 2)]

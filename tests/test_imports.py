@@ -19,16 +19,16 @@ def test_public_names_are_listed_and_import():
     assert set(ddpg_lib.__all__) == set(ddpg_lib._EXPORTS) | {"__version__"}
     assert set(ddpg_lib.__all__) <= set(dir(ddpg_lib))
     from ddpg_lib import DDPG, SumTree, TrainConfig, train
-    from ddpg_lib.agent import DDPG as agent_ddpg
-    from ddpg_lib.training import train as training_train
+    from ddpg_lib.core.agent import DDPG as agent_ddpg
+    from ddpg_lib.run.training import train as training_train
 
     assert DDPG is agent_ddpg and train is training_train
-    assert SumTree.__module__ == "ddpg_lib.sum_tree" and TrainConfig.__module__ == "ddpg_lib.config"
+    assert SumTree.__module__ == "ddpg_lib.core.sum_tree" and TrainConfig.__module__ == "ddpg_lib.core.config"
     assert {name: getattr(ddpg_lib, name) for name in ddpg_lib.__all__}  # every listed name resolves
 
 
 def test_a_submodule_name_imports_the_submodule():
-    assert _run("import ddpg_lib\nprint(ddpg_lib.sum_tree.SumTree.__name__)") == "SumTree"
+    assert _run("import ddpg_lib\nprint(ddpg_lib.core.sum_tree.SumTree.__name__)") == "SumTree"
 
 
 def test_an_unknown_name_is_an_attribute_error():
@@ -51,7 +51,7 @@ def test_import_loads_no_torch_until_a_public_name_is_used():
 def test_config_checks_load_no_numba_and_array_checks_compile_on_first_use():
     code = ("import sys\n"
             "from ddpg_lib import TrainConfig, validation\n"
-            "from ddpg_lib._jit import HAVE_NUMBA\n"
+            "from ddpg_lib.core._jit import HAVE_NUMBA\n"
             "TrainConfig(algo='ddpg_per', beta_schedule='linear:0:1')\n"
             "before = 'numba' in sys.modules\n"
             "wrapper = validation._all_within\n"

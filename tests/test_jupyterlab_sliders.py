@@ -49,7 +49,7 @@ REDRAW_S = 120
 # Front-end parts the test does not use; left out, JupyterLab starts faster.
 DISABLED_EXTENSIONS = ["@jupyterlab/debugger-extension", "@jupyterlab/extensionmanager-extension",
                        "@jupyter/lsp-extension", "@jupyterlab/lsp-extension", "@jupyterlab/terminal-extension"]
-BREAK_SLIDERS = ("from ddpg_lib.widgets import SliderPlot\n"
+BREAK_SLIDERS = ("from ddpg_lib.lessons.widgets import SliderPlot\n"
                  "SliderPlot.refresh = lambda self: None  # DDPG_LIB_BREAK_SLIDERS: the callbacks redraw nothing")
 
 

@@ -9,10 +9,10 @@ from hypothesis import given, settings
 from hypothesis import strategies as st
 
 from ddpg_lib import DDPG, LossAdjustedReplayBuffer, TrainConfig
-from ddpg_lib.losses import critic_loss_for, huber_loss, pal_loss, squared_td_loss
-from ddpg_lib.networks import Critic
-from ddpg_lib.replay import lap_priorities, sampling_probabilities
-from ddpg_lib.training import make_buffer
+from ddpg_lib.core.losses import critic_loss_for, huber_loss, pal_loss, squared_td_loss
+from ddpg_lib.core.networks import Critic
+from ddpg_lib.core.replay import lap_priorities, sampling_probabilities
+from ddpg_lib.run.training import make_buffer
 
 OBS, ACT = 3, 2
 

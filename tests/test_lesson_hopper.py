@@ -5,10 +5,10 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from ddpg_lib import lesson_hopper as lesson
-from ddpg_lib.config import TrainConfig
+from ddpg_lib.core.config import TrainConfig
 from ddpg_lib.experiments import get_experiment, run_path
-from ddpg_lib.results import RunResult
+from ddpg_lib.lessons import hopper as lesson
+from ddpg_lib.run.results import RunResult
 
 HOPPER = "HopperBulletEnv-v0"
 
@@ -146,7 +146,7 @@ def test_best_behaviour_replays_an_unmeasured_best_evaluation_exactly(tmp_path):
     and accepted only where the replayed returns equal the recorded ones."""
     import torch
 
-    from ddpg_lib.networks import Actor
+    from ddpg_lib.core.networks import Actor
 
     torch.manual_seed(0)
     run = _run(0, [0.0, 0.0], eval_episodes=2)

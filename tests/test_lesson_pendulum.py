@@ -11,9 +11,9 @@ import numpy as np
 import pytest
 
 from ddpg_lib import PrioritizedReplayBuffer, ReplayBuffer, RunResult, TrainConfig
-from ddpg_lib import lesson_pendulum as lp
+from ddpg_lib.core.replay import plain_add, plain_sample, plain_update_priorities
 from ddpg_lib.experiments import EXPERIMENTS
-from ddpg_lib.replay import plain_add, plain_sample, plain_update_priorities
+from ddpg_lib.lessons import pendulum as lp
 
 # -- the plain reference of PER's add, update and sample ------------------------------------------------
 
@@ -239,7 +239,7 @@ def test_figures_draw(tmp_path):
 
 
 def test_committed_experiment_with_no_runs_on_either_simulator_says_so(capsys):
-    from ddpg_lib.committed import committed_experiment
+    from ddpg_lib.lessons.committed import committed_experiment
 
     assert committed_experiment("td3repo_onebyone_ddpg", "InvertedPendulum-v5", []).name == \
         "td3repo_onebyone_ddpg_mujoco"

@@ -1,7 +1,7 @@
-"""The helpers of lessons 01 and 04 (``ddpg_lib.lesson_sum_tree``, ``ddpg_lib.lesson_beta``): what they
+"""The helpers of lessons 01 and 04 (``ddpg_lib.lessons.sum_tree``, ``ddpg_lib.lessons.beta``): what they
 compute, the sentences they write from it, the claims the lessons' text and solutions make (checked by
 running the code they describe, on the committed runs where they are about those), and the stored
-notebooks' sliders kept once, as pictures (``ddpg_lib.notebook_store``)."""
+notebooks' sliders kept once, as pictures (``ddpg_lib.lessons.notebook_store``)."""
 
 from __future__ import annotations
 
@@ -13,9 +13,9 @@ import numpy as np
 import pytest
 
 from ddpg_lib import SumTree
-from ddpg_lib.committed import cell_runs
+from ddpg_lib.core.replay import is_weights, sampling_probabilities
 from ddpg_lib.experiments import EXPERIMENTS, group_runs, load_runs
-from ddpg_lib.lesson_beta import (
+from ddpg_lib.lessons.beta import (
     best_before_learning,
     estimates_table,
     leaves_trap,
@@ -26,7 +26,10 @@ from ddpg_lib.lesson_beta import (
     seeds_table,
     solves,
 )
-from ddpg_lib.lesson_sum_tree import (
+from ddpg_lib.lessons.committed import cell_runs
+from ddpg_lib.lessons.notebook_store import WIDGET_STATE, WIDGET_VIEW, store_widgets_as_images, stored_widget_problems
+from ddpg_lib.lessons.paths import find_results_dir
+from ddpg_lib.lessons.sum_tree import (
     batch_counts,
     costs_reading,
     draw_tree,
@@ -42,10 +45,7 @@ from ddpg_lib.lesson_sum_tree import (
     stratified_count_std,
     stratified_reading,
 )
-from ddpg_lib.notebook_store import WIDGET_STATE, WIDGET_VIEW, store_widgets_as_images, stored_widget_problems
-from ddpg_lib.paths import find_results_dir
-from ddpg_lib.replay import is_weights, sampling_probabilities
-from ddpg_lib.results import RunResult
+from ddpg_lib.run.results import RunResult
 
 NOTEBOOKS = Path(__file__).resolve().parent.parent / "notebooks"
 SLIDER_LESSONS = ["01_sum_tree", "04_beta_schedules"]
@@ -333,10 +333,10 @@ def test_store_widgets_as_images_keeps_the_png_once(tmp_path):
 @pytest.mark.parametrize("lesson", sorted(p.stem for p in NOTEBOOKS.glob("[0-9]*.ipynb")))
 def test_stored_lessons_keep_no_widget_pictures_twice(lesson):
     """No picture in a lesson's widget state, and no widget view that a viewer without a kernel cannot
-    draw; the slider lessons' sliders are stored as their PNGs (run ``python -m ddpg_lib.notebook_store``
+    draw; the slider lessons' sliders are stored as their PNGs (run ``python -m ddpg_lib.lessons.notebook_store``
     on a notebook after executing it)."""
     notebook = json.loads((NOTEBOOKS / f"{lesson}.ipynb").read_text())
-    assert stored_widget_problems(notebook) == [], f"{lesson}: run python -m ddpg_lib.notebook_store on it"
+    assert stored_widget_problems(notebook) == [], f"{lesson}: run python -m ddpg_lib.lessons.notebook_store on it"
     if lesson in SLIDER_LESSONS:
         sliders = [o for c in notebook["cells"] for o in c.get("outputs", [])
                    if "interactive plot" in "".join(o.get("data", {}).get("text/plain", ""))]

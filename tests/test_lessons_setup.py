@@ -14,11 +14,12 @@ import pytest
 
 import ddpg_lib
 from ddpg_lib import TrainConfig, make_env, train
-from ddpg_lib.bootstrap import REPO_SLUG, colab_badge, colab_url, set_repo, task_env
-from ddpg_lib.envs import pole_lean
-from ddpg_lib.evaluation import evaluate_episodes
-from ddpg_lib.paths import RESULTS_ENV, find_results_dir
-from ddpg_lib.results import RunResult
+from ddpg_lib.lessons import paths
+from ddpg_lib.lessons.notebook_setup import REPO_SLUG, colab_badge, colab_url, set_repo, task_env
+from ddpg_lib.lessons.paths import RESULTS_ENV, find_results_dir
+from ddpg_lib.run.envs import pole_lean
+from ddpg_lib.run.evaluation import evaluate_episodes
+from ddpg_lib.run.results import RunResult
 
 ROOT = Path(__file__).resolve().parent.parent
 NOTEBOOKS = sorted((ROOT / "notebooks").glob("[0-9]*.ipynb"))
@@ -52,7 +53,7 @@ def test_set_repo_rewrites_every_place(tmp_path):
     (tmp_path / "notebooks").mkdir()
     (tmp_path / "README.md").write_text(f"see {colab_url('01_sum_tree.ipynb')}\n")
     (tmp_path / "notebooks" / "01_x.py").write_text(f'REPO = "{REPO_SLUG}"\n')
-    import ddpg_lib.bootstrap as bootstrap
+    import ddpg_lib.lessons.notebook_setup as bootstrap
 
     own = Path(bootstrap.__file__).read_text()
     try:
@@ -70,6 +71,7 @@ def test_results_are_found_from_an_empty_directory_beside_the_installed_library(
     monkeypatch.delenv(RESULTS_ENV, raising=False)
     monkeypatch.chdir(tmp_path)  # like Colab's /content: no results/ here or above
     assert find_results_dir() == (Path(ddpg_lib.__file__).resolve().parent.parent / "results").resolve()
+    assert paths.PACKAGE_DIR == Path(ddpg_lib.__file__).resolve().parent
 
 
 def test_results_env_var_wins_and_a_wrong_one_is_named(tmp_path, monkeypatch):
@@ -83,7 +85,7 @@ def test_results_env_var_wins_and_a_wrong_one_is_named(tmp_path, monkeypatch):
 
 def test_missing_results_error_lists_every_place_and_the_fix(tmp_path, monkeypatch):
     monkeypatch.delenv(RESULTS_ENV, raising=False)
-    monkeypatch.setattr(ddpg_lib, "__file__", str(tmp_path / "site" / "ddpg_lib" / "__init__.py"))
+    monkeypatch.setattr(paths, "PACKAGE_DIR", tmp_path / "site" / "ddpg_lib")
     (tmp_path / "a" / "b").mkdir(parents=True)
     with pytest.raises(FileNotFoundError) as err:
         find_results_dir(tmp_path / "a" / "b")
@@ -105,7 +107,7 @@ def test_task_env_choices(capsys):
 
 @pytest.mark.parametrize("code", [
     "from ddpg_lib import make_env; make_env('HopperBulletEnv-v0', seed=0)",
-    "from ddpg_lib.bootstrap import task_env; task_env('hopper')",  # the lessons' first import of pybullet
+    "from ddpg_lib.lessons.notebook_setup import task_env; task_env('hopper')",  # the lessons' first import of pybullet
 ])
 def test_pybullet_prints_nothing_from_c(code):
     done = subprocess.run([sys.executable, "-c", code + "; print('done')"], capture_output=True, text=True,

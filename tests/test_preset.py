@@ -13,7 +13,7 @@ from torch.nn import functional as F
 from ddpg_lib import DDPG, Batch, PrioritizedReplayBuffer, TrainConfig, train
 from ddpg_lib.__main__ import _config_from_args as config_from_args
 from ddpg_lib.__main__ import build_parser
-from ddpg_lib.config import PRESETS, with_preset
+from ddpg_lib.core.config import PRESETS, with_preset
 from ddpg_lib.experiments import EXPERIMENTS, TD3_REPO_TRAINING, run_id
 
 OBS, ACT, B = 5, 1, 64

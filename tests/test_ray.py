@@ -13,7 +13,7 @@ import pytest
 
 from ddpg_lib import RunResult, TrainConfig
 from ddpg_lib.experiments import EXPERIMENTS, run_configs, run_path
-from ddpg_lib.ray_runner import RayOptions
+from ddpg_lib.experiments.ray_runner import RayOptions
 
 ray = pytest.importorskip("ray")
 
@@ -74,7 +74,7 @@ def test_a_killed_worker_is_retried_and_resumes_from_the_shared_checkpoint(local
 
 
 def test_without_ray_the_error_says_how_to_install_it(monkeypatch, tmp_path):
-    from ddpg_lib.ray_runner import run_on_ray
+    from ddpg_lib.experiments.ray_runner import run_on_ray
 
     monkeypatch.setitem(sys.modules, "ray", None)
     with pytest.raises(ImportError, match=r'pip install "ddpg-lib\[ray\]"'):

@@ -18,8 +18,8 @@ import torch
 
 from ddpg_lib import DDPG, Batch, PrioritizedReplayBuffer, ReplayBuffer, RunResult, TrainConfig, train
 from ddpg_lib.__main__ import main
-from ddpg_lib.checkpoint import load_checkpoint
 from ddpg_lib.experiments import load_runs, report
+from ddpg_lib.run.checkpoint import load_checkpoint
 
 BAD_CONFIG_VALUES = [
     ("seed", -1), ("seed", 2**70), ("seed", 1.5), ("seed", True), ("total_steps", 0), ("total_steps", 10**12),
@@ -387,7 +387,7 @@ def test_cli_cuda_without_cuda_is_one_line(tmp_path, capsys):
 
 # -- one run, one process --------------------------------------------------------------------------------
 def test_run_lock_is_exclusive_and_stale_locks_are_taken_over(tmp_path):
-    from ddpg_lib.locks import lock_path_for, run_lock
+    from ddpg_lib.experiments.locks import lock_path_for, run_lock
 
     run = tmp_path / "run.json"
     with run_lock(run) as first:
@@ -443,7 +443,7 @@ def test_training_that_diverges_stops_with_a_clear_error_and_keeps_the_last_good
 
 
 def test_a_write_that_fails_names_the_file_and_keeps_the_old_one(tmp_path, monkeypatch, capsys):
-    import ddpg_lib.results as results
+    import ddpg_lib.run.results as results
 
     good = tmp_path / "run.json"
     RunResult(config=TrainConfig().to_dict()).save(good)

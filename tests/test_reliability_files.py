@@ -19,9 +19,9 @@ import torch
 
 from ddpg_lib import RunResult, TrainConfig, train
 from ddpg_lib.__main__ import main
-from ddpg_lib.checkpoint import check_training_state, load_checkpoint, save_checkpoint, updates_by
 from ddpg_lib.experiments import load_runs, run_path, write_outputs
-from ddpg_lib.results import UncheckedRunFile, add_checksum, content_digest
+from ddpg_lib.run.checkpoint import check_training_state, load_checkpoint, save_checkpoint, updates_by
+from ddpg_lib.run.results import UncheckedRunFile, add_checksum, content_digest
 
 REPO = Path(__file__).resolve().parent.parent
 PENDULUM, HOPPER = "InvertedPendulumBulletEnv-v0", "HopperBulletEnv-v0"
@@ -435,9 +435,9 @@ def _disk_full(*args, **kwargs):
     raise OSError(errno.ENOSPC, "No space left on device")
 
 
-@pytest.mark.parametrize("module,function,suffix", [("ddpg_lib.checkpoint", "atomic_write_bytes", ".ckpt"),
-                                                    ("ddpg_lib.results", "atomic_write_text", ".json"),
-                                                    ("ddpg_lib.policy", "atomic_torch_save", ".best_actor.pt")])
+@pytest.mark.parametrize("module,function,suffix", [("ddpg_lib.run.checkpoint", "atomic_write_bytes", ".ckpt"),
+                                                    ("ddpg_lib.run.results", "atomic_write_text", ".json"),
+                                                    ("ddpg_lib.run.policy", "atomic_torch_save", ".best_actor.pt")])
 def test_a_full_disk_names_the_file_being_written(tmp_path, monkeypatch, capsys, module, function, suffix):
     monkeypatch.setattr(sys.modules[module], function, _disk_full)
     target = tmp_path / "run.json"

@@ -86,14 +86,15 @@ def test_set_repo_writes_each_file_atomically(checkout):
 
 def test_set_repo_interrupted_by_a_full_disk_leaves_whole_files_and_a_rerun_finishes(checkout):
     before = _files(checkout)
-    flaky = ("import ddpg_lib.files as files\nreal, calls = files.atomic_write_text, []\n"
+    flaky = ("import ddpg_lib.run.files as files\nreal, calls = files.atomic_write_text, []\n"
              "def flaky(path, text):\n    calls.append(path)\n"
              "    if len(calls) == 3:\n        raise OSError(28, 'No space left on device', str(path))\n"
              "    real(path, text)\nfiles.atomic_write_text = flaky")
     result = set_repo(checkout, "set-repo", "me/fork", prelude=flaky)
     assert result.returncode == 2 and result.stderr.strip().startswith("error:")
     after = _files(checkout)
-    assert after["ddpg_lib/bootstrap.py"] == before["ddpg_lib/bootstrap.py"]  # written last: not yet
+    setup = "ddpg_lib/lessons/notebook_setup.py"
+    assert after[setup] == before[setup]  # written last: not yet
     for name, text in after.items():
         if name.endswith(".ipynb"):
             json.loads(text)  # every notebook whole, changed or not
@@ -231,7 +232,7 @@ def _draw(fig, **values):
 @pytest.mark.parametrize("bad", sorted(BAD_WIDGETS))
 def test_widgets_refuse_nan_empty_and_out_of_range_values(bad):
     pytest.importorskip("ipywidgets")
-    from ddpg_lib import widgets
+    from ddpg_lib.lessons import widgets
 
     make, word = BAD_WIDGETS[bad]
     with pytest.raises((TypeError, ValueError), match=word):
@@ -240,7 +241,7 @@ def test_widgets_refuse_nan_empty_and_out_of_range_values(bad):
 
 def test_a_slider_set_to_nan_through_the_api_is_refused_not_drawn():
     pytest.importorskip("ipywidgets")
-    from ddpg_lib.widgets import alpha_widget
+    from ddpg_lib.lessons.widgets import alpha_widget
 
     plot = alpha_widget([1.0, 2.0, 3.0])
     picture = plot.image.value

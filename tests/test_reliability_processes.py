@@ -19,8 +19,8 @@ import pytest
 from ddpg_lib import RunResult, TrainConfig
 from ddpg_lib.__main__ import main
 from ddpg_lib.experiments import experiment_configs, run_configs, run_path
+from ddpg_lib.experiments.locks import lock_owner, lock_path_for, owner_is_running, run_lock
 from ddpg_lib.experiments.running import RunsNotFinished
-from ddpg_lib.locks import lock_owner, lock_path_for, owner_is_running, run_lock
 
 
 def tiny_configs(count: int = 2, **kw) -> list[TrainConfig]:
@@ -103,7 +103,7 @@ def test_a_run_skipped_for_a_lock_is_named_and_the_grid_fails(tmp_path, record, 
 
 def test_cli_reproduce_that_skips_a_locked_run_exits_2_naming_it(tmp_path, capsys, monkeypatch):
     monkeypatch.setenv("DDPG_LIB_QUICK", "1")
-    from ddpg_lib.quick import QUICK_BUDGET
+    from ddpg_lib.experiments.quick import QUICK_BUDGET
 
     args = ["reproduce", "alpha0", "--total-steps", "150", "--jobs", "1", "--out", str(tmp_path), "--no-progress"]
     config = experiment_configs("alpha0", seeds=[0], **{**QUICK_BUDGET, "total_steps": 150})[0]  # as reproduce does
@@ -117,7 +117,8 @@ def test_cli_reproduce_that_skips_a_locked_run_exits_2_naming_it(tmp_path, capsy
 def test_a_run_another_process_is_training_is_waited_for(tmp_path):
     """A second grid on the same folder waits for the run the first holds, then counts it as done."""
     config = tiny_configs(1)[0]
-    holder = ("import sys, time\nfrom ddpg_lib import TrainConfig, train\nfrom ddpg_lib.locks import run_lock\n"
+    holder = ("import sys, time\nfrom ddpg_lib import TrainConfig, train\n"
+              "from ddpg_lib.experiments.locks import run_lock\n"
               f"config = TrainConfig.from_dict({config.to_dict()!r})\n"
               "with run_lock(sys.argv[1]) as mine:\n    time.sleep(3)\n"
               "    train(config, run_path=sys.argv[1], progress=False)\n")
@@ -164,7 +165,7 @@ def test_cli_train_releases_its_lock_when_done_and_when_interrupted(tmp_path, mo
     assert main(["train", *QUICK, "--out", str(tmp_path)]) == 0
     assert path.exists() and not lock_path_for(path).exists()
 
-    import ddpg_lib.training as training
+    import ddpg_lib.run.training as training
 
     real = training.TrainingLoop.advance
 

@@ -8,7 +8,7 @@ import numpy as np
 import pytest
 from PIL import Image
 
-from ddpg_lib.render import frame_duration_ms, frames_to_gif, rollout_frames, stamp_steps
+from ddpg_lib.lessons.render import frame_duration_ms, frames_to_gif, rollout_frames, stamp_steps
 
 
 def _durations(gif: bytes) -> list[int]:

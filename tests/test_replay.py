@@ -9,7 +9,7 @@ from hypothesis import strategies as st
 from scipy import stats
 
 from ddpg_lib import Batch, PrioritizedReplayBuffer, ReplayBuffer
-from ddpg_lib.replay import _priority_kernel, is_weights, sampling_probabilities
+from ddpg_lib.core.replay import _priority_kernel, is_weights, sampling_probabilities
 
 OBS, ACT = 3, 2
 SIGNIFICANCE = 1e-3  # chi-square tests reject at p < 0.001
@@ -174,7 +174,7 @@ def test_buffer_follows_the_public_per_formulas(td, alpha, beta, eps):
 
 
 def test_per_formulas_on_a_small_case_and_in_the_widgets():
-    from ddpg_lib import widgets
+    from ddpg_lib.lessons import widgets
 
     assert widgets.sampling_probabilities is sampling_probabilities and widgets.is_weights is is_weights
     probs = sampling_probabilities([1.0, 3.0], alpha=1.0, eps=0.0)

@@ -7,9 +7,9 @@ import json
 import pytest
 
 from ddpg_lib.__main__ import main
+from ddpg_lib.core.tasks import MUJOCO_EQUIVALENT, on_simulator, simulator_of
 from ddpg_lib.experiments import EXPERIMENTS, experiment_configs, experiment_names, reproduce
 from ddpg_lib.experiments.grids import MUJOCO_SUFFIX, mujoco_twin
-from ddpg_lib.tasks import MUJOCO_EQUIVALENT, on_simulator, simulator_of
 
 
 @pytest.mark.parametrize(("env_id", "simulator"), [("HopperBulletEnv-v0", "pybullet"), ("Hopper-v5", "mujoco"),
@@ -75,7 +75,7 @@ def _fake_run(env_id: str, algo: str, seed: int, best: float):
 
 
 def test_committed_experiment_follows_the_lessons_simulator(capsys):
-    from ddpg_lib.committed import cell_runs, committed_experiment
+    from ddpg_lib.lessons.committed import cell_runs, committed_experiment
 
     runs = [_fake_run(env, algo, seed, 100.0 * (seed + 1)) for env in ("InvertedPendulumBulletEnv-v0",
                                                                       "InvertedPendulum-v5")
@@ -92,7 +92,7 @@ def test_committed_experiment_follows_the_lessons_simulator(capsys):
 
 
 def test_committed_experiment_falls_back_and_says_so(capsys):
-    from ddpg_lib.committed import committed_experiment
+    from ddpg_lib.lessons.committed import committed_experiment
 
     runs = [_fake_run("InvertedPendulumBulletEnv-v0", "ddpg_lap", 0, 50.0)]
     assert committed_experiment("lap", "InvertedPendulum-v5", runs).name == "lap"

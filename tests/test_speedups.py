@@ -11,7 +11,7 @@ import torch
 from test_agent import make_agent, make_batch
 
 from ddpg_lib import TrainConfig, train
-from ddpg_lib.speedups import FusedAdamStep
+from ddpg_lib.core.speedups import FusedAdamStep
 
 
 def two_group_adam(fused: bool = True, amsgrad: bool = False) -> tuple[torch.nn.Module, torch.optim.Adam]:
@@ -169,7 +169,7 @@ def test_training_with_compile_update_learns_the_same_way():
 def test_a_failed_compilation_says_what_to_do(monkeypatch):
     import torch._inductor
 
-    from ddpg_lib.compiled import compile_pass
+    from ddpg_lib.core.compiled import compile_pass
 
     def no_compiler(*args, **kwargs):
         raise OSError("no C++ compiler found")
@@ -227,7 +227,7 @@ def test_batch_check_passes_an_overflowing_sum_and_names_a_bad_field():
     big = make_batch(np.random.default_rng(4))
     big.obs[:, 0] = 3e38  # finite values whose sum overflows to inf
     big.next_obs[:, 0] = 3e38
-    from ddpg_lib.agent import _check_finite_batch
+    from ddpg_lib.core.agent import _check_finite_batch
 
     _check_finite_batch(big)  # no error
     bad = make_batch(np.random.default_rng(5))

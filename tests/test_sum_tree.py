@@ -8,8 +8,8 @@ from hypothesis import given, settings
 from hypothesis import strategies as st
 
 from ddpg_lib import SumTree
-from ddpg_lib.replay import is_weights
-from ddpg_lib.sum_tree import OutOfRangeError, _find_kernel, _stratified_kernel, _update_kernel
+from ddpg_lib.core.replay import is_weights
+from ddpg_lib.core.sum_tree import OutOfRangeError, _find_kernel, _stratified_kernel, _update_kernel
 
 
 def naive_find(leaves: np.ndarray, s: np.ndarray) -> np.ndarray:

@@ -11,7 +11,7 @@ import pytest
 
 from ddpg_lib import RunResult, TrainConfig, train
 
-train_module = importlib.import_module("ddpg_lib.training")
+train_module = importlib.import_module("ddpg_lib.run.training")
 
 
 def tiny(**kw) -> TrainConfig:
@@ -156,8 +156,8 @@ def test_only_terminated_is_stored_as_done_truncation_bootstraps(monkeypatch):
 
 def test_best_actor_is_saved_and_reproduces_its_evaluation(tmp_path):
     from ddpg_lib import evaluate, make_env
-    from ddpg_lib.policy import actor_path_for, load_policy
-    from ddpg_lib.seeding import SETUP_STREAM, episode_seed
+    from ddpg_lib.run.policy import actor_path_for, load_policy
+    from ddpg_lib.run.seeding import SETUP_STREAM, episode_seed
 
     config = tiny(env_id="InvertedPendulum-v5", eval_every=60, eval_episodes=2)
     path = tmp_path / "run.json"
@@ -183,7 +183,7 @@ def test_ctrl_c_in_the_middle_of_a_step_still_resumes_exactly(tmp_path, monkeypa
     # A shell may start this process with Ctrl-C ignored (nohup, background jobs): make it act.
     previous = signal.signal(signal.SIGINT, signal.default_int_handler)
     calls = {"n": 0}
-    agent_module = importlib.import_module("ddpg_lib.agent")
+    agent_module = importlib.import_module("ddpg_lib.core.agent")
     if where == "update":
         real = agent_module.DDPG.update
 
@@ -219,7 +219,7 @@ def test_independent_rngs_give_the_agent_and_the_buffer_streams_of_their_own():
     """By default (every committed run) the agent's and the buffer's generators are the same stream:
     the buffer's first draws are the agent's first draws. With ``independent_rngs`` the buffer's
     first 1,000 draws appear nowhere among the agent's first 200,000, so neither reads the other's."""
-    from ddpg_lib.seeding import generator_seeds
+    from ddpg_lib.run.seeding import generator_seeds
 
     agent, buffer = (np.random.default_rng(s) for s in generator_seeds(7, independent=False))
     assert agent.random(1_000).tolist() == buffer.random(1_000).tolist()

@@ -9,7 +9,7 @@ from hypothesis import given, settings
 from hypothesis import strategies as st
 from hypothesis.extra import numpy as hnp
 
-from ddpg_lib.validation import (
+from ddpg_lib.core.validation import (
     OutOfRangeError,
     choice,
     finite_array,

@@ -4,7 +4,7 @@ from __future__ import annotations
 
 import pytest
 
-from ddpg_lib.widgets import SLIDER_WIDTH, SliderPlot, alpha_widget, readout_format
+from ddpg_lib.lessons.widgets import SLIDER_WIDTH, SliderPlot, alpha_widget, readout_format
 
 
 @pytest.mark.parametrize("values, expected", [((0.0, 1.0, 0.05, 0.6), ".2f"), ((0.0, 0.999, 0.01, 0.4), ".3f"),

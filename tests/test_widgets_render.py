@@ -7,8 +7,8 @@ import base64
 import numpy as np
 import pytest
 
-from ddpg_lib.render import frames_to_gif, is_blank, rollout_frames
-from ddpg_lib.widgets import alpha_widget, beta_widget, is_weights, sampling_probabilities, schedule_widget
+from ddpg_lib.lessons.render import frames_to_gif, is_blank, rollout_frames
+from ddpg_lib.lessons.widgets import alpha_widget, beta_widget, is_weights, sampling_probabilities, schedule_widget
 
 
 @pytest.mark.parametrize("make", [lambda: alpha_widget(np.arange(1.0, 11.0)),
@@ -52,7 +52,7 @@ def test_pybullet_frames_are_not_blank_and_make_a_gif():
 
 
 def test_animate_gives_a_gif_or_says_why_not(capsys):
-    from ddpg_lib.render import animate
+    from ddpg_lib.lessons.render import animate
 
     animation, total = animate(ConstantPolicy(), "InvertedPendulumBulletEnv-v0", max_steps=20, every=5)
     assert animation is not None and animation.data[:6] == b"GIF89a" and total > 0
@@ -71,7 +71,7 @@ def test_frames_at_a_requested_size_and_side_by_side_with_labels():
     shorter holding its last frame, and ``animate_side_by_side`` makes one GIF of them."""
     from PIL import Image
 
-    from ddpg_lib.render import animate_side_by_side, side_by_side
+    from ddpg_lib.lessons.render import animate_side_by_side, side_by_side
 
     frames, _ = rollout_frames(ConstantPolicy(), "InvertedPendulumBulletEnv-v0", max_steps=6, every=2,
                                size=(160, 120), camera_distance=2.0)
@@ -95,8 +95,8 @@ def test_plot_seeds_marks_each_seed_at_its_maximum():
     import matplotlib
 
     matplotlib.use("Agg")
-    from ddpg_lib.plotting import plot_seeds
-    from ddpg_lib.results import RunResult
+    from ddpg_lib.experiments.plotting import plot_seeds
+    from ddpg_lib.run.results import RunResult
 
     runs = []
     for seed, means in enumerate(([1.0, 5.0, 2.0], [1.0, 2.0, 3.0])):

@@ -14,10 +14,10 @@ from pathlib import Path
 
 import numpy as np
 
+from ddpg_lib.core.tasks import REPORT_TASKS, on_simulator
 from ddpg_lib.experiments.grids import DEFAULT_SEEDS, MUJOCO_SUFFIX, get_experiment
 from ddpg_lib.experiments.reporting import find_cell, markdown_table
-from ddpg_lib.results import RunResult
-from ddpg_lib.tasks import REPORT_TASKS, on_simulator
+from ddpg_lib.run.results import RunResult
 
 NOT_RUN = "not run"
 TRAP_RETURN = 100.0  # a pendulum run that never evaluates above this stayed in the saturation trap
@@ -54,7 +54,7 @@ def escaping(members: Sequence[RunResult]) -> str:
 
 def gaits(members: Sequence[RunResult]) -> str:
     """The behaviour classes of the runs' best policies (hopping / standing / falling)."""
-    from ddpg_lib.behaviour import CLASSES, best_evaluation_behaviour
+    from ddpg_lib.experiments.gaits import CLASSES, best_evaluation_behaviour
 
     found = [b for b in map(best_evaluation_behaviour, members) if b is not None]
     if not found:
@@ -65,7 +65,7 @@ def gaits(members: Sequence[RunResult]) -> str:
 
 def versus(ours: Sequence[RunResult], theirs: Sequence[RunResult], key: Callable[[RunResult], float]) -> str:
     """The means of ``key`` over two groups of runs, their difference, Welch's p and the seed counts."""
-    from ddpg_lib.stats import welch_p_value
+    from ddpg_lib.experiments.stats import welch_p_value
 
     a, b = np.array([key(r) for r in ours]), np.array([key(r) for r in theirs])
     p = welch_p_value(a, b)
@@ -128,7 +128,7 @@ NOTE = ("Seeds 0-2 of each experiment, as the report ran them; max: each run's b
 
 def write_cross_simulator_table(out_dir: str | os.PathLike, runs: Sequence[RunResult]) -> Path | None:
     """``<out_dir>/crosssim/table.md`` from ``runs``; None, writing nothing, where no MuJoCo run exists."""
-    from ddpg_lib.tasks import simulator_of
+    from ddpg_lib.core.tasks import simulator_of
 
     if not any(simulator_of(r.config["env_id"]) == "mujoco" for r in runs):
         return None

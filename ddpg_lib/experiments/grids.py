@@ -13,8 +13,8 @@ from collections.abc import Iterable, Mapping
 from dataclasses import dataclass, field
 from typing import Literal
 
-from ddpg_lib.config import PRESETS, TrainConfig
-from ddpg_lib.tasks import SIMULATORS, on_simulator, simulator_of
+from ddpg_lib.core.config import PRESETS, TrainConfig
+from ddpg_lib.core.tasks import SIMULATORS, on_simulator, simulator_of
 
 PENDULUM, HOPPER = "InvertedPendulumBulletEnv-v0", "HopperBulletEnv-v0"
 DEFAULT_SEEDS = (0, 1, 2)
@@ -176,7 +176,7 @@ def get_experiment(name: str) -> Experiment:
 def experiment_names(name: str, simulator: str = "pybullet") -> tuple[str, ...]:
     """The experiments ``name`` stands for on ``simulator``: those of ``ALL`` for ``all``, else ``name``
     itself (checked); on ``mujoco``, their ``_mujoco`` twins."""
-    from ddpg_lib.validation import choice
+    from ddpg_lib.core.validation import choice
 
     choice("simulator", simulator, SIMULATORS)
     names = ALL if name == "all" else (get_experiment(name).name,)

@@ -13,7 +13,7 @@ import os
 from pathlib import Path
 from typing import Any
 
-from ddpg_lib.config import PRESETS, TrainConfig, presets_of
+from ddpg_lib.core.config import PRESETS, TrainConfig, presets_of
 from ddpg_lib.experiments.grids import Experiment
 
 # What each TrainConfig field is to a run's name and to its grid cell. Every field not listed is a

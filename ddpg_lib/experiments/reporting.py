@@ -17,12 +17,12 @@ from typing import Any
 
 import numpy as np
 
-from ddpg_lib.behaviour import CLASSES as BEHAVIOURS
-from ddpg_lib.config import TrainConfig
+from ddpg_lib.core.config import TrainConfig
+from ddpg_lib.experiments.gaits import CLASSES as BEHAVIOURS
 from ddpg_lib.experiments.grids import DEFAULT_SEEDS, EXPERIMENTS, Experiment, get_experiment
 from ddpg_lib.experiments.naming import ALGO_LABELS, cell_key, cell_label, setting_label, short_env
-from ddpg_lib.quick import quick_mode
-from ddpg_lib.results import RunResult
+from ddpg_lib.experiments.quick import quick_mode
+from ddpg_lib.run.results import RunResult
 
 Groups = list[tuple[TrainConfig, list[RunResult]]]
 
@@ -115,7 +115,7 @@ def _fmt_values(values: np.ndarray) -> str:
 
 def _summary(runs: Sequence[RunResult], prefix: str = "") -> dict[str, str]:
     """``max`` (mean ± std over seeds of each run's best evaluation), its 95% bootstrap CI, and ``final``."""
-    from ddpg_lib.stats import summarize
+    from ddpg_lib.experiments.stats import summarize
 
     s = summarize(np.array([r.best for r in runs]))
     return {f"{prefix}max": _fmt(s.mean, s.std), f"{prefix}max 95% CI": f"[{s.ci_low:.1f}, {s.ci_high:.1f}]",
@@ -166,7 +166,7 @@ def _comparison(baseline: Sequence[RunResult] | None, runs: Sequence[RunResult],
     """How the maxima of ``runs`` (``ours``) compare with those of ``baseline`` (``theirs``): the difference
     of the means with its 95% bootstrap CI, Welch's p, and the probability that a run of ``runs`` beats
     one of ``baseline``; ``-`` throughout where there is no baseline."""
-    from ddpg_lib.stats import bootstrap_diff_ci, probability_of_improvement, welch_p_value
+    from ddpg_lib.experiments.stats import bootstrap_diff_ci, probability_of_improvement, welch_p_value
 
     keys = (f"{ours} − {theirs} max, 95% CI", "Welch p", f"P({ours} > {theirs})")
     if not baseline:
@@ -270,7 +270,7 @@ def _write_figure(experiment: Experiment, groups: Groups, folder: Path) -> None:
     """``figure.png`` and ``figure.svg``: a panel per panel label, a curve per cell."""
     import matplotlib.pyplot as plt
 
-    from ddpg_lib.plotting import plot_groups
+    from ddpg_lib.experiments.plotting import plot_groups
 
     panels: dict[str, dict[str, list[RunResult]]] = {}
     for template, members in groups:
@@ -315,8 +315,8 @@ def write_cross_simulator_table(out_dir: str | os.PathLike, runs: Sequence[RunRe
 
 def write_behaviour_table(out_dir: str | os.PathLike, runs: Sequence[RunResult]) -> Path | None:
     """``<out_dir>/behaviour/table.md``: what the best policy of every run with the measurements does
-    (hopping, standing or falling, :mod:`ddpg_lib.behaviour`), and how many runs of each kind there are."""
-    from ddpg_lib.behaviour import EPISODE_STEPS, HOP_METRES, STAND_FRACTION
+    (hopping, standing or falling, :mod:`ddpg_lib.experiments.gaits`), and how many runs of each kind there are."""
+    from ddpg_lib.experiments.gaits import EPISODE_STEPS, HOP_METRES, STAND_FRACTION
 
     rows = behaviour_rows(runs)
     if not rows:
@@ -338,8 +338,8 @@ def write_behaviour_table(out_dir: str | os.PathLike, runs: Sequence[RunResult])
 
 def behaviour_rows(runs: Sequence[RunResult]) -> list[dict[str, object]]:
     """One row per run with the measurements (Hopper's, in practice): what the policy of its best
-    evaluation does (:func:`ddpg_lib.behaviour.best_evaluation_behaviour`), with the reward parts."""
-    from ddpg_lib.behaviour import best_evaluation_behaviour
+    evaluation does (:func:`ddpg_lib.experiments.gaits.best_evaluation_behaviour`), with the reward parts."""
+    from ddpg_lib.experiments.gaits import best_evaluation_behaviour
 
     rows = []
     for run in runs:

@@ -21,14 +21,14 @@ from contextlib import contextmanager
 from pathlib import Path
 from typing import Any
 
-from ddpg_lib.config import TrainConfig
+from ddpg_lib.core.config import TrainConfig
+from ddpg_lib.core.validation import choice
 from ddpg_lib.experiments.grids import EXPERIMENTS, experiment_configs, experiment_names
 from ddpg_lib.experiments.naming import EXECUTION_FIELDS, run_id, run_path
+from ddpg_lib.experiments.quick import QUICK_BUDGET, QUICK_RESULTS, QUICK_SEEDS, quick_mode
+from ddpg_lib.experiments.ray_runner import RayOptions
 from ddpg_lib.experiments.reporting import load_runs, write_outputs
-from ddpg_lib.quick import QUICK_BUDGET, QUICK_RESULTS, QUICK_SEEDS, quick_mode
-from ddpg_lib.ray_runner import RayOptions
-from ddpg_lib.results import RunResult
-from ddpg_lib.validation import choice
+from ddpg_lib.run.results import RunResult
 
 
 def is_done(config: TrainConfig, out_dir: str | os.PathLike) -> bool:
@@ -58,8 +58,8 @@ RunOutcome = str
 def run_one(args: tuple[TrainConfig, str]) -> RunOutcome:
     """Train one run unless another process holds its lock or has finished it: ``"trained"`` where this
     process trained it, ``"done"`` where another finished it meanwhile, ``"locked"`` where another holds it."""
-    from ddpg_lib import train
-    from ddpg_lib.locks import run_lock
+    from ddpg_lib.experiments.locks import run_lock
+    from ddpg_lib.run.training import train
 
     config, out_dir = args
     path = run_path(config, out_dir)
@@ -94,9 +94,9 @@ class RunsNotFinished(GridIncomplete):
 
 def grid_interrupted(signum: int, interrupted: list[str]) -> KeyboardInterrupt:
     """What a grid raises when Ctrl-C (SIGINT) or SIGTERM stopped it once its runs in progress had
-    checkpointed: a ``KeyboardInterrupt`` (:func:`ddpg_lib.training.interrupted_by`) whose ``signum`` says
+    checkpointed: a ``KeyboardInterrupt`` (:func:`ddpg_lib.run.training.interrupted_by`) whose ``signum`` says
     which signal and whose ``interrupted`` names those runs (they resume when the grid is run again)."""
-    from ddpg_lib.training import interrupted_by
+    from ddpg_lib.run.training import interrupted_by
 
     interrupt = interrupted_by(signum, f"interrupted by {signal.Signals(signum).name}: {len(interrupted)} runs "
                                "checkpointed" + (f" ({', '.join(interrupted)})" if interrupted else "")
@@ -110,7 +110,7 @@ def run_configs(configs: Sequence[TrainConfig], out_dir: str | os.PathLike, jobs
     """Run every config that has no complete file yet, ``jobs`` processes at a time (default: cores).
 
     Configs with the same run id are run once. With ``ray``, the runs become tasks on a Ray cluster
-    instead (``ddpg_lib.ray_runner``); runs that fail after their retries raise
+    instead (``ddpg_lib.experiments.ray_runner``); runs that fail after their retries raise
     :class:`GridIncomplete` once the others are done.
     Returns the run-file paths of all ``configs`` (existing and new), in order.
     """
@@ -125,7 +125,7 @@ def run_configs(configs: Sequence[TrainConfig], out_dir: str | os.PathLike, jobs
 
 def _run_on_ray(todo: Sequence[TrainConfig], out_dir: str | os.PathLike, ray: RayOptions, progress: bool) -> None:
     """Run ``todo`` as Ray tasks; :class:`GridIncomplete` names those that failed after their retries."""
-    from ddpg_lib.ray_runner import run_on_ray
+    from ddpg_lib.experiments.ray_runner import run_on_ray
 
     failed = run_on_ray(todo, [run_path(c, out_dir) for c in todo], ray, progress=progress) if todo else []
     if failed:
@@ -140,7 +140,7 @@ def _run_in_processes(todo: Sequence[TrainConfig], out_dir: str | os.PathLike, j
     Runs another process of this host is training are waited for; runs that failed, or that stay locked
     by a process this one cannot vouch for, raise :class:`RunsNotFinished` at the end, naming each.
     """
-    from ddpg_lib.progress import progress_bar
+    from ddpg_lib.run.progress import progress_bar
 
     jobs = max(1, min(jobs or os.cpu_count() or 1, len(todo) or 1))
     bar = progress_bar(total=total, initial=total - len(todo), desc=f"runs ({jobs} in parallel)", unit="run",
@@ -296,7 +296,7 @@ def _longest_run_seconds(config: TrainConfig) -> float:
 def _wait_for_owner(path: Path, longest: float) -> Any:
     """The lock's owner once it is no longer one to wait for (None: the lock is gone): it has released the
     lock, cannot be verified as running, or has held it for longer than ``longest`` seconds."""
-    from ddpg_lib.locks import lock_owner, owner_is_running
+    from ddpg_lib.experiments.locks import lock_owner, owner_is_running
 
     owner = lock_owner(path)
     while owner is not None and owner_is_running(owner) and owner.age() < longest:
@@ -307,7 +307,7 @@ def _wait_for_owner(path: Path, longest: float) -> Any:
 
 def _describe_lock(path: Path, config: TrainConfig, owner: Any) -> str:
     """``<run id> (<owner>; what to do)`` for a run that another process locked and did not finish."""
-    from ddpg_lib.locks import lock_path_for
+    from ddpg_lib.experiments.locks import lock_path_for
 
     lock = lock_path_for(path)
     if owner is None:
@@ -330,7 +330,8 @@ def reproduce(name: str, seeds: Sequence[int] | None = None, total_steps: int | 
     ``simulator="mujoco"`` runs the experiment's MuJoCo twin (``<name>_mujoco``: the same grid on
     ``InvertedPendulum-v5`` and ``Hopper-v5``); ``env_id`` keeps only the runs on that one of its tasks
     (e.g. more Hopper seeds). In quick mode (``DDPG_LIB_QUICK=1``) only the budget fields change
-    (:data:`ddpg_lib.quick.QUICK_BUDGET`), with seed 0 alone, in ``results_quick/`` (see :mod:`ddpg_lib.quick`).
+    (:data:`ddpg_lib.experiments.quick.QUICK_BUDGET`), with seed 0 alone, in ``results_quick/``
+    (see :mod:`ddpg_lib.experiments.quick`).
 
     Ctrl-C and SIGTERM reach the runs in progress, which checkpoint first; then Ctrl-C raises
     ``KeyboardInterrupt`` (:func:`grid_interrupted`) after writing the tables, and SIGTERM exits at once

@@ -1,0 +1,274 @@
+"""DDPG: the agent, its update step and its exploration (Lillicrap et al., 2016, Algorithm 1).
+
+Introduced in ``notebooks/02_ddpg_pendulum``; the importance-sampling weights in
+``notebooks/03_adding_per``. One call of :meth:`DDPG.update` does, in this order:
+
+1. Bellman target   y_i = r_i + gamma * (1 - terminated_i) * Q'(s'_i, mu'(s'_i))
+2. critic step on   L_Q = mean_i  w_i * (y_i - Q(s_i, a_i))^2        (w_i = 1 for uniform replay;
+                                                                      LAP and PAL: :mod:`ddpg_lib.core.losses`)
+3. actor step on    L_mu = -mean_i Q(s_i, mu(s_i))                    (the deterministic policy gradient)
+4. soft updates     theta' <- tau * theta + (1 - tau) * theta'        (both target networks)
+
+and returns :class:`UpdateStats`: delta_i = y_i - Q(s_i, a_i) from step 2 (the TD errors that set the
+new priorities) and the losses.
+Only ``terminated`` masks the bootstrap: a time-limit truncation is not a terminal state.
+
+Inside the agent, actions are in the actor's units, [-1, 1]; ``act`` returns environment units and
+``update`` maps stored environment actions back, so the critic always sees [-1, 1].
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+from typing import Any
+
+import numpy as np
+import torch
+from numpy.typing import ArrayLike
+
+from ddpg_lib.core.action_scale import ActionScale
+from ddpg_lib.core.compiled import CompiledUpdate
+from ddpg_lib.core.config import TrainConfig
+from ddpg_lib.core.losses import critic_loss_for
+from ddpg_lib.core.networks import Actor, Critic
+from ddpg_lib.core.noise import GaussianNoise, OrnsteinUhlenbeckNoise
+from ddpg_lib.core.replay import MAX_DIM, Batch
+from ddpg_lib.core.speedups import FusedAdamStep, flush_denormals, soft_update_, step_on
+from ddpg_lib.core.validation import finite_vector, integer, seed_value
+
+
+def resolve_device(device: str) -> torch.device:
+    """``auto`` picks CUDA when it is available and the CPU otherwise."""
+    if device == "auto":
+        return torch.device("cuda" if torch.cuda.is_available() else "cpu")
+    if device == "cuda" and not torch.cuda.is_available():
+        raise ValueError("device='cuda' was requested but CUDA is not available; use 'auto' or 'cpu'")
+    return torch.device(device)
+
+
+@dataclass(frozen=True)
+class UpdateStats:
+    """What one update returns: the TD errors delta_i = y_i - Q(s_i, a_i) (they set the new
+    priorities), the critic's and the actor's loss, and the batch's mean Q(s_i, a_i)."""
+
+    td_errors: np.ndarray
+    critic_loss: float
+    actor_loss: float
+    mean_q: float
+
+
+class DDPG:
+    """Actor, critic, their target copies, two Adam optimisers and the exploration noise.
+
+    Args:
+        obs_dim, act_dim: sizes of the observation and action vectors.
+        action_low, action_high: the environment's action bounds (arrays of ``act_dim``).
+        config: hyperparameters (``gamma``, ``tau``, learning rates, noise, ...); defaults if omitted.
+        seed: seeds the exploration noise and random warm-up actions (``config.seed`` if omitted; see
+            :func:`ddpg_lib.run.seeding.generator_seeds`).
+            Network initialisation uses torch's global RNG: seed it with ``torch.manual_seed`` first.
+    """
+
+    def __init__(self, obs_dim: int, act_dim: int, action_low: ArrayLike, action_high: ArrayLike,
+                 config: TrainConfig | None = None, seed: int | np.random.SeedSequence | None = None) -> None:
+        self.config = config = config if config is not None else TrainConfig()
+        if not isinstance(config, TrainConfig):
+            raise TypeError(f"config must be a TrainConfig, got {type(config).__name__}")
+        self.device = resolve_device(config.device)
+        self.obs_dim, self.act_dim = integer("obs_dim", obs_dim, 1, MAX_DIM), integer("act_dim", act_dim, 1, MAX_DIM)
+        self.scale = ActionScale(action_low, action_high, act_dim)
+        self.action_low, self.action_high = self.scale.low, self.scale.high
+
+        nets = dict(batch_norm=config.batch_norm, final_init=config.final_init)
+        self.actor = Actor(obs_dim, act_dim, **nets).to(self.device)
+        self.critic = Critic(obs_dim, act_dim, **nets).to(self.device)
+        self.actor_target = Actor(obs_dim, act_dim, **nets).to(self.device)
+        self.critic_target = Critic(obs_dim, act_dim, **nets).to(self.device)
+        self.actor_target.load_state_dict(self.actor.state_dict())
+        self.critic_target.load_state_dict(self.critic.state_dict())
+        for net in (self.actor_target, self.critic_target):
+            net.requires_grad_(False)
+            net.eval()
+        fused = self.device.type in ("cpu", "cuda")
+        self.actor_opt = torch.optim.Adam(self.actor.parameters(), lr=config.actor_lr, fused=fused)
+        # L2 weight decay on the critic's weight matrices only: decaying the output bias as well would
+        # pull every Q value towards 0 (with Q near 1 / (1 - gamma) = 100 that is a persistent TD error
+        # of about -0.5 per step, and Q settles far too low). ``critic_decay_biases`` decays them too.
+        decayed = (lambda p: True) if config.critic_decay_biases else (lambda p: p.ndim >= 2)
+        weights = [p for p in self.critic.parameters() if decayed(p)]
+        others = [p for p in self.critic.parameters() if not decayed(p)]
+        groups = [{"params": weights, "weight_decay": config.critic_weight_decay},
+                  {"params": others, "weight_decay": 0.0}]
+        self.critic_opt = torch.optim.Adam([g for g in groups if g["params"]], lr=config.critic_lr, fused=fused)
+        self.critic_loss = critic_loss_for(config)  # (td_errors, weights) -> the loss of config.algo
+        self._actor_step, self._critic_step = FusedAdamStep(self.actor_opt), FusedAdamStep(self.critic_opt)
+        self._online = list(self.actor.parameters()) + list(self.critic.parameters())
+        self._targets = list(self.actor_target.parameters()) + list(self.critic_target.parameters())
+        # Batch-norm running statistics follow the online networks too (copied, not averaged).
+        self._online_buffers = list(self.actor.buffers()) + list(self.critic.buffers())
+        self._target_buffers = list(self.actor_target.buffers()) + list(self.critic_target.buffers())
+
+        self.rng = np.random.default_rng(config.seed if seed is None else seed_value("seed", seed))
+        if config.noise == "gaussian":
+            self.noise: GaussianNoise | OrnsteinUhlenbeckNoise = GaussianNoise(
+                act_dim, config.noise_std, self.rng)
+        else:
+            self.noise = OrnsteinUhlenbeckNoise(act_dim, config.ou_theta, config.ou_sigma, self.rng)
+        # compile_update: the same update with compiled gradient passes (equal to float rounding).
+        self._compiled_update = CompiledUpdate(self) if config.compile_update else None
+
+    # -- acting ------------------------------------------------------------------------------------
+    def act(self, obs: ArrayLike, explore: bool = True) -> np.ndarray:
+        """mu(s) in environment units, plus exploration noise when ``explore``, clipped to the bounds."""
+        obs_t = torch.as_tensor(finite_vector("obs", obs, self.obs_dim).reshape(1, self.obs_dim), device=self.device)
+        if self.config.batch_norm:
+            self.actor.eval()
+        with torch.no_grad():
+            unit = self.actor(obs_t)[0].cpu().numpy()
+        if self.config.batch_norm:
+            self.actor.train()
+        action = self.scale.to_env(unit)
+        if explore:
+            action = action + self.scale.half_range * self.noise()
+        return self.scale.clip(action)
+
+    def random_action(self) -> np.ndarray:
+        """Uniform in the action box (for warm-up steps), from the agent's own RNG."""
+        return self.rng.uniform(self.action_low, self.action_high).astype(np.float32)
+
+    # -- learning ----------------------------------------------------------------------------------
+    def update(self, batch: Batch) -> UpdateStats:
+        """One critic step, one actor step, one soft target update (the four steps above).
+
+        The speed tricks live in :mod:`ddpg_lib.core.speedups`; :func:`textbook_update` is the same update
+        written with none of them, and the tests hold the two equal. With ``compile_update`` the same
+        steps run through :class:`ddpg_lib.core.compiled.CompiledUpdate`.
+        """
+        self._check_batch_sizes(batch)
+        if self._compiled_update is not None:
+            return self._compiled_update(batch)
+        _check_finite_batch(batch)
+        cfg = self.config
+        with flush_denormals():
+            obs, action, reward, next_obs, terminated, weights = self._to_tensors(batch)
+
+            # 1. Bellman target from the target networks; terminal transitions do not bootstrap.
+            with torch.no_grad():
+                next_q = self.critic_target(next_obs, self.actor_target(next_obs))
+                y = reward + cfg.gamma * (1.0 - terminated) * next_q
+
+            # 2. Critic: importance-weighted squared TD error (LAP: Huber, PAL: its own loss).
+            q = self.critic(obs, action)
+            td_error = y - q
+            critic_loss = self.critic_loss(td_error, weights)
+            critic_loss_value = _check_finite_loss(critic_loss)
+            step_on(self._critic_step, critic_loss)
+
+            # 3. Actor: follow dQ/da through the (just updated) critic.
+            actor_loss = -self.critic(obs, self.actor(obs)).mean()
+            step_on(self._actor_step, actor_loss)
+
+            # 4. Soft target updates; batch-norm running statistics are copied.
+            soft_update_(self._targets, self._online, cfg.tau)
+            self._copy_norm_statistics()
+            return UpdateStats(td_errors=td_error.detach().squeeze(1).cpu().numpy(),
+                               critic_loss=critic_loss_value, actor_loss=actor_loss.item(),
+                               mean_q=q.detach().mean().item())
+
+    def _check_batch_sizes(self, batch: Batch) -> None:
+        """``batch`` a :class:`Batch` (whose fields it checked against each other when it was built) with
+        this agent's observation and action sizes."""
+        if not isinstance(batch, Batch):
+            raise TypeError(f"batch must be a Batch (as ReplayBuffer.sample returns), got {type(batch).__name__}")
+        if batch.obs.shape[1] != self.obs_dim or batch.action.shape[1] != self.act_dim:
+            raise ValueError(f"batch.obs has {batch.obs.shape[1]} columns and batch.action {batch.action.shape[1]}; "
+                             f"this agent has obs_dim={self.obs_dim} and act_dim={self.act_dim}")
+
+    def _copy_norm_statistics(self) -> None:
+        with torch.no_grad():
+            for target_buf, buf in zip(self._target_buffers, self._online_buffers):
+                target_buf.copy_(buf)
+
+    def _to_tensors(self, batch: Batch) -> tuple[torch.Tensor, ...]:
+        """The batch as tensors on the agent's device; rewards, terminal flags and weights as columns."""
+        def t(x: np.ndarray) -> torch.Tensor:
+            return torch.from_numpy(np.asarray(x)).to(self.device)  # shares memory on the CPU
+
+        return (t(batch.obs), t(self.scale.to_unit(batch.action)), t(batch.reward[:, None]),
+                t(batch.next_obs), t(batch.terminated[:, None]), t(batch.weights[:, None]))
+
+    # -- persistence -------------------------------------------------------------------------------
+    def state_dict(self) -> dict[str, Any]:
+        return {
+            "actor": self.actor.state_dict(), "critic": self.critic.state_dict(),
+            "actor_target": self.actor_target.state_dict(), "critic_target": self.critic_target.state_dict(),
+            "actor_opt": self.actor_opt.state_dict(), "critic_opt": self.critic_opt.state_dict(),
+            "rng": self.rng.bit_generator.state,
+            "noise_state": getattr(self.noise, "state", None),
+        }
+
+    def load_state_dict(self, state: dict[str, Any]) -> None:
+        self.actor.load_state_dict(state["actor"])
+        self.critic.load_state_dict(state["critic"])
+        self.actor_target.load_state_dict(state["actor_target"])
+        self.critic_target.load_state_dict(state["critic_target"])
+        self.actor_opt.load_state_dict(state["actor_opt"])
+        self.critic_opt.load_state_dict(state["critic_opt"])
+        self.rng.bit_generator.state = state["rng"]
+        if state.get("noise_state") is not None:
+            self.noise.state = np.asarray(state["noise_state"])
+
+
+def _check_finite_loss(critic_loss: torch.Tensor) -> float:
+    """The loss as a float; refuses a non-finite one before any optimiser step, so the agent stays as it was."""
+    value = critic_loss.item()
+    if not math.isfinite(value):
+        raise FloatingPointError("the critic loss is not finite; the networks have diverged (try smaller "
+                                 "learning rates); the agent is left as it was before this update")
+    return value
+
+
+BATCH_FIELDS = ("obs", "action", "reward", "next_obs", "terminated", "weights")
+
+
+def _check_finite_batch(batch: Batch) -> None:
+    """Raise ``ValueError`` naming the first field of ``batch`` that holds NaN or infinity.
+
+    A finite sum of the sums proves every value finite (NaN and infinity propagate through sums), so
+    the field-by-field search runs only when the sum is not finite: a bad value, or an overflow."""
+    with np.errstate(over="ignore", invalid="ignore"):  # an overflowing or NaN sum is expected here
+        if math.isfinite(sum(float(getattr(batch, name).sum()) for name in BATCH_FIELDS)):
+            return
+    for name in BATCH_FIELDS:
+        if not np.isfinite(getattr(batch, name)).all():
+            raise ValueError(f"batch.{name} holds NaN or infinite values; the agent was not updated")
+
+
+def textbook_update(agent: DDPG, batch: Batch) -> UpdateStats:
+    """:meth:`DDPG.update` written as the textbook does, without the tricks of :mod:`ddpg_lib.core.speedups`.
+
+    For reading and for testing: it computes the same update (equal to float rounding), only slower.
+    """
+    cfg = agent.config
+    obs, action, reward, next_obs, terminated, weights = agent._to_tensors(batch)
+    with torch.no_grad():  # 1. y = r + gamma * (1 - d) * Q'(s', mu'(s'))
+        y = reward + cfg.gamma * (1.0 - terminated) * agent.critic_target(next_obs, agent.actor_target(next_obs))
+    q = agent.critic(obs, action)  # 2. critic step on mean w * (y - Q(s, a))^2 (LAP, PAL: their loss)
+    td_error = y - q
+    critic_loss = agent.critic_loss(td_error, weights)
+    agent.critic_opt.zero_grad()
+    critic_loss.backward()
+    agent.critic_opt.step()
+    actor_loss = -agent.critic(obs, agent.actor(obs)).mean()  # 3. actor step on -mean Q(s, mu(s))
+    agent.actor_opt.zero_grad()
+    actor_loss.backward()
+    agent.actor_opt.step()
+    with torch.no_grad():  # 4. theta' <- tau * theta + (1 - tau) * theta'
+        for target, online in ((agent.actor_target, agent.actor), (agent.critic_target, agent.critic)):
+            for target_param, param in zip(target.parameters(), online.parameters()):
+                target_param.mul_(1.0 - cfg.tau).add_(cfg.tau * param)
+            for target_buf, buf in zip(target.buffers(), online.buffers()):
+                target_buf.copy_(buf)
+    return UpdateStats(td_error.detach().squeeze(1).numpy(), critic_loss.item(), actor_loss.item(),
+                       q.detach().mean().item())

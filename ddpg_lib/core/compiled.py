@@ -1,0 +1,152 @@
+"""The update with its forward and backward passes compiled: ``TrainConfig(compile_update=True)``.
+
+The four steps of :meth:`ddpg_lib.core.agent.DDPG.update`, with the two gradient computations written as
+functions of the parameters (``torch.func.functional_call`` and ``grad_and_value``), traced once into
+a graph of ATen operations (``make_fx``) and compiled by TorchInductor (``torch._inductor.compile``,
+which compiles a graph captured without TorchDynamo). Inductor fuses the element-wise work around
+each matmul into generated kernels and runs each pass as one call, where eager PyTorch dispatches
+some sixty small kernels one by one; capturing the graph ourselves, once, also skips the guard checks
+that ``torch.compile`` (TorchDynamo) makes on every call, 0.1-0.2 ms per update here. The optimiser steps
+(:class:`ddpg_lib.core.speedups.FusedAdamStep`) and the soft update run as in the eager update, on the
+same optimisers, so checkpoints are the same either way.
+
+A compiled pass is valid for the inputs it was traced with: the same parameter tensors (updated in
+place by the optimisers) and batch tensors of the same shapes, strides and dtypes. The passes are
+kept per batch signature, so a batch of another size is traced and compiled anew.
+
+The result equals the eager update to float rounding, not bit for bit (fused kernels round in a
+different order), which is why it is an option, off by default, and no committed run uses it. The
+first update compiles for a minute or so on a CPU (TorchInductor needs a C++ compiler there; the
+kernels are cached on disk for the next process). Measured in ``benchmarks/update_speed.py``.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Callable, Sequence
+from typing import TYPE_CHECKING
+
+import torch
+from torch.func import functional_call, grad_and_value
+
+from ddpg_lib.core.replay import Batch
+from ddpg_lib.core.speedups import flush_denormals, soft_update_
+
+if TYPE_CHECKING:
+    from ddpg_lib.core.agent import DDPG, UpdateStats
+
+Params = list[torch.Tensor]
+CompiledPass = Callable[..., Sequence[torch.Tensor]]
+
+
+class CompiledUpdate:
+    """``DDPG.update`` for one agent, with compiled gradient passes; call it with a :class:`Batch`.
+
+    ``TrainConfig`` refuses ``compile_update`` with ``batch_norm``: batch normalisation updates running
+    statistics inside the forward pass, which these functional passes do not carry."""
+
+    def __init__(self, agent: DDPG) -> None:
+        self.agent = agent
+        # Parameters in the optimisers' order (the critic's weights before its biases), detached views
+        # of the same storage: the optimiser steps update them in place, the compiled passes read them.
+        self.critic_names = _names_in_order(agent.critic, agent._critic_step.params)
+        self.actor_names = _names_in_order(agent.actor, agent._actor_step.params)
+        self.critic_params = [p.detach() for p in agent._critic_step.params]
+        self.actor_params = [p.detach() for p in agent._actor_step.params]
+        critic_target = dict(agent.critic_target.named_parameters())
+        actor_target = dict(agent.actor_target.named_parameters())
+        self.critic_target = [critic_target[n] for n in self.critic_names]
+        self.actor_target = [actor_target[n] for n in self.actor_names]
+        self._passes: dict[tuple, tuple[CompiledPass, CompiledPass]] = {}  # per batch signature
+
+    # -- the networks as functions of their parameters ---------------------------------------------
+    def q(self, critic_params: Params, obs: torch.Tensor, action: torch.Tensor) -> torch.Tensor:
+        return functional_call(self.agent.critic, dict(zip(self.critic_names, critic_params)), (obs, action))
+
+    def mu(self, actor_params: Params, obs: torch.Tensor) -> torch.Tensor:
+        return functional_call(self.agent.actor, dict(zip(self.actor_names, actor_params)), (obs,))
+
+    # -- the two passes that are compiled ----------------------------------------------------------
+    def critic_gradients(self, critic_params: Params, actor_target: Params, critic_target: Params,
+                         obs: torch.Tensor, action: torch.Tensor, reward: torch.Tensor, next_obs: torch.Tensor,
+                         terminated: torch.Tensor, weights: torch.Tensor):
+        """Steps 1-2: y = r + gamma (1 - d) Q'(s', mu'(s')) and the gradient of the critic's loss;
+        returns ``(grads, (loss, (td_errors, mean Q(s, a))))``."""
+        with torch.no_grad():
+            next_q = self.q(critic_target, next_obs, self.mu(actor_target, next_obs))
+            y = reward + self.agent.config.gamma * (1.0 - terminated) * next_q
+
+        def critic_loss(params: Params):
+            q = self.q(params, obs, action)
+            td_error = y - q
+            return self.agent.critic_loss(td_error, weights), (td_error, q.mean())
+
+        return grad_and_value(critic_loss, has_aux=True)(critic_params)
+
+    def actor_gradients(self, actor_params: Params, critic_params: Params, obs: torch.Tensor):
+        """Step 3: the gradient of -mean Q(s, mu(s)) with respect to the actor; returns ``(grads, loss)``."""
+        return grad_and_value(lambda params: -self.q(critic_params, obs, self.mu(params, obs)).mean())(actor_params)
+
+    # -- one update --------------------------------------------------------------------------------
+    def __call__(self, batch: Batch) -> UpdateStats:
+        from ddpg_lib.core.agent import (  # agent imports this module
+            UpdateStats,
+            _check_finite_batch,
+            _check_finite_loss,
+        )
+
+        agent = self.agent
+        _check_finite_batch(batch)
+        with flush_denormals():
+            tensors = agent._to_tensors(batch)
+            critic_pass, actor_pass = self._passes_for(tensors)
+            *grads, critic_loss, td_error, mean_q = critic_pass(
+                *self.critic_params, *self.actor_target, *self.critic_target, *tensors)
+            critic_loss_value = _check_finite_loss(critic_loss)
+            agent._critic_step(grads)
+            *grads, actor_loss = actor_pass(*self.actor_params, *self.critic_params, tensors[0])
+            agent._actor_step(grads)
+            soft_update_(agent._targets, agent._online, agent.config.tau)
+            return UpdateStats(td_errors=td_error.squeeze(1).cpu().numpy(), critic_loss=critic_loss_value,
+                               actor_loss=actor_loss.item(), mean_q=mean_q.item())
+
+    def _passes_for(self, tensors: Sequence[torch.Tensor]) -> tuple[CompiledPass, CompiledPass]:
+        """The compiled passes for batches shaped like ``tensors``, traced and compiled on first use."""
+        signature = tuple((t.shape, t.stride(), t.dtype, t.device) for t in tensors)
+        if signature not in self._passes:
+            n_critic, n_actor, n_targets = len(self.critic_params), len(self.actor_params), len(self.actor_target)
+
+            def critic_pass(*args: torch.Tensor) -> tuple[torch.Tensor, ...]:
+                critic, actor_target = list(args[:n_critic]), list(args[n_critic:n_critic + n_targets])
+                critic_target = list(args[n_critic + n_targets:2 * n_critic + n_targets])
+                grads, (loss, (td_error, mean_q)) = self.critic_gradients(
+                    critic, actor_target, critic_target, *args[2 * n_critic + n_targets:])
+                return (*grads, loss, td_error, mean_q)
+
+            def actor_pass(*args: torch.Tensor) -> tuple[torch.Tensor, ...]:
+                grads, loss = self.actor_gradients(list(args[:n_actor]), list(args[n_actor:-1]), args[-1])
+                return (*grads, loss)
+
+            self._passes[signature] = (
+                compile_pass(critic_pass, [*self.critic_params, *self.actor_target, *self.critic_target, *tensors]),
+                compile_pass(actor_pass, [*self.actor_params, *self.critic_params, tensors[0]]))
+        return self._passes[signature]
+
+
+def compile_pass(fn: Callable[..., tuple[torch.Tensor, ...]], example: list[torch.Tensor]) -> CompiledPass:
+    """``fn`` traced on ``example`` into a graph of ATen operations and compiled by TorchInductor."""
+    from torch._inductor import compile as inductor_compile
+    from torch.fx.experimental.proxy_tensor import make_fx
+
+    try:
+        graph = make_fx(fn)(*example)
+        return inductor_compile(graph, example)
+    except Exception as err:  # the compiler's own errors are many and version-specific
+        raise RuntimeError(f"compile_update=True: TorchInductor could not compile the update ({type(err).__name__}: "
+                           f"{err}); on a CPU it needs a working C++ compiler. compile_update=False needs none"
+                           ) from err
+
+
+def _names_in_order(module: torch.nn.Module, params: Params) -> list[str]:
+    """The names of ``params`` (parameters of ``module``), in the order given."""
+    names = {id(p): name for name, p in module.named_parameters()}
+    return [names[id(p)] for p in params]

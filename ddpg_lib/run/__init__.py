@@ -1,0 +1,5 @@
+"""One training run: the loop, environments, evaluation, seeding, checkpoints and atomic files,
+interrupts, progress, saved policies and the run's result file.
+
+Imports :mod:`ddpg_lib.core` only.
+"""

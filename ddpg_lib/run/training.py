@@ -1,0 +1,466 @@
+"""The training loop: one environment step and one update per step, with the report's evaluations.
+
+Introduced in ``notebooks/02_ddpg_pendulum``. Per step ``t`` (0-based):
+
+1. act: uniformly at random while ``t < warmup_steps``, else ``mu(s) + noise``, clipped;
+2. store ``(s, a, r, s', terminated)``; only ``terminated`` will mask the bootstrap;
+3. after the warm-up, once the buffer holds ``learning_starts`` transitions: sample a batch (PER with
+   ``beta = schedule(t)``), ``stats = agent.update(batch)``, ``update_priorities(indices, stats.td_errors)``;
+4. every ``eval_every`` steps, and at the end: ``eval_episodes`` noiseless episodes on a separate env
+   (returns, lengths, forward distances and reward parts are recorded).
+
+``updates_during_warmup`` starts step 3 at ``learning_starts`` even during the warm-up, and
+``eval_repeat_starts`` gives every evaluation the same episode starts (the ``td3-repo`` preset).
+
+Checkpoints (every ``checkpoint_every`` steps and on Ctrl-C) hold the networks, optimisers, replay
+buffer with priorities, every RNG state and the actions of the unfinished episode. Every episode's
+reset is seeded, so a resumed run rebuilds the environment by replaying those actions and continues
+exactly as if it had never stopped.
+"""
+
+from __future__ import annotations
+
+import os
+import signal
+import tempfile
+import time
+from collections.abc import Callable, Iterator
+from contextlib import contextmanager
+from dataclasses import asdict, dataclass, field
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+import torch
+
+from ddpg_lib.core.agent import DDPG, UpdateStats
+from ddpg_lib.core.config import TrainConfig
+from ddpg_lib.core.replay import LossAdjustedReplayBuffer, PrioritizedReplayBuffer, ReplayBuffer
+from ddpg_lib.core.schedules import parse_schedule
+from ddpg_lib.run.checkpoint import check_training_state, load_checkpoint, save_checkpoint
+from ddpg_lib.run.envs import env_dims, make_env
+from ddpg_lib.run.evaluation import evaluate_episodes
+from ddpg_lib.run.interrupts import DeferredInterrupt
+from ddpg_lib.run.policy import actor_path_for, save_actor
+from ddpg_lib.run.progress import progress_bar
+from ddpg_lib.run.results import RunResult
+from ddpg_lib.run.seeding import SETUP_STREAM, TRAIN_STREAM, GeneratorSeed, episode_seed, generator_seeds
+
+Callback = Callable[[int, DDPG, ReplayBuffer], None]
+
+
+def checkpoint_path_for(run_path: str | os.PathLike) -> Path:
+    """Checkpoints live beside their run file: ``run.json`` -> ``run.ckpt`` (git-ignored)."""
+    return Path(run_path).with_suffix(".ckpt")
+
+
+def make_buffer(config: TrainConfig, obs_dim: int, act_dim: int, seed: GeneratorSeed | None = None) -> ReplayBuffer:
+    """The prioritized buffer for ``ddpg_per``, the loss-adjusted one for ``ddpg_lap``, the uniform one
+    for ``ddpg`` and ``ddpg_pal``; ``seed`` seeds its generator (default: ``config.seed``)."""
+    seed = config.seed if seed is None else seed
+    if config.algo == "ddpg_per":
+        return PrioritizedReplayBuffer(config.buffer_size, obs_dim, act_dim, alpha=config.alpha,
+                                       eps=config.eps, seed=seed, skip_newest=config.per_skip_newest)
+    if config.algo == "ddpg_lap":
+        return LossAdjustedReplayBuffer(config.buffer_size, obs_dim, act_dim, alpha=config.lap_alpha,
+                                        min_priority=config.lap_min_priority, seed=seed)
+    return ReplayBuffer(config.buffer_size, obs_dim, act_dim, seed=seed)
+
+
+@dataclass
+class IntervalStats:
+    """Running sums over one logging interval (``log_every`` steps); :meth:`row` averages them."""
+
+    updates: int = 0
+    critic_loss: float = 0.0
+    actor_loss: float = 0.0
+    abs_td: float = 0.0
+    q: float = 0.0
+    returns: list[float] = field(default_factory=list)
+    lengths: list[int] = field(default_factory=list)
+    seconds: float = 0.0
+    steps: int = 0
+
+    def add_update(self, stats: UpdateStats) -> None:
+        self.updates += 1
+        self.critic_loss += stats.critic_loss
+        self.actor_loss += stats.actor_loss
+        self.q += stats.mean_q
+        self.abs_td += float(np.abs(stats.td_errors).mean())
+
+    def add_episode(self, episode_return: float, length: int) -> None:
+        self.returns.append(episode_return)
+        self.lengths.append(length)
+
+    def row(self, step: int, beta: float) -> dict[str, float]:
+        """One entry per :data:`~ddpg_lib.run.results.LOG_KEYS` (NaN where the interval had nothing)."""
+        nan, n, rets = float("nan"), self.updates, np.asarray(self.returns)
+        return {"step": step, "critic_loss": self.critic_loss / n if n else nan,
+                "actor_loss": self.actor_loss / n if n else nan, "mean_abs_td": self.abs_td / n if n else nan,
+                "mean_q": self.q / n if n else nan, "beta": beta,
+                "steps_per_second": self.steps / self.seconds if self.seconds > 0 else nan,
+                "episodes": len(rets),
+                "episode_return_mean": float(rets.mean()) if rets.size else nan,
+                "episode_return_min": float(rets.min()) if rets.size else nan,
+                "episode_return_max": float(rets.max()) if rets.size else nan,
+                "episode_length_mean": float(np.mean(self.lengths)) if rets.size else nan}
+
+
+class TrainingLoop:
+    """One run in progress: the agent, the buffer, both environments and where the run stands.
+
+    :meth:`advance` is one step of the algorithm (act, store, learn, end the episode, log, evaluate);
+    :meth:`to_checkpoint` and :meth:`from_checkpoint` save and restore everything that changes.
+    """
+
+    def __init__(self, config: TrainConfig, best_actor_path: str | os.PathLike | None = None) -> None:
+        torch.set_num_threads(config.torch_threads)
+        torch.manual_seed(config.seed)
+        self.config = config
+        # Both environments get one seeded reset at creation. Some tasks keep state from their first
+        # reset for good (PyBullet's locomotion robots record their initial height), so a fixed first
+        # reset makes every later episode depend on its own seed alone, in this process or a resumed one.
+        self.env = make_env(config.env_id, seed=config.seed)
+        self.eval_env = make_env(config.env_id, seed=episode_seed(config.seed, SETUP_STREAM, 0))
+        obs_dim, act_dim = env_dims(self.env)
+        agent_seed, buffer_seed = generator_seeds(config.seed, config.independent_rngs)
+        self.agent = DDPG(obs_dim, act_dim, self.env.action_space.low, self.env.action_space.high, config,
+                          seed=agent_seed)
+        self.buffer = make_buffer(config, obs_dim, act_dim, seed=buffer_seed)
+        self.beta_at = parse_schedule(config.beta_schedule)
+        self.best_actor_path = Path(best_actor_path) if best_actor_path is not None else None
+        self.run = RunResult(config=config.to_dict())
+        self.step = self.episode = self.episode_length = 0
+        self.episode_return, self.episode_actions = 0.0, []
+        self.interval = IntervalStats()
+        self.obs, _ = self.env.reset(seed=episode_seed(config.seed, TRAIN_STREAM, 0))
+        self.start_clock()
+
+    @property
+    def finished(self) -> bool:
+        return self.step >= self.config.total_steps
+
+    def start_clock(self) -> None:
+        """(Re)start the timers; the run's ``wall_time`` so far is kept."""
+        self.beta = self.beta_at(self.step, self.config.total_steps)
+        self._started = time.perf_counter() - self.run.wall_time
+        self._interval_started = time.perf_counter()
+
+    # -- one step of the algorithm --------------------------------------------------------------------
+    def advance(self) -> float | None:
+        """Act, store, learn, then end the episode, log and evaluate where due. Returns the mean
+        evaluation return when this step evaluated, else None."""
+        action = self.act()
+        next_obs, reward, terminated, truncated, _ = self.env.step(action)
+        self.store(action, reward, next_obs, terminated)
+        if self.learning_due():
+            self.learn()
+        self.step += 1
+        self.interval.steps += 1
+        if terminated or truncated:
+            self.end_episode()
+        else:
+            self.obs = next_obs
+        if self._due(self.config.log_every):
+            self.log()
+        return self.evaluate() if self._due(self.config.eval_every) else None
+
+    def act(self) -> np.ndarray:
+        """Uniformly random during the warm-up, mu(s) + noise (clipped) after it."""
+        if self.step < self.config.warmup_steps:
+            return self.agent.random_action()
+        return self.agent.act(self.obs, explore=True)
+
+    def store(self, action: np.ndarray, reward: float, next_obs: np.ndarray, terminated: bool) -> None:
+        """Store (s, a, r, s', terminated): a time-limit truncation is not terminal, so it still bootstraps."""
+        self.buffer.add(self.obs, action, reward, next_obs, terminated)
+        self.episode_actions.append(action)
+        self.episode_return += float(reward)
+        self.episode_length += 1
+
+    def learning_due(self) -> bool:
+        cfg = self.config
+        return (self.step >= cfg.warmup_steps or cfg.updates_during_warmup) and len(self.buffer) >= cfg.learning_starts
+
+    def learn(self) -> None:
+        """Sample a batch (PER with beta = schedule(t)), update the agent, store the new priorities."""
+        self.beta = self.beta_at(self.step, self.config.total_steps)
+        batch = self.buffer.sample(self.config.batch_size, beta=self.beta)
+        stats = self.agent.update(batch)
+        self.buffer.update_priorities(batch.indices, stats.td_errors)
+        self.interval.add_update(stats)
+
+    def end_episode(self) -> None:
+        self.interval.add_episode(self.episode_return, self.episode_length)
+        self.episode += 1
+        self.episode_return, self.episode_length, self.episode_actions = 0.0, 0, []
+        self.agent.noise.reset()
+        self.obs, _ = self.env.reset(seed=episode_seed(self.config.seed, TRAIN_STREAM, self.episode))
+
+    def log(self) -> None:
+        now = time.perf_counter()
+        self.interval.seconds += now - self._interval_started
+        for key, value in self.interval.row(self.step, self.beta).items():
+            self.run.log[key].append(float(value))
+        self.interval = IntervalStats()
+        self._interval_started = now
+
+    def evaluate(self) -> float:
+        """``eval_episodes`` noiseless episodes; keeps the best actor; returns their mean return."""
+        started, cfg = time.perf_counter(), self.config
+        first = 0 if cfg.eval_repeat_starts else len(self.run.eval_steps) * cfg.eval_episodes
+        result = evaluate_episodes(self.agent, self.eval_env, cfg.eval_episodes, seed=cfg.seed, first_episode=first)
+        self.run.add_evaluation(self.step, result.returns, result.lengths, result.distances, result.reward_parts)
+        mean = float(result.returns.mean())
+        if self.best_actor_path is not None and mean >= self.run.best:
+            with naming_target(self.best_actor_path):
+                save_actor(self.agent, self.best_actor_path, env_id=cfg.env_id, step=self.step, eval_mean=mean)
+        elapsed = time.perf_counter() - started
+        self.run.eval_time += elapsed
+        self._interval_started += elapsed  # evaluation time does not count towards steps/s
+        return mean
+
+    def _due(self, every: int) -> bool:
+        return self.step % every == 0 or self.step == self.config.total_steps
+
+    def checkpoint_due(self) -> bool:
+        every = self.config.checkpoint_every
+        return bool(every) and self.step % every == 0 and not self.finished
+
+    # -- checkpoints and the end ----------------------------------------------------------------------
+    def to_checkpoint(self) -> dict[str, Any]:
+        """Everything that changes during a run, as plain values, arrays and state dicts."""
+        self.run.wall_time = time.perf_counter() - self._started
+        return {"config": self.config.to_dict(), "step": self.step, "episode": self.episode,
+                "ep_return": self.episode_return, "ep_len": self.episode_length,
+                "episode_actions": list(self.episode_actions), "obs": np.asarray(self.obs),
+                "agent": self.agent.state_dict(), "buffer": self.buffer.state_dict(),
+                "run": self.run.to_dict(), "interval": asdict(self.interval)}
+
+    @classmethod
+    def from_checkpoint(cls, state: dict[str, Any], config: TrainConfig,
+                        best_actor_path: str | os.PathLike | None = None,
+                        where: str = "the checkpoint") -> TrainingLoop:
+        """A loop that continues exactly where :meth:`to_checkpoint` left off (``config`` must match;
+        ``where`` names the checkpoint in the error otherwise)."""
+        differs = config_differences(_checkpoint_config(state, where), config, ignore=_execution_fields())
+        if differs:
+            raise ValueError(f"resume: {where} was made with a different config ({differs}); "
+                             "use the same settings, or --overwrite to start afresh")
+        loop = cls(config, best_actor_path)
+        try:
+            loop._restore(state)
+        except (ValueError, KeyError, TypeError, RuntimeError) as err:  # torch: a shape mismatch is a RuntimeError
+            loop.close()
+            raise ValueError(f"resume: {where} holds a state no run of this config can reach ({err}); refusing "
+                             "to resume from it: delete it, or train with --overwrite to start afresh") from None
+        loop.obs = _replay_episode(loop.env, config.seed, loop.episode, loop.episode_actions, state["obs"])
+        loop.start_clock()
+        return loop
+
+    def _restore(self, state: dict[str, Any]) -> None:
+        """Load a checkpoint's state, checked first (:func:`~ddpg_lib.run.checkpoint.check_training_state`)."""
+        check_training_state(state, self.config, self.agent.obs_dim, self.agent.act_dim)
+        self.agent.load_state_dict(state["agent"])
+        self.buffer.load_state_dict(state["buffer"])
+        self.run = RunResult.from_dict(state["run"])
+        self.run.config = self.config.to_dict()  # the execution fields (checkpoint_every, ...) may have changed
+        self.step, self.episode = state["step"], state["episode"]
+        self.episode_return, self.episode_length = state["ep_return"], state["ep_len"]
+        self.episode_actions = list(state["episode_actions"])
+        self.interval = IntervalStats(**state["interval"])
+
+    def finish(self) -> RunResult:
+        self.run.wall_time = time.perf_counter() - self._started
+        self.run.status = "complete"
+        return self.run
+
+    def close(self) -> None:
+        self.env.close()
+        self.eval_env.close()
+
+
+def train(config: TrainConfig, run_path: str | os.PathLike | None = None, resume: bool = False,
+          progress: bool = True, checkpoint_path: str | os.PathLike | None = None,
+          callback: Callback | None = None, overwrite: bool = False) -> RunResult:
+    """Train one run and return its :class:`RunResult`.
+
+    Args:
+        config: the run's settings; the defaults are the report's protocol.
+        run_path: where to write the run file at the end (JSON). Checkpoints go beside it, and so
+            does the actor of the best evaluation so far (``<run>.best_actor.pt``).
+        resume: continue from the checkpoint if there is one (without one the run starts afresh).
+        progress: show a tqdm progress bar (notebook-aware).
+        checkpoint_path: where checkpoints go (default: beside ``run_path``; none if both are None).
+        callback: called as ``callback(step, agent, buffer)`` after every environment step (``step``
+            counts from 1), e.g. to look at the stored priorities during training.
+        overwrite: train afresh even where a finished run file or a checkpoint exists. Without it,
+            nothing is overwritten silently: a finished run with the same config is returned as it is
+            (with ``resume``) or refused, and a checkpoint is resumed (``resume``) or refused.
+
+    Ctrl-C (SIGINT, SIGTERM, or a ``KeyboardInterrupt`` from ``callback``) finishes the current step,
+    writes a checkpoint if there is a place for it, and raises ``KeyboardInterrupt`` whose ``signum``
+    says which signal (:func:`interrupted_by`). A second signal stops at once, leaving the last
+    checkpoint as it was. The folders of the run file and the checkpoint are checked to be writable
+    before the run starts; a write that fails (a full disk, ``ulimit -f``) names the file it was writing.
+    """
+    ckpt = _checkpoint_file(config, run_path, resume, checkpoint_path)
+    if not overwrite:
+        finished = _existing_finished_run(config, run_path, resume)
+        if finished is not None:
+            return finished
+        if not resume and ckpt is not None and ckpt.exists():
+            raise FileExistsError(f"a checkpoint of an unfinished run exists at {ckpt}: resume=True "
+                                  "(--resume) continues it, overwrite=True (--overwrite) starts afresh")
+    best_actor = actor_path_for(run_path) if run_path is not None else None
+    for folder in {Path(p).parent for p in (run_path, ckpt) if p is not None}:
+        check_writable(folder)  # before the run, not after it
+    if resume and ckpt is not None and ckpt.exists():
+        loop = TrainingLoop.from_checkpoint(load_checkpoint(ckpt), config, best_actor,
+                                           where=f"the checkpoint at {ckpt}")
+    else:
+        loop = TrainingLoop(config, best_actor)
+    _run_loop(loop, ckpt, progress, callback)
+    run = loop.finish()
+    if run_path is not None:
+        with naming_target(run_path):
+            run.save(run_path)
+    if ckpt is not None and ckpt.exists():
+        ckpt.unlink()
+    return run
+
+
+def _run_loop(loop: TrainingLoop, ckpt: Path | None, progress: bool, callback: Callback | None) -> None:
+    """Advance ``loop`` to the end with a progress bar, the callback, checkpoints and deferred Ctrl-C."""
+    cfg = loop.config
+    bar = progress_bar(total=cfg.total_steps, initial=loop.step, desc=f"{cfg.env_id} {cfg.algo} seed {cfg.seed}",
+                       unit="step", disable=not progress, mininterval=0.5, smoothing=0.05)
+    try:
+        with _RecordingInterrupt() as stop:
+            while not loop.finished:
+                evaluation = loop.advance()
+                if evaluation is not None:
+                    bar.set_postfix(eval=f"{evaluation:.1f}", best=f"{loop.run.best:.1f}", refresh=False)
+                bar.update(1)
+                if callback is not None:
+                    try:
+                        callback(loop.step, loop.agent, loop.buffer)
+                    except KeyboardInterrupt:
+                        stop.requested = True
+                if ckpt is not None and (loop.checkpoint_due() or stop.requested):
+                    with naming_target(ckpt):
+                        save_checkpoint(loop.to_checkpoint(), ckpt)
+                if stop.requested:
+                    raise interrupted_by(stop.signum)
+    finally:
+        loop.close()
+        bar.close()
+
+
+def interrupted_by(signum: int, message: str | None = None) -> KeyboardInterrupt:
+    """The ``KeyboardInterrupt`` a run (or a grid) stopped by signal ``signum`` raises once its checkpoint
+    is written, with ``signum`` as an attribute (SIGINT for a ``KeyboardInterrupt`` from the callback).
+    Of that exact type, not a subclass: uncaught, it exits the process as Ctrl-C does (status 130)."""
+    interrupt = KeyboardInterrupt(message or f"interrupted by {signal.Signals(signum).name}")
+    interrupt.signum = signum  # type: ignore[attr-defined]
+    return interrupt
+
+
+class _RecordingInterrupt(DeferredInterrupt):
+    """:class:`~ddpg_lib.run.interrupts.DeferredInterrupt` that also records which signal asked to stop."""
+
+    signum: int = signal.SIGINT
+
+    def _handle(self, signum: int, frame: Any) -> None:
+        self.signum = signum
+        super()._handle(signum, frame)
+
+
+def check_writable(folder: str | os.PathLike) -> None:
+    """Create ``folder`` if needed and write (then remove) an empty file in it; ``OSError`` naming the
+    folder if that fails, so that a run learns it cannot be saved before it starts, not after it ends."""
+    folder = Path(folder)
+    try:
+        folder.mkdir(parents=True, exist_ok=True)
+        with tempfile.TemporaryFile(dir=folder):
+            pass
+    except OSError as err:
+        raise OSError(err.errno, f"cannot write in the output folder ({err.strerror or err})", str(folder)) from None
+
+
+@contextmanager
+def naming_target(path: str | os.PathLike) -> Iterator[None]:
+    """Re-raise an ``OSError`` of the block (a full disk, a file size limit) naming ``path``, the file being
+    written, rather than its temporary file or nothing."""
+    try:
+        yield
+    except OSError as err:
+        if err.filename == str(path):
+            raise
+        raise OSError(err.errno, f"cannot write {Path(path).name} ({err.strerror or err})", str(path)) from None
+
+
+def _checkpoint_config(state: Any, where: str) -> TrainConfig:
+    """The config a checkpoint was made with, or ``ValueError`` naming ``where`` if it holds none."""
+    try:
+        return TrainConfig.from_dict(state["config"])
+    except (KeyError, TypeError, ValueError) as err:
+        raise ValueError(f"resume: {where} holds no valid config ({type(err).__name__}: {err}); delete it, "
+                         "or train with --overwrite to start afresh") from None
+
+
+def _checkpoint_file(config: TrainConfig, run_path: str | os.PathLike | None, resume: bool,
+                     checkpoint_path: str | os.PathLike | None) -> Path | None:
+    """Check the arguments of :func:`train`; the checkpoint's path (None: no checkpoints)."""
+    if not isinstance(config, TrainConfig):
+        raise TypeError(f"config must be a TrainConfig, got {type(config).__name__}")
+    if not isinstance(resume, bool):
+        raise TypeError(f"resume must be True or False, got {resume!r}; name a checkpoint file with "
+                        "checkpoint_path=")
+    if checkpoint_path is not None:
+        return Path(checkpoint_path)
+    return checkpoint_path_for(run_path) if run_path is not None else None
+
+
+def config_differences(old: TrainConfig, new: TrainConfig, ignore: tuple[str, ...] = ()) -> str:
+    """``field: old -> new`` for every field but those in ``ignore`` that differs, or an empty string."""
+    return ", ".join(f"{f}: {getattr(old, f)!r} -> {getattr(new, f)!r}" for f in old.to_dict()
+                     if f not in ignore and getattr(old, f) != getattr(new, f))
+
+
+def _execution_fields() -> tuple[str, ...]:
+    """The fields that set how a run is executed, not what it computes (``checkpoint_every``, ...): a
+    run may resume with other values of them."""
+    from ddpg_lib.experiments.naming import EXECUTION_FIELDS
+
+    return EXECUTION_FIELDS
+
+
+def _existing_finished_run(config: TrainConfig, run_path: str | os.PathLike | None,
+                           resume: bool | str | os.PathLike) -> RunResult | None:
+    """With ``resume``, the finished run at ``run_path`` if it has this config; without, refuse to
+    overwrite a finished run. None where there is no finished run file."""
+    if run_path is None or not Path(run_path).exists():
+        return None
+    existing = RunResult.load(run_path)
+    if existing.status != "complete":
+        return None
+    if not resume:
+        raise FileExistsError(f"{run_path} holds a finished run; overwrite=True (--overwrite) trains it again")
+    differs = config_differences(TrainConfig.from_dict(existing.config), config, ignore=_execution_fields())
+    if differs:
+        raise ValueError(f"resume: {run_path} holds a finished run with another config ({differs}); "
+                         "--overwrite replaces it")
+    return existing
+
+
+def _replay_episode(env: Any, seed: int, episode: int, actions: list[np.ndarray],
+                    expected_obs: np.ndarray) -> np.ndarray:
+    """Reset to the unfinished episode's seed and replay its actions; check we got back to ``obs``."""
+    obs, _ = env.reset(seed=episode_seed(seed, TRAIN_STREAM, episode))
+    for action in actions:
+        obs, *_ = env.step(action)
+    if not np.allclose(obs, expected_obs, rtol=1e-5, atol=1e-6):
+        raise RuntimeError("resume: replaying the unfinished episode did not reproduce its state; "
+                           "the environment is not deterministic")
+    return obs
