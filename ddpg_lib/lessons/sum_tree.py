@@ -195,7 +195,18 @@ def operation_costs(n: int, batch_size: int = 64, calls: int = 100, repeats: int
     priorities = rng.exponential(1.0, size=n)
     tree = SumTree(n)
     tree.update(np.arange(n), priorities)
-    nodes, size = tree._tree, tree._size
+    row: dict[str, float] = {"N": n, "tree MiB": tree._tree.nbytes / 2**20}
+    for name, (call, inputs) in timed_operations(tree, priorities, rng, batch_size, calls, repeats).items():
+        call(*inputs[0][0])  # compile (numba) before timing
+        row[name] = per_call_us(call, inputs)
+    return row
+
+
+def timed_operations(tree: SumTree, priorities: np.ndarray, rng: np.random.Generator, batch_size: int,
+                     calls: int, repeats: int) -> dict[str, tuple[Callable[..., Any], list[list[tuple[Any, ...]]]]]:
+    """Each operation :func:`operation_costs` times, with its inputs: ``repeats`` passes of ``calls``
+    argument tuples (fewer for the naive sample at large N, which reads every priority)."""
+    nodes, size, n = tree._tree, tree._size, len(priorities)
     naive_calls = max(3, min(calls, 2_000_000 // n))
     fractions = rng.random((repeats, calls, batch_size))
     sums = fractions * tree.total
@@ -208,7 +219,7 @@ def operation_costs(n: int, batch_size: int = 64, calls: int = 100, repeats: int
     def passes(make: Callable[[int, int], tuple[Any, ...]], count: int = calls) -> list[list[tuple[Any, ...]]]:
         return [[make(p, c) for c in range(count)] for p in range(repeats)]
 
-    timed = {
+    return {
         "naive sample": (naive_find, passes(lambda p, c: (priorities, fractions[p, c]), naive_calls)),
         "SumTree.find": (tree.find, passes(lambda p, c: (sums[p, c],))),
         "find kernel": (_find_kernel, passes(lambda p, c: (nodes, size, sums[p, c]))),
@@ -217,11 +228,6 @@ def operation_costs(n: int, batch_size: int = 64, calls: int = 100, repeats: int
         "SumTree.update": (tree.update, passes(lambda p, c: (leaves[p, c], values[p, c]))),
         "update kernel": (_update_kernel, passes(lambda p, c: (nodes, size, leaves[p, c], values[p, c]))),
     }
-    row: dict[str, float] = {"N": n, "tree MiB": nodes.nbytes / 2**20}
-    for name, (call, inputs) in timed.items():
-        call(*inputs[0][0])  # compile (numba) before timing
-        row[name] = per_call_us(call, inputs)
-    return row
 
 
 def plot_costs(rows: Sequence[Mapping[str, float]]) -> Figure:
@@ -266,16 +272,7 @@ def costs_reading(rows: Sequence[Mapping[str, float]], batch_size: int = 64) -> 
     step = [(r["naive sample"] + r["naive update"], r["SumTree.find"] + r["SumTree.update"]) for r in (small, large)]
     share = ("a small part of it: the tree's cost is the descents themselves" if overhead < small["find kernel"] else
              "most of it: at this size the tree's line is flat because the fixed cost of a call dominates")
-    ratio = small["naive sample"] / small["SumTree.find"]
-    both = f"({small['naive sample']:.1f} µs naive, {small['SumTree.find']:.1f} µs for the tree)"
-    if ratio < 1:
-        at_small = (f"**At N = {n0:,} the naive way is faster** {both}: one pass over {n0:,} numbers already in "
-                    f"the cache and a binary search for each draw, all inside numpy, cost less than {batch_size} "
-                    "separate descents and the tree's checks.")
-    else:
-        at_small = (f"**At N = {n0:,} the tree is {'already faster, but not by much' if ratio < 2 else 'faster'}** "
-                    f"{both}: the naive way pays a few numpy calls and one pass over {n0:,} cached numbers, the "
-                    f"tree {batch_size} descents of {depth0} levels; from there on only the naive cost grows with N.")
+    at_small = smallest_size_reading(small, batch_size)
     return "\n".join([
         f"- **The naive line rises with N**: {small['naive sample']:.1f} µs at N = {n0:,}, "
         f"{large['naive sample']:,.0f} µs at N = {n1:,}, {large['naive sample'] / small['naive sample']:,.0f} times "
@@ -300,6 +297,21 @@ def costs_reading(rows: Sequence[Mapping[str, float]], batch_size: int = 64) -> 
         "- These are processor times, the best of several passes, on the machine that ran this notebook; other "
         "programs sharing its caches make the large sizes vary from run to run.",
     ])
+
+
+def smallest_size_reading(small: Mapping[str, float], batch_size: int = 64) -> str:
+    """Which way samples faster at the smallest N, and why (a sentence of :func:`costs_reading`)."""
+    n0 = int(small["N"])
+    ratio = small["naive sample"] / small["SumTree.find"]
+    both = f"({small['naive sample']:.1f} µs naive, {small['SumTree.find']:.1f} µs for the tree)"
+    if ratio < 1:
+        return (f"**At N = {n0:,} the naive way is faster** {both}: one pass over {n0:,} numbers already in "
+                f"the cache and a binary search for each draw, all inside numpy, cost less than {batch_size} "
+                "separate descents and the tree's checks.")
+    return (f"**At N = {n0:,} the tree is {'already faster, but not by much' if ratio < 2 else 'faster'}** "
+            f"{both}: the naive way pays a few numpy calls and one pass over {n0:,} cached numbers, the "
+            f"tree {batch_size} descents of {math.ceil(math.log2(n0))} levels; from there on only the naive cost "
+            "grows with N.")
 
 
 # -- exercise 2: the root's drift -------------------------------------------------------------
