@@ -34,8 +34,11 @@
 # repository root is all you need. In Colab this cell clones the repository and installs the library
 # (seconds; Colab's own torch, numpy, matplotlib and ipywidgets stay as they are). A lesson that
 # needs a simulator installs it when it first asks for its task: PyBullet, the report's, where it has
-# a wheel (Python ≤ 3.11), otherwise MuJoCo's version of the task (`task_env(..., build_pybullet=True)`
-# builds PyBullet from source instead, which takes several minutes).
+# a wheel (Python ≤ 3.11, e.g. a local Jupyter), otherwise MuJoCo's version of the task. **Colab runs
+# Python 3.13, where PyBullet has no wheel: there a lesson trains on MuJoCo (`InvertedPendulum-v5`,
+# `Hopper-v5`) and shows the committed MuJoCo runs**; with PyBullet, the PyBullet runs. Each lesson
+# prints which it shows, and the README's cross-simulator table puts the two side by side.
+# (`task_env(..., build_pybullet=True)` builds PyBullet from source instead, which takes several minutes.)
 
 # %%
 import os
