@@ -49,7 +49,7 @@ if TYPE_CHECKING:  # for type checkers and IDEs: the names as plain imports
 
 def __getattr__(name: str) -> Any:
     """Import the module defining the public ``name`` on first access and cache the value here; a
-    submodule's name (``ddpg_lib.core.agent``) imports that submodule, as the eager package once did."""
+    layer's name (``ddpg_lib.core``, ``run``, ``experiments``, ``lessons``) imports that subpackage."""
     if name in _EXPORTS:
         value = getattr(importlib.import_module(_EXPORTS[name]), name)
         globals()[name] = value

@@ -27,8 +27,9 @@ def test_public_names_are_listed_and_import():
     assert {name: getattr(ddpg_lib, name) for name in ddpg_lib.__all__}  # every listed name resolves
 
 
-def test_a_submodule_name_imports_the_submodule():
-    assert _run("import ddpg_lib\nprint(ddpg_lib.core.sum_tree.SumTree.__name__)") == "SumTree"
+def test_a_layer_name_imports_the_layer_and_its_modules_import_as_usual():
+    assert _run("import ddpg_lib\nprint(ddpg_lib.core.__name__)") == "ddpg_lib.core"
+    assert _run("import ddpg_lib.core.sum_tree\nprint(ddpg_lib.core.sum_tree.SumTree.__name__)") == "SumTree"
 
 
 def test_an_unknown_name_is_an_attribute_error():
@@ -50,7 +51,7 @@ def test_import_loads_no_torch_until_a_public_name_is_used():
 
 def test_config_checks_load_no_numba_and_array_checks_compile_on_first_use():
     code = ("import sys\n"
-            "from ddpg_lib import TrainConfig, validation\n"
+            "from ddpg_lib import TrainConfig\nfrom ddpg_lib.core import validation\n"
             "from ddpg_lib.core._jit import HAVE_NUMBA\n"
             "TrainConfig(algo='ddpg_per', beta_schedule='linear:0:1')\n"
             "before = 'numba' in sys.modules\n"

@@ -25,14 +25,13 @@ import sys
 import time
 from pathlib import Path
 
+from ddpg_lib.core.tasks import MUJOCO_EQUIVALENT, REPORT_TASKS
 from ddpg_lib.run.files import atomic_write_text
 
 # The GitHub repository, ``owner/name``: the setup cell clones it, the "Open in Colab" badges link
 # to it. A fork changes it everywhere with ``python -m ddpg_lib.lessons.notebook_setup set-repo OWNER/NAME``.
 REPO_SLUG = "ddpg-per/ddpg-per"
 SIMULATOR_ENV = "DDPG_LIB_SIMULATOR"
-TASKS = {"pendulum": ("InvertedPendulumBulletEnv-v0", "InvertedPendulum-v5"),
-         "hopper": ("HopperBulletEnv-v0", "Hopper-v5")}
 SIMULATORS = ("auto", "pybullet", "mujoco")
 # How long a source build of pybullet takes (Python >= 3.12 has no wheel): minutes, see the README.
 PYBULLET_BUILD_MINUTES = "several"
@@ -79,9 +78,10 @@ def task_env(task: str, simulator: str | None = None, build_pybullet: bool = Fal
     """
     from ddpg_lib.core.validation import choice as check_choice
 
-    check_choice("task", task, sorted(TASKS))
+    check_choice("task", task, sorted(REPORT_TASKS))
     choice = check_choice("simulator", simulator or os.environ.get(SIMULATOR_ENV) or "auto", list(SIMULATORS))
-    pybullet_id, mujoco_id = TASKS[task]
+    pybullet_id = REPORT_TASKS[task]
+    mujoco_id = MUJOCO_EQUIVALENT[pybullet_id]
     if choice != "mujoco" and _pybullet_ready(allow_build=build_pybullet or choice == "pybullet"):
         return pybullet_id
     if choice == "pybullet":
