@@ -10,6 +10,7 @@ from __future__ import annotations
 
 import os
 from collections.abc import Callable, Sequence
+from operator import attrgetter
 from pathlib import Path
 
 import numpy as np
@@ -73,6 +74,13 @@ def versus(ours: Sequence[RunResult], theirs: Sequence[RunResult], key: Callable
     return f"{a.mean():.0f} vs {b.mean():.0f} ({a.mean() - b.mean():+.0f}, Welch p {welch}; {a.size} vs {b.size} seeds)"
 
 
+def against_ddpg(name: str, task: str, algo: str,
+                 key: Callable[[RunResult], float]) -> Callable[[str, Sequence[RunResult]], str]:
+    """How a finding compares ``algo`` with DDPG in experiment ``name`` on ``task``: :func:`versus` of ``key``
+    over the two cells' runs on the simulator it is given."""
+    return lambda sim, runs: _pair(versus, cell(name, sim, runs, task, algo), cell(name, sim, runs, task, "ddpg"), key)
+
+
 # (finding, measure, how to compute it on one simulator from its runs)
 FINDINGS: list[tuple[str, str, Callable[[str, Sequence[RunResult]], str]]] = [
     ("DDPG reaches 1000 on the pendulum", "seeds reaching 1000",
@@ -86,20 +94,15 @@ FINDINGS: list[tuple[str, str, Callable[[str, Sequence[RunResult]], str]]] = [
      lambda sim, runs: _measure(gaits, cell("table1", sim, runs, "hopper", "ddpg")
                                 + cell("table1", sim, runs, "hopper", "ddpg_per"))),
     ("LAP does worse than DDPG on the pendulum", "max, DDPG + LAP vs DDPG",
-     lambda sim, runs: _pair(versus, cell("lap", sim, runs, "pendulum", "ddpg_lap"),
-                             cell("lap", sim, runs, "pendulum", "ddpg"), lambda r: r.best)),
+     against_ddpg("lap", "pendulum", "ddpg_lap", attrgetter("best"))),
     ("LAP keeps Hopper's best to the end", "final evaluation, DDPG + LAP vs DDPG",
-     lambda sim, runs: _pair(versus, cell("lap", sim, runs, "hopper", "ddpg_lap"),
-                             cell("lap", sim, runs, "hopper", "ddpg"), lambda r: r.final)),
+     against_ddpg("lap", "hopper", "ddpg_lap", attrgetter("final"))),
     ("PAL keeps Hopper's best to the end", "final evaluation, DDPG + PAL vs DDPG",
-     lambda sim, runs: _pair(versus, cell("lap", sim, runs, "hopper", "ddpg_pal"),
-                             cell("lap", sim, runs, "hopper", "ddpg"), lambda r: r.final)),
+     against_ddpg("lap", "hopper", "ddpg_pal", attrgetter("final"))),
     ("PER's rank on Hopper under the defaults", "max, DDPG + PER vs DDPG",
-     lambda sim, runs: _pair(versus, cell("table1", sim, runs, "hopper", "ddpg_per"),
-                             cell("table1", sim, runs, "hopper", "ddpg"), lambda r: r.best)),
+     against_ddpg("table1", "hopper", "ddpg_per", attrgetter("best"))),
     ("PER's rank on Hopper under the td3-repo preset", "max, DDPG + PER vs DDPG",
-     lambda sim, runs: _pair(versus, cell("td3repo", sim, runs, "hopper", "ddpg_per"),
-                             cell("td3repo", sim, runs, "hopper", "ddpg"), lambda r: r.best)),
+     against_ddpg("td3repo", "hopper", "ddpg_per", attrgetter("best"))),
 ]
 
 
