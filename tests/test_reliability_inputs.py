@@ -18,6 +18,7 @@ from ddpg_lib import DDPG, Batch, LossAdjustedReplayBuffer, PrioritizedReplayBuf
 
 REPO = Path(__file__).resolve().parent.parent
 SLUG = "ddpg-per/ddpg-per"
+SETUP_SOURCE = Path("ddpg_lib", "lessons", "notebook_setup.py")  # set-repo's own source, which it edits last
 
 
 # -- set-repo, always on a copy of the files it edits ---------------------------------------------------
@@ -25,8 +26,8 @@ SLUG = "ddpg-per/ddpg-per"
 def checkout(tmp_path) -> Path:
     """A copy of what ``set-repo`` edits: its own source, the README and the lessons."""
     root = tmp_path / "repo"
-    (root / "ddpg_lib").mkdir(parents=True)
-    shutil.copy(REPO / "ddpg_lib" / "bootstrap.py", root / "ddpg_lib" / "bootstrap.py")
+    (root / "ddpg_lib" / "lessons").mkdir(parents=True)
+    shutil.copy(REPO / SETUP_SOURCE, root / SETUP_SOURCE)
     shutil.copy(REPO / "README.md", root / "README.md")
     shutil.copytree(REPO / "notebooks", root / "notebooks", ignore=shutil.ignore_patterns(".*", "__pycache__"))
     return root
@@ -38,7 +39,7 @@ def _files(root: Path) -> dict[str, bytes]:
 
 def set_repo(root: Path, *args: str, prelude: str = "") -> subprocess.CompletedProcess:
     """``set-repo`` as a script of the copy, so that even a broken version can only touch the copy."""
-    script = root / "ddpg_lib" / "bootstrap.py"
+    script = root / SETUP_SOURCE
     code = (f"import runpy, sys\n{prelude}\nsys.argv = [{str(script)!r}, *sys.argv[1:]]\n"
             f"runpy.run_path({str(script)!r}, run_name='__main__')")
     return subprocess.run([sys.executable, "-c", code, *args], capture_output=True, text=True, cwd=root)
@@ -64,13 +65,13 @@ def test_set_repo_keeps_every_file_valid_and_can_be_undone(checkout):
     result = set_repo(checkout, "set-repo", "Me-2/my.fork_x")
     assert result.returncode == 0, result.stderr
     updated = [line.removeprefix("updated ") for line in result.stdout.splitlines()]
-    assert updated[-1].endswith("bootstrap.py") and any(u.endswith(".ipynb") for u in updated)  # its own source last
+    assert updated[-1].endswith("notebook_setup.py") and any(u.endswith(".ipynb") for u in updated)  # its own source last
     for notebook in (checkout / "notebooks").glob("*.ipynb"):
         text = notebook.read_text()
         assert SLUG not in text and "Me-2/my.fork_x" in text
         json.loads(text)
-    source = (checkout / "ddpg_lib" / "bootstrap.py").read_text()
-    compile(source, "bootstrap.py", "exec")
+    source = (checkout / SETUP_SOURCE).read_text()
+    compile(source, "notebook_setup.py", "exec")
     assert 'REPO_SLUG = "Me-2/my.fork_x"' in source
     assert set_repo(checkout, "set-repo", SLUG).returncode == 0  # the command still runs, and undoes itself
     assert _files(checkout) == before
