@@ -29,7 +29,8 @@ import numpy as np  # noqa: E402
 import torch  # noqa: E402
 
 from ddpg_lib import DDPG, Batch, ReplayBuffer, TrainConfig  # noqa: E402
-from ddpg_lib.core.agent import textbook_update  # noqa: E402
+from ddpg_lib.core.compiled import CompiledUpdate  # noqa: E402
+from ddpg_lib.core.reference import textbook_update  # noqa: E402
 
 torch.set_num_threads(1)
 OBS, ACT, BATCH = 15, 3, 64
@@ -111,14 +112,14 @@ def jax_update() -> Update | None:
 def previous_default_update() -> Update:
     """``DDPG.update`` as it was before ``FusedAdamStep``: the critic steps by ``backward()`` and
     ``Adam.step()``, the actor by its own gradients and ``Adam.step()`` (same values, bit for bit)."""
-    from ddpg_lib.core.speedups import flush_denormals, soft_update_
+    from ddpg_lib.core.speedups import flush_denormals
 
     old = agent()
     actor_params = list(old.actor.parameters())
 
     def update(b: Batch) -> object:
         with flush_denormals():
-            obs, action, reward, next_obs, terminated, weights = old._to_tensors(b)
+            obs, action, reward, next_obs, terminated, weights = old.batch_tensors(b)
             with torch.no_grad():
                 next_q = old.critic_target(next_obs, old.actor_target(next_obs))
                 y = reward + old.config.gamma * (1.0 - terminated) * next_q
@@ -132,7 +133,7 @@ def previous_default_update() -> Update:
             for param, grad in zip(actor_params, torch.autograd.grad(actor_loss, actor_params)):
                 param.grad = grad
             old.actor_opt.step()
-            soft_update_(old._targets, old._online, old.config.tau)
+            old.update_targets()
             return td_error.detach().squeeze(1).numpy(), critic_loss.item(), actor_loss.item(), q.mean().item()
 
     return update
@@ -150,22 +151,22 @@ def compile_update_through_dynamo(data: list[Batch], **options: object) -> Updat
     the graph and checks its guards on every call) instead of ``make_fx`` once."""
     import ddpg_lib.core.compiled
 
-    compiled = agent(compile_update=True)
+    compiled = CompiledUpdate(agent())
     library_compile_pass = ddpg_lib.core.compiled.compile_pass
     ddpg_lib.core.compiled.compile_pass = lambda fn, example: torch.compile(fn, fullgraph=True, options=options)
     try:
-        compiled.update(data[0])  # builds (and compiles) the passes
+        compiled(data[0])  # builds (and compiles) the passes
     finally:
         ddpg_lib.core.compiled.compile_pass = library_compile_pass
-    return compiled.update
+    return compiled
 
 
 def rows(device: str, tried: bool, data: list[Batch]) -> dict[str, Update]:
-    ours, compiled = agent(device), agent(device, compile_update=True)
+    ours, compiled = agent(device), CompiledUpdate(agent(device))
     plain = agent(device)
     table: dict[str, Update] = {
         "ours: DDPG.update (default)": ours.update,
-        "ours: compile_update=True": compiled.update,
+        "ours: compile_update=True": compiled,
         "plain PyTorch: textbook_update": lambda b: textbook_update(plain, b),
     }
     if tried and device == "cpu":

@@ -61,8 +61,8 @@ from pathlib import Path
 from IPython.display import Markdown, display
 
 from ddpg_lib import DDPG, Actor, Critic, TrainConfig, make_env, train
-from ddpg_lib.core.agent import textbook_update
 from ddpg_lib.core.config import PRESETS
+from ddpg_lib.core.reference import textbook_update
 from ddpg_lib.experiments import load_runs
 from ddpg_lib.experiments.plotting import plot_run, plot_seeds
 from ddpg_lib.experiments.quick import quick_run, reduce_in_quick

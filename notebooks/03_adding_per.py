@@ -61,7 +61,7 @@ import numpy as np
 from IPython.display import Markdown, display
 
 from ddpg_lib import TrainConfig, make_env, train
-from ddpg_lib.core.agent import textbook_update
+from ddpg_lib.core.reference import textbook_update
 from ddpg_lib.core.replay import is_weights, plain_add, plain_sample, plain_update_priorities
 from ddpg_lib.experiments import load_runs
 from ddpg_lib.experiments.plotting import plot_seeds

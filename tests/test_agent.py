@@ -10,7 +10,7 @@ import pytest
 import torch
 
 from ddpg_lib import DDPG, Actor, Batch, Critic, TrainConfig
-from ddpg_lib.core.agent import textbook_update
+from ddpg_lib.core.reference import textbook_update
 
 OBS, ACT, B = 15, 3, 64
 

@@ -4,6 +4,7 @@ eager update to float rounding, with the same checkpoints, checks and errors."""
 from __future__ import annotations
 
 import copy
+import dataclasses
 
 import numpy as np
 import pytest
@@ -11,6 +12,8 @@ import torch
 from test_agent import make_agent, make_batch
 
 from ddpg_lib import TrainConfig, train
+from ddpg_lib.core.agent import check_finite_batch
+from ddpg_lib.core.compiled import CompiledUpdate
 from ddpg_lib.core.speedups import FusedAdamStep
 
 
@@ -90,17 +93,19 @@ def test_update_of_a_reloaded_agent_continues_bit_for_bit():
 
 @pytest.fixture(scope="module")
 def compiled_and_eager():
-    """An agent with compile_update and one without, both after the same 25 updates (compiles once)."""
+    """Two copies of one agent after the same 25 updates, one by its ``CompiledUpdate`` (compiled once),
+    one by ``agent.update``; returns ``(compiled agent, its CompiledUpdate, eager agent, stats pairs)``."""
     rng = np.random.default_rng(1)
     batches = [make_batch(rng) for _ in range(25)]
-    compiled, eager = make_agent(compile_update=True), make_agent()
-    stats = [(compiled.update(batch), eager.update(batch)) for batch in batches]
-    return compiled, eager, stats
+    compiled, eager = make_agent(), make_agent()
+    update = CompiledUpdate(compiled)
+    stats = [(update(batch), eager.update(batch)) for batch in batches]
+    return compiled, update, eager, stats
 
 
 @pytest.mark.slow  # compiles with TorchInductor: about a minute
 def test_compiled_update_equals_eager_update_to_rounding(compiled_and_eager):
-    compiled, eager, stats = compiled_and_eager
+    compiled, _, eager, stats = compiled_and_eager
     for got, want in stats:
         np.testing.assert_allclose(got.td_errors, want.td_errors, rtol=1e-4, atol=1e-5)
         for name in ("critic_loss", "actor_loss", "mean_q"):
@@ -119,7 +124,7 @@ def test_compiled_update_equals_eager_update_to_rounding(compiled_and_eager):
 @pytest.mark.slow  # compiles with TorchInductor: about a minute
 def test_compiled_update_checkpoints_are_the_eager_ones(compiled_and_eager):
     """Same modules and optimisers: a compiled agent's state loads into an eager one and back."""
-    compiled, eager, _ = compiled_and_eager
+    compiled, _, eager, _ = compiled_and_eager
     state = compiled.state_dict()
     assert state.keys() == eager.state_dict().keys()
     other = make_agent()
@@ -131,20 +136,52 @@ def test_compiled_update_checkpoints_are_the_eager_ones(compiled_and_eager):
 
 @pytest.mark.slow  # compiles with TorchInductor: about a minute
 def test_compiled_update_refuses_bad_input_and_leaves_the_agent_intact(compiled_and_eager):
-    compiled, _, _ = compiled_and_eager
+    compiled, update, _, _ = compiled_and_eager
     before = copy.deepcopy(compiled.state_dict())
     bad = make_batch(np.random.default_rng(2))
     bad.reward[3] = np.nan
     with pytest.raises(ValueError, match="batch.reward holds NaN"):
-        compiled.update(bad)
+        update(bad)
     huge = make_batch(np.random.default_rng(3))
     huge.reward[:] = 3e38
     with pytest.raises(FloatingPointError, match="not finite"):
-        compiled.update(huge)
+        update(huge)
+    wide = make_batch(np.random.default_rng(4))
+    wide = dataclasses.replace(wide, obs=np.zeros((len(wide), 16), np.float32),
+                               next_obs=np.zeros((len(wide), 16), np.float32))
+    with pytest.raises(ValueError, match="this agent has obs_dim=15 and act_dim=3"):
+        update(wide)
     after = compiled.state_dict()
     for net in ("actor", "critic", "critic_target"):
         for key, value in before[net].items():
             assert torch.equal(value, after[net][key]), (net, key)
+
+
+def test_the_training_loop_chooses_the_update_and_the_agent_has_one():
+    """``compile_update`` is the loop's choice: it wraps the agent in a CompiledUpdate (compiled on first
+    use, so not here); the agent's own update is the eager one whatever the config says."""
+    from ddpg_lib.run.training import TrainingLoop
+
+    settings = dict(total_steps=10, eval_every=10, eval_episodes=1, checkpoint_every=0)
+    compiled, eager = TrainingLoop(TrainConfig(**settings, compile_update=True)), TrainingLoop(TrainConfig(**settings))
+    try:
+        assert isinstance(compiled.update, CompiledUpdate) and compiled.update.agent is compiled.agent
+        assert eager.update == eager.agent.update
+    finally:
+        compiled.close()
+        eager.close()
+    batch = make_batch(np.random.default_rng(8))
+    configured, plain = make_agent(compile_update=True), make_agent()
+    assert np.array_equal(configured.update(batch).td_errors, plain.update(batch).td_errors)
+    for pa, pb in zip(configured.critic.parameters(), plain.critic.parameters()):
+        assert torch.equal(pa, pb)
+
+
+def test_compiled_update_refuses_what_it_cannot_compile():
+    with pytest.raises(TypeError, match="agent must be a DDPG"):
+        CompiledUpdate(object())
+    with pytest.raises(ValueError, match="batch_norm=False"):
+        CompiledUpdate(make_agent(batch_norm=True))
 
 
 def test_compile_update_is_validated():
@@ -181,15 +218,15 @@ def test_a_failed_compilation_says_what_to_do(monkeypatch):
 
 @pytest.mark.slow  # compiles with TorchInductor: about a minute
 def test_a_batch_of_another_size_gets_its_own_compiled_passes(compiled_and_eager):
-    compiled, _, _ = compiled_and_eager
+    compiled, update, _, _ = compiled_and_eager
     twin = copy.deepcopy(compiled.state_dict())
     eager = make_agent()
     eager.load_state_dict(twin)
     small = make_batch(np.random.default_rng(7), n=10)
-    got, want = compiled.update(small), eager.update(small)
+    got, want = update(small), eager.update(small)
     assert got.td_errors.shape == (10,)
     np.testing.assert_allclose(got.td_errors, want.td_errors, rtol=1e-4, atol=1e-5)
-    assert len(compiled._compiled_update._passes) == 2
+    assert len(update.passes) == 2
 
 
 @pytest.mark.parametrize("batch_norm", [False, True])
@@ -227,9 +264,7 @@ def test_batch_check_passes_an_overflowing_sum_and_names_a_bad_field():
     big = make_batch(np.random.default_rng(4))
     big.obs[:, 0] = 3e38  # finite values whose sum overflows to inf
     big.next_obs[:, 0] = 3e38
-    from ddpg_lib.core.agent import _check_finite_batch
-
-    _check_finite_batch(big)  # no error
+    check_finite_batch(big)  # no error
     bad = make_batch(np.random.default_rng(5))
     bad.weights[7] = np.inf
     with pytest.raises(ValueError, match="batch.weights holds NaN or infinite"):

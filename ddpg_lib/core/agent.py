@@ -20,7 +20,7 @@ Inside the agent, actions are in the actor's units, [-1, 1]; ``act`` returns env
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass
+from dataclasses import dataclass, fields
 from typing import Any
 
 import numpy as np
@@ -28,7 +28,6 @@ import torch
 from numpy.typing import ArrayLike
 
 from ddpg_lib.core.action_scale import ActionScale
-from ddpg_lib.core.compiled import CompiledUpdate
 from ddpg_lib.core.config import TrainConfig
 from ddpg_lib.core.losses import critic_loss_for
 from ddpg_lib.core.networks import Actor, Critic
@@ -85,38 +84,25 @@ class DDPG:
         self.critic = Critic(obs_dim, act_dim, **nets).to(self.device)
         self.actor_target = Actor(obs_dim, act_dim, **nets).to(self.device)
         self.critic_target = Critic(obs_dim, act_dim, **nets).to(self.device)
-        self.actor_target.load_state_dict(self.actor.state_dict())
-        self.critic_target.load_state_dict(self.critic.state_dict())
-        for net in (self.actor_target, self.critic_target):
-            net.requires_grad_(False)
-            net.eval()
+        for target, online in self.target_pairs():
+            target.load_state_dict(online.state_dict())
+            target.requires_grad_(False)
+            target.eval()
         fused = self.device.type in ("cpu", "cuda")
         self.actor_opt = torch.optim.Adam(self.actor.parameters(), lr=config.actor_lr, fused=fused)
-        # L2 weight decay on the critic's weight matrices only: decaying the output bias as well would
-        # pull every Q value towards 0 (with Q near 1 / (1 - gamma) = 100 that is a persistent TD error
-        # of about -0.5 per step, and Q settles far too low). ``critic_decay_biases`` decays them too.
-        decayed = (lambda p: True) if config.critic_decay_biases else (lambda p: p.ndim >= 2)
-        weights = [p for p in self.critic.parameters() if decayed(p)]
-        others = [p for p in self.critic.parameters() if not decayed(p)]
-        groups = [{"params": weights, "weight_decay": config.critic_weight_decay},
-                  {"params": others, "weight_decay": 0.0}]
-        self.critic_opt = torch.optim.Adam([g for g in groups if g["params"]], lr=config.critic_lr, fused=fused)
+        self.critic_opt = torch.optim.Adam(critic_parameter_groups(self.critic, config), lr=config.critic_lr,
+                                           fused=fused)
         self.critic_loss = critic_loss_for(config)  # (td_errors, weights) -> the loss of config.algo
-        self._actor_step, self._critic_step = FusedAdamStep(self.actor_opt), FusedAdamStep(self.critic_opt)
-        self._online = list(self.actor.parameters()) + list(self.critic.parameters())
-        self._targets = list(self.actor_target.parameters()) + list(self.critic_target.parameters())
+        # The optimiser steps of update(); ``.params`` are each optimiser's parameters in its groups' order.
+        self.actor_step, self.critic_step = FusedAdamStep(self.actor_opt), FusedAdamStep(self.critic_opt)
+        self._online = [p for _, online in self.target_pairs() for p in online.parameters()]
+        self._targets = [p for target, _ in self.target_pairs() for p in target.parameters()]
         # Batch-norm running statistics follow the online networks too (copied, not averaged).
-        self._online_buffers = list(self.actor.buffers()) + list(self.critic.buffers())
-        self._target_buffers = list(self.actor_target.buffers()) + list(self.critic_target.buffers())
+        self._online_buffers = [b for _, online in self.target_pairs() for b in online.buffers()]
+        self._target_buffers = [b for target, _ in self.target_pairs() for b in target.buffers()]
 
         self.rng = np.random.default_rng(config.seed if seed is None else seed_value("seed", seed))
-        if config.noise == "gaussian":
-            self.noise: GaussianNoise | OrnsteinUhlenbeckNoise = GaussianNoise(
-                act_dim, config.noise_std, self.rng)
-        else:
-            self.noise = OrnsteinUhlenbeckNoise(act_dim, config.ou_theta, config.ou_sigma, self.rng)
-        # compile_update: the same update with compiled gradient passes (equal to float rounding).
-        self._compiled_update = CompiledUpdate(self) if config.compile_update else None
+        self.noise = make_noise(config, act_dim, self.rng)
 
     # -- acting ------------------------------------------------------------------------------------
     def act(self, obs: ArrayLike, explore: bool = True) -> np.ndarray:
@@ -141,17 +127,15 @@ class DDPG:
     def update(self, batch: Batch) -> UpdateStats:
         """One critic step, one actor step, one soft target update (the four steps above).
 
-        The speed tricks live in :mod:`ddpg_lib.core.speedups`; :func:`textbook_update` is the same update
-        written with none of them, and the tests hold the two equal. With ``compile_update`` the same
-        steps run through :class:`ddpg_lib.core.compiled.CompiledUpdate`.
+        The speed tricks live in :mod:`ddpg_lib.core.speedups`;
+        :func:`ddpg_lib.core.reference.textbook_update` is the same update written with none of them, and
+        the tests hold the two equal. :class:`ddpg_lib.core.compiled.CompiledUpdate` is the same update
+        again with compiled gradient passes (what a run uses with ``compile_update``).
         """
-        self._check_batch_sizes(batch)
-        if self._compiled_update is not None:
-            return self._compiled_update(batch)
-        _check_finite_batch(batch)
+        self.check_batch(batch)
         cfg = self.config
         with flush_denormals():
-            obs, action, reward, next_obs, terminated, weights = self._to_tensors(batch)
+            obs, action, reward, next_obs, terminated, weights = self.batch_tensors(batch)
 
             # 1. Bellman target from the target networks; terminal transitions do not bootstrap.
             with torch.no_grad():
@@ -162,41 +146,52 @@ class DDPG:
             q = self.critic(obs, action)
             td_error = y - q
             critic_loss = self.critic_loss(td_error, weights)
-            critic_loss_value = _check_finite_loss(critic_loss)
-            step_on(self._critic_step, critic_loss)
+            critic_loss_value = check_finite_loss(critic_loss)
+            step_on(self.critic_step, critic_loss)
 
             # 3. Actor: follow dQ/da through the (just updated) critic.
             actor_loss = -self.critic(obs, self.actor(obs)).mean()
-            step_on(self._actor_step, actor_loss)
+            step_on(self.actor_step, actor_loss)
 
             # 4. Soft target updates; batch-norm running statistics are copied.
-            soft_update_(self._targets, self._online, cfg.tau)
-            self._copy_norm_statistics()
+            self.update_targets()
             return UpdateStats(td_errors=td_error.detach().squeeze(1).cpu().numpy(),
                                critic_loss=critic_loss_value, actor_loss=actor_loss.item(),
                                mean_q=q.detach().mean().item())
 
-    def _check_batch_sizes(self, batch: Batch) -> None:
-        """``batch`` a :class:`Batch` (whose fields it checked against each other when it was built) with
-        this agent's observation and action sizes."""
+    # -- the pieces of an update, for other versions of it (reference.py, compiled.py) ---------------
+    def target_pairs(self) -> tuple[tuple[torch.nn.Module, torch.nn.Module], ...]:
+        """``(target, online)`` for the actor and then the critic: mu' follows mu, Q' follows Q."""
+        return (self.actor_target, self.actor), (self.critic_target, self.critic)
+
+    def check_batch(self, batch: Batch) -> None:
+        """Refuse, before any change to the agent, a ``batch`` that is not a :class:`Batch` with this
+        agent's observation and action sizes (``TypeError`` / ``ValueError``), or that holds NaN or
+        infinity (:func:`check_finite_batch`). The fields were checked against each other when the batch
+        was built."""
         if not isinstance(batch, Batch):
             raise TypeError(f"batch must be a Batch (as ReplayBuffer.sample returns), got {type(batch).__name__}")
         if batch.obs.shape[1] != self.obs_dim or batch.action.shape[1] != self.act_dim:
             raise ValueError(f"batch.obs has {batch.obs.shape[1]} columns and batch.action {batch.action.shape[1]}; "
                              f"this agent has obs_dim={self.obs_dim} and act_dim={self.act_dim}")
+        check_finite_batch(batch)
 
-    def _copy_norm_statistics(self) -> None:
-        with torch.no_grad():
-            for target_buf, buf in zip(self._target_buffers, self._online_buffers):
-                target_buf.copy_(buf)
-
-    def _to_tensors(self, batch: Batch) -> tuple[torch.Tensor, ...]:
-        """The batch as tensors on the agent's device; rewards, terminal flags and weights as columns."""
+    def batch_tensors(self, batch: Batch) -> tuple[torch.Tensor, ...]:
+        """``(s, a, r, s', d, w)``: the batch as tensors on the agent's device, the actions in the actor's
+        units [-1, 1], rewards, terminal flags and weights as columns of shape ``(B, 1)``."""
         def t(x: np.ndarray) -> torch.Tensor:
             return torch.from_numpy(np.asarray(x)).to(self.device)  # shares memory on the CPU
 
         return (t(batch.obs), t(self.scale.to_unit(batch.action)), t(batch.reward[:, None]),
                 t(batch.next_obs), t(batch.terminated[:, None]), t(batch.weights[:, None]))
+
+    def update_targets(self) -> None:
+        """Step 4: theta' <- tau * theta + (1 - tau) * theta' for both target networks, in one fused call;
+        batch-norm running statistics are copied, not averaged."""
+        soft_update_(self._targets, self._online, self.config.tau)
+        with torch.no_grad():
+            for target_buf, buf in zip(self._target_buffers, self._online_buffers):
+                target_buf.copy_(buf)
 
     # -- persistence -------------------------------------------------------------------------------
     def state_dict(self) -> dict[str, Any]:
@@ -220,7 +215,26 @@ class DDPG:
             self.noise.state = np.asarray(state["noise_state"])
 
 
-def _check_finite_loss(critic_loss: torch.Tensor) -> float:
+def critic_parameter_groups(critic: Critic, config: TrainConfig) -> list[dict[str, Any]]:
+    """The critic's Adam groups: L2 weight decay (``critic_weight_decay``) on its weight matrices only.
+
+    Decaying the output bias as well would pull every Q value towards 0 (with Q near 1 / (1 - gamma) = 100
+    that is a persistent TD error of about -0.5 per step, and Q settles far too low);
+    ``critic_decay_biases`` decays them too. Empty groups are left out."""
+    decayed = (lambda p: True) if config.critic_decay_biases else (lambda p: p.ndim >= 2)
+    groups = [{"params": [p for p in critic.parameters() if decayed(p)], "weight_decay": config.critic_weight_decay},
+              {"params": [p for p in critic.parameters() if not decayed(p)], "weight_decay": 0.0}]
+    return [g for g in groups if g["params"]]
+
+
+def make_noise(config: TrainConfig, act_dim: int, rng: np.random.Generator) -> GaussianNoise | OrnsteinUhlenbeckNoise:
+    """The exploration noise ``config.noise`` names (``gaussian`` or ``ou``), drawing from ``rng``."""
+    if config.noise == "gaussian":
+        return GaussianNoise(act_dim, config.noise_std, rng)
+    return OrnsteinUhlenbeckNoise(act_dim, config.ou_theta, config.ou_sigma, rng)
+
+
+def check_finite_loss(critic_loss: torch.Tensor) -> float:
     """The loss as a float; refuses a non-finite one before any optimiser step, so the agent stays as it was."""
     value = critic_loss.item()
     if not math.isfinite(value):
@@ -229,46 +243,16 @@ def _check_finite_loss(critic_loss: torch.Tensor) -> float:
     return value
 
 
-BATCH_FIELDS = ("obs", "action", "reward", "next_obs", "terminated", "weights")
-
-
-def _check_finite_batch(batch: Batch) -> None:
+def check_finite_batch(batch: Batch) -> None:
     """Raise ``ValueError`` naming the first field of ``batch`` that holds NaN or infinity.
 
     A finite sum of the sums proves every value finite (NaN and infinity propagate through sums), so
-    the field-by-field search runs only when the sum is not finite: a bad value, or an overflow."""
+    the field-by-field search runs only when the sum is not finite: a bad value, or an overflow.
+    Every field of :class:`Batch` is looked at (``indices``, integers, are finite by construction)."""
+    names = [f.name for f in fields(Batch)]
     with np.errstate(over="ignore", invalid="ignore"):  # an overflowing or NaN sum is expected here
-        if math.isfinite(sum(float(getattr(batch, name).sum()) for name in BATCH_FIELDS)):
+        if math.isfinite(sum(float(getattr(batch, name).sum()) for name in names)):
             return
-    for name in BATCH_FIELDS:
+    for name in names:
         if not np.isfinite(getattr(batch, name)).all():
             raise ValueError(f"batch.{name} holds NaN or infinite values; the agent was not updated")
-
-
-def textbook_update(agent: DDPG, batch: Batch) -> UpdateStats:
-    """:meth:`DDPG.update` written as the textbook does, without the tricks of :mod:`ddpg_lib.core.speedups`.
-
-    For reading and for testing: it computes the same update (equal to float rounding), only slower.
-    """
-    cfg = agent.config
-    obs, action, reward, next_obs, terminated, weights = agent._to_tensors(batch)
-    with torch.no_grad():  # 1. y = r + gamma * (1 - d) * Q'(s', mu'(s'))
-        y = reward + cfg.gamma * (1.0 - terminated) * agent.critic_target(next_obs, agent.actor_target(next_obs))
-    q = agent.critic(obs, action)  # 2. critic step on mean w * (y - Q(s, a))^2 (LAP, PAL: their loss)
-    td_error = y - q
-    critic_loss = agent.critic_loss(td_error, weights)
-    agent.critic_opt.zero_grad()
-    critic_loss.backward()
-    agent.critic_opt.step()
-    actor_loss = -agent.critic(obs, agent.actor(obs)).mean()  # 3. actor step on -mean Q(s, mu(s))
-    agent.actor_opt.zero_grad()
-    actor_loss.backward()
-    agent.actor_opt.step()
-    with torch.no_grad():  # 4. theta' <- tau * theta + (1 - tau) * theta'
-        for target, online in ((agent.actor_target, agent.actor), (agent.critic_target, agent.critic)):
-            for target_param, param in zip(target.parameters(), online.parameters()):
-                target_param.mul_(1.0 - cfg.tau).add_(cfg.tau * param)
-            for target_buf, buf in zip(target.buffers(), online.buffers()):
-                target_buf.copy_(buf)
-    return UpdateStats(td_error.detach().squeeze(1).numpy(), critic_loss.item(), actor_loss.item(),
-                       q.detach().mean().item())

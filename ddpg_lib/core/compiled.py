@@ -6,9 +6,14 @@ a graph of ATen operations (``make_fx``) and compiled by TorchInductor (``torch.
 which compiles a graph captured without TorchDynamo). Inductor fuses the element-wise work around
 each matmul into generated kernels and runs each pass as one call, where eager PyTorch dispatches
 some sixty small kernels one by one; capturing the graph ourselves, once, also skips the guard checks
-that ``torch.compile`` (TorchDynamo) makes on every call, 0.1-0.2 ms per update here. The optimiser steps
-(:class:`ddpg_lib.core.speedups.FusedAdamStep`) and the soft update run as in the eager update, on the
-same optimisers, so checkpoints are the same either way.
+that ``torch.compile`` (TorchDynamo) makes on every call (``benchmarks/update_speed.py --tried`` times
+both). The optimiser steps (:class:`ddpg_lib.core.speedups.FusedAdamStep`) and the soft update run as in
+the eager update, on the same optimisers, so checkpoints are the same either way.
+
+The agent's update stays the one update the agent has: :class:`CompiledUpdate` wraps an agent from
+outside, through its public pieces (``check_batch``, ``batch_tensors``, ``critic_step``, ``actor_step``,
+``update_targets``), and the training loop (:class:`ddpg_lib.run.training.TrainingLoop`) calls it in
+place of ``agent.update`` when ``config.compile_update`` is set.
 
 A compiled pass is valid for the inputs it was traced with: the same parameter tensors (updated in
 place by the optimisers) and batch tensors of the same shapes, strides and dtypes. The passes are
@@ -23,40 +28,44 @@ kernels are cached on disk for the next process). Measured in ``benchmarks/updat
 from __future__ import annotations
 
 from collections.abc import Callable, Sequence
-from typing import TYPE_CHECKING
 
 import torch
 from torch.func import functional_call, grad_and_value
 
+from ddpg_lib.core.agent import DDPG, UpdateStats, check_finite_loss
 from ddpg_lib.core.replay import Batch
-from ddpg_lib.core.speedups import flush_denormals, soft_update_
-
-if TYPE_CHECKING:
-    from ddpg_lib.core.agent import DDPG, UpdateStats
+from ddpg_lib.core.speedups import flush_denormals
 
 Params = list[torch.Tensor]
 CompiledPass = Callable[..., Sequence[torch.Tensor]]
 
 
 class CompiledUpdate:
-    """``DDPG.update`` for one agent, with compiled gradient passes; call it with a :class:`Batch`.
+    """``DDPG.update`` for one agent, with compiled gradient passes: ``CompiledUpdate(agent)(batch)`` does
+    what ``agent.update(batch)`` does, to float rounding, and returns the same :class:`UpdateStats`.
 
     ``TrainConfig`` refuses ``compile_update`` with ``batch_norm``: batch normalisation updates running
     statistics inside the forward pass, which these functional passes do not carry."""
 
     def __init__(self, agent: DDPG) -> None:
+        if not isinstance(agent, DDPG):
+            raise TypeError(f"agent must be a DDPG, got {type(agent).__name__}")
+        if agent.config.batch_norm:
+            raise ValueError("CompiledUpdate needs an agent with batch_norm=False: batch normalisation updates "
+                             "running statistics inside the forward pass, which the compiled passes do not carry")
         self.agent = agent
         # Parameters in the optimisers' order (the critic's weights before its biases), detached views
         # of the same storage: the optimiser steps update them in place, the compiled passes read them.
-        self.critic_names = _names_in_order(agent.critic, agent._critic_step.params)
-        self.actor_names = _names_in_order(agent.actor, agent._actor_step.params)
-        self.critic_params = [p.detach() for p in agent._critic_step.params]
-        self.actor_params = [p.detach() for p in agent._actor_step.params]
+        self.critic_names = _names_in_order(agent.critic, agent.critic_step.params)
+        self.actor_names = _names_in_order(agent.actor, agent.actor_step.params)
+        self.critic_params = [p.detach() for p in agent.critic_step.params]
+        self.actor_params = [p.detach() for p in agent.actor_step.params]
         critic_target = dict(agent.critic_target.named_parameters())
         actor_target = dict(agent.actor_target.named_parameters())
         self.critic_target = [critic_target[n] for n in self.critic_names]
         self.actor_target = [actor_target[n] for n in self.actor_names]
-        self._passes: dict[tuple, tuple[CompiledPass, CompiledPass]] = {}  # per batch signature
+        # The compiled (critic, actor) passes per batch signature (shapes, strides, dtypes, devices).
+        self.passes: dict[tuple, tuple[CompiledPass, CompiledPass]] = {}
 
     # -- the networks as functions of their parameters ---------------------------------------------
     def q(self, critic_params: Params, obs: torch.Tensor, action: torch.Tensor) -> torch.Tensor:
@@ -88,31 +97,26 @@ class CompiledUpdate:
 
     # -- one update --------------------------------------------------------------------------------
     def __call__(self, batch: Batch) -> UpdateStats:
-        from ddpg_lib.core.agent import (  # agent imports this module
-            UpdateStats,
-            _check_finite_batch,
-            _check_finite_loss,
-        )
-
+        """The four steps of ``DDPG.update`` on ``batch``, its gradients from the compiled passes."""
         agent = self.agent
-        _check_finite_batch(batch)
+        agent.check_batch(batch)
         with flush_denormals():
-            tensors = agent._to_tensors(batch)
+            tensors = agent.batch_tensors(batch)
             critic_pass, actor_pass = self._passes_for(tensors)
             *grads, critic_loss, td_error, mean_q = critic_pass(
                 *self.critic_params, *self.actor_target, *self.critic_target, *tensors)
-            critic_loss_value = _check_finite_loss(critic_loss)
-            agent._critic_step(grads)
+            critic_loss_value = check_finite_loss(critic_loss)
+            agent.critic_step(grads)
             *grads, actor_loss = actor_pass(*self.actor_params, *self.critic_params, tensors[0])
-            agent._actor_step(grads)
-            soft_update_(agent._targets, agent._online, agent.config.tau)
+            agent.actor_step(grads)
+            agent.update_targets()
             return UpdateStats(td_errors=td_error.squeeze(1).cpu().numpy(), critic_loss=critic_loss_value,
                                actor_loss=actor_loss.item(), mean_q=mean_q.item())
 
     def _passes_for(self, tensors: Sequence[torch.Tensor]) -> tuple[CompiledPass, CompiledPass]:
         """The compiled passes for batches shaped like ``tensors``, traced and compiled on first use."""
         signature = tuple((t.shape, t.stride(), t.dtype, t.device) for t in tensors)
-        if signature not in self._passes:
+        if signature not in self.passes:
             n_critic, n_actor, n_targets = len(self.critic_params), len(self.actor_params), len(self.actor_target)
 
             def critic_pass(*args: torch.Tensor) -> tuple[torch.Tensor, ...]:
@@ -126,10 +130,10 @@ class CompiledUpdate:
                 grads, loss = self.actor_gradients(list(args[:n_actor]), list(args[n_actor:-1]), args[-1])
                 return (*grads, loss)
 
-            self._passes[signature] = (
+            self.passes[signature] = (
                 compile_pass(critic_pass, [*self.critic_params, *self.actor_target, *self.critic_target, *tensors]),
                 compile_pass(actor_pass, [*self.actor_params, *self.critic_params, tensors[0]]))
-        return self._passes[signature]
+        return self.passes[signature]
 
 
 def compile_pass(fn: Callable[..., tuple[torch.Tensor, ...]], example: list[torch.Tensor]) -> CompiledPass:

@@ -2,7 +2,7 @@
 
 The update reads as the textbook's four steps; these helpers do the same arithmetic faster on a
 CPU. Each says what the plain code would be, and ``tests/test_agent.py`` checks the update against
-that plain code (:func:`ddpg_lib.core.agent.textbook_update`).
+that plain code (:func:`ddpg_lib.core.reference.textbook_update`).
 """
 
 from __future__ import annotations

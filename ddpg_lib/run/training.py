@@ -34,8 +34,9 @@ import numpy as np
 import torch
 
 from ddpg_lib.core.agent import DDPG, UpdateStats
+from ddpg_lib.core.compiled import CompiledUpdate
 from ddpg_lib.core.config import TrainConfig
-from ddpg_lib.core.replay import LossAdjustedReplayBuffer, PrioritizedReplayBuffer, ReplayBuffer
+from ddpg_lib.core.replay import Batch, LossAdjustedReplayBuffer, PrioritizedReplayBuffer, ReplayBuffer
 from ddpg_lib.core.schedules import parse_schedule
 from ddpg_lib.run.checkpoint import check_training_state, load_checkpoint, save_checkpoint
 from ddpg_lib.run.envs import env_dims, make_env
@@ -111,6 +112,9 @@ class TrainingLoop:
 
     :meth:`advance` is one step of the algorithm (act, store, learn, end the episode, log, evaluate);
     :meth:`to_checkpoint` and :meth:`from_checkpoint` save and restore everything that changes.
+
+    ``update`` is the update :meth:`learn` calls: ``agent.update``, or with ``config.compile_update`` the
+    same update with compiled gradient passes (:class:`~ddpg_lib.core.compiled.CompiledUpdate`).
     """
 
     def __init__(self, config: TrainConfig, best_actor_path: str | os.PathLike | None = None) -> None:
@@ -126,6 +130,8 @@ class TrainingLoop:
         agent_seed, buffer_seed = generator_seeds(config.seed, config.independent_rngs)
         self.agent = DDPG(obs_dim, act_dim, self.env.action_space.low, self.env.action_space.high, config,
                           seed=agent_seed)
+        self.update: Callable[[Batch], UpdateStats] = (
+            CompiledUpdate(self.agent) if config.compile_update else self.agent.update)
         self.buffer = make_buffer(config, obs_dim, act_dim, seed=buffer_seed)
         self.beta_at = parse_schedule(config.beta_schedule)
         self.best_actor_path = Path(best_actor_path) if best_actor_path is not None else None
@@ -186,7 +192,7 @@ class TrainingLoop:
         """Sample a batch (PER with beta = schedule(t)), update the agent, store the new priorities."""
         self.beta = self.beta_at(self.step, self.config.total_steps)
         batch = self.buffer.sample(self.config.batch_size, beta=self.beta)
-        stats = self.agent.update(batch)
+        stats = self.update(batch)
         self.buffer.update_priorities(batch.indices, stats.td_errors)
         self.interval.add_update(stats)
 
