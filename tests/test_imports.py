@@ -50,12 +50,12 @@ def test_import_loads_no_torch_until_a_public_name_is_used():
 
 def test_config_checks_load_no_numba_and_array_checks_compile_on_first_use():
     code = ("import sys\n"
-            "from ddpg_lib import TrainConfig, validation\n"
-            "from ddpg_lib.core._jit import HAVE_NUMBA\n"
+            "from ddpg_lib import TrainConfig\n"
+            "from ddpg_lib.core import validation\n"
             "TrainConfig(algo='ddpg_per', beta_schedule='linear:0:1')\n"
             "before = 'numba' in sys.modules\n"
             "wrapper = validation._all_within\n"
             "validation.finite_array('x', [1.0, 2.0])\n"
             "try:\n    validation.finite_array('x', [1.0, float('nan')])\nexcept ValueError:\n    refused = True\n"
-            "print(before, validation._all_within is not wrapper, ('numba' in sys.modules) == HAVE_NUMBA, refused)")
+            "print(before, validation._all_within is not wrapper, 'numba' in sys.modules, refused)")
     assert _run(code) == "False True True True"

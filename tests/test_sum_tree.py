@@ -66,7 +66,7 @@ def test_matches_naive_model(ops, fractions):
 @settings(max_examples=50, deadline=None)
 @given(tree_ops())
 def test_interpreted_kernels_equal_compiled(ops):
-    """The plain-Python kernels (what runs without numba) give exactly the compiled results."""
+    """The plain-Python kernels (what numba compiles, as `py_func`) give exactly the compiled results."""
     capacity, batches = ops
     compiled, interpreted = SumTree(capacity), SumTree(capacity)
     for idx, vals in batches:

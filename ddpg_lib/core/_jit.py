@@ -1,8 +1,9 @@
-"""Optional numba compilation.
+"""numba compilation of the package's loops.
 
-The data-structure kernels in this package are written as the plain loops a textbook would show.
-With numba installed they are compiled to machine code (``njit``); without it the very same Python
-functions run unchanged, only slower. Either way the code you read is the code that runs.
+The data-structure kernels in this package are written as the plain loops a textbook would show,
+and numba (a dependency) compiles them to machine code (``njit``): the code you read is the code
+that runs. The undecorated Python function stays reachable as ``py_func``, so tests can check the
+interpreted and the compiled paths against each other.
 
 numba is imported by the first :func:`jit`, not by this module: :func:`jit_on_first_call` lets a
 module that only checks arguments (``ddpg_lib.core.validation``, which every config check uses) load
@@ -12,22 +13,12 @@ without it, so that the CLI's ``--help`` and its argument errors answer quickly.
 from __future__ import annotations
 
 import functools
-import importlib.util
 from collections.abc import Callable
 from typing import Any
 
-HAVE_NUMBA = importlib.util.find_spec("numba") is not None
-
 
 def jit(func: Callable[..., Any]) -> Callable[..., Any]:
-    """Compile ``func`` with ``numba.njit(cache=True)`` when numba is available, else return it as is.
-
-    The undecorated Python function stays reachable as ``func.py_func`` in both cases, so tests can
-    check the interpreted and the compiled paths against each other.
-    """
-    if not HAVE_NUMBA:
-        func.py_func = func  # type: ignore[attr-defined]
-        return func
+    """``func`` compiled with ``numba.njit(cache=True, nogil=True)``; ``func`` itself is its ``py_func``."""
     from numba import njit
 
     return njit(cache=True, nogil=True)(func)

@@ -12,9 +12,8 @@ message names the argument, says what it accepts and shows what it got:
 The replay buffer calls these once per environment step (``add``, ``sample``,
 ``update_priorities``), so every checker accepts the common case with its cheapest test first and
 works out what exactly is wrong only on the way to an error. The array passes are compiled with
-numba where it is installed (:mod:`ddpg_lib.core._jit`), on their first call, so that the scalar checks
-of a config load without numba; a numpy ``isfinite(...).all()`` costs several times more for the
-short arrays of a single step.
+numba (:mod:`ddpg_lib.core._jit`) on their first call, so that the scalar checks of a config load
+without numba; a numpy ``isfinite(...).all()`` costs more for the short arrays of a single step.
 """
 
 from __future__ import annotations
