@@ -21,8 +21,9 @@ kept per batch signature, so a batch of another size is traced and compiled anew
 
 The result equals the eager update to float rounding, not bit for bit (fused kernels round in a
 different order), which is why it is an option, off by default, and no committed run uses it. The
-first update compiles for a minute or so on a CPU (TorchInductor needs a C++ compiler there; the
-kernels are cached on disk for the next process). Measured in ``benchmarks/update_speed.py``.
+first update compiles, which takes a while on a CPU (TorchInductor needs a C++ compiler there; the
+kernels are cached on disk for the next process). ``benchmarks/update_speed.py`` measures the
+compiled update against the eager one (and prints how long the compilation took).
 """
 
 from __future__ import annotations

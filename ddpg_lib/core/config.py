@@ -122,10 +122,11 @@ class TrainConfig:
     """``cpu`` (default: at batch 64 with 400-300 networks a GPU's launch overhead outweighs its speed,
     see the README), ``cuda``, or ``auto`` (CUDA when available, else CPU)."""
     compile_update: bool = False
-    """Compile the update's forward and backward passes with TorchInductor (``ddpg_lib.core.compiled``):
-    about 1.4x faster updates on a CPU after a first update that compiles for about a minute (a C++
-    compiler is needed there). Equal to the default update to float rounding, not bit for bit, so off
-    by default and in every committed run."""
+    """Train with the update's forward and backward passes compiled by TorchInductor (the training loop
+    wraps the agent in ``ddpg_lib.core.compiled.CompiledUpdate``): faster updates on a CPU after a first
+    update that compiles, which takes a while (a C++ compiler is needed there); ``benchmarks/update_speed.py``
+    and ``benchmarks/train_speed.py`` measure both. Equal to the default update to float rounding, not bit
+    for bit, so off by default and in every committed run."""
     torch_threads: int = 1
     """Threads PyTorch may use; 1 lets independent runs share the cores one process each."""
     log_every: int = 1_000

@@ -2,7 +2,9 @@
 
 The update reads as the textbook's four steps; these helpers do the same arithmetic faster on a
 CPU. Each says what the plain code would be, and ``tests/test_agent.py`` checks the update against
-that plain code (:func:`ddpg_lib.core.reference.textbook_update`).
+that plain code (:func:`ddpg_lib.core.reference.textbook_update`). How much faster is measured by
+``benchmarks/update_speed.py`` (the update against the plain one and a JAX peer; ``--tried`` adds
+the update before ``FusedAdamStep``), not stated here: the numbers depend on the machine.
 """
 
 from __future__ import annotations
@@ -18,8 +20,8 @@ import torch
 def flush_denormals() -> Iterator[None]:
     """Flush denormal floats to zero inside the block only.
 
-    After a few thousand updates, tiny values underflow to denormals, which makes a CPU about 3x
-    slower; flushing them changes nothing that matters for learning. The flag is process-wide, so it
+    After a few thousand updates, tiny values underflow to denormals, whose arithmetic is much slower
+    on a CPU; flushing them changes nothing that matters for learning. The flag is process-wide, so it
     is switched off again on the way out.
     """
     torch.set_flush_denormal(True)
@@ -34,7 +36,7 @@ class FusedAdamStep:
 
     Plain code: ``for p, g in zip(params, grads): p.grad = g`` then ``optimizer.step()``. On every call
     ``Adam.step`` gathers each parameter's state, regroups the tensors by device and dtype and checks
-    its options (about 0.4 ms per step at Hopper's sizes, on a CPU); the arithmetic is one call of
+    its options (a cost that ``benchmarks/update_speed.py --tried`` shows); the arithmetic is one call of
     ``torch._fused_adam_`` per parameter group. This makes that same call, with the same arguments,
     on lists gathered once, so the result is the same bit for bit (``tests/test_speedups.py``), and
     counts the steps of all parameters with one ``add_``.
@@ -110,12 +112,13 @@ class DirectSequential(torch.nn.Sequential):
     """``nn.Sequential`` that calls each layer's ``forward`` directly, skipping ``nn.Identity`` layers.
 
     Plain code: ``nn.Sequential(*layers)``. Calling a layer, ``layer(x)``, goes through
-    ``nn.Module.__call__``, whose bookkeeping (hooks, tracing) costs a few microseconds per layer:
-    with nine layers in the actor (three of them ``nn.Identity`` without batch norm) and four in the
-    critic's first block, that is ~5% of an update at batch 64 and a quarter of the single-observation
-    forward that picks each action. The same layers run in the same order, so the result is the
-    same bit for bit, and the parameters keep their names (``net.1.weight``, ...). Hooks registered
-    on the layers inside do not run (the library registers none).
+    ``nn.Module.__call__``, whose bookkeeping (hooks, tracing) costs time on every layer: with nine
+    layers in the actor (three of them ``nn.Identity`` without batch norm) and four in the critic's
+    first block, that is a visible part of an update at batch 64 and more of the single-observation
+    forward that picks each action (``benchmarks/update_speed.py`` and ``benchmarks/train_speed.py``
+    time the update and the training step). The same layers run in the same order, so the result is
+    the same bit for bit, and the parameters keep their names (``net.1.weight``, ...). Hooks
+    registered on the layers inside do not run (the library registers none).
     """
 
     def forward(self, x: torch.Tensor) -> torch.Tensor:
