@@ -67,6 +67,25 @@ def test_same_seed_same_run_and_other_seed_differs():
     assert not np.array_equal(a.log["critic_loss"][2:], c.log["critic_loss"][2:])
 
 
+def test_the_loop_leaves_the_callers_torch_rng_and_threads_as_they_were():
+    """The loop seeds its networks' initialisation on a fork of torch's RNG and sets its thread count
+    until it is closed: the caller's RNG state and thread count are theirs again afterwards, and the
+    networks depend on config.seed alone."""
+    import torch
+
+    threads = torch.get_num_threads()
+    torch.manual_seed(123)
+    state = torch.get_rng_state()
+    loops = [train_module.TrainingLoop(tiny(torch_threads=2)) for _ in range(2)]
+    assert torch.get_num_threads() == 2 and loops[0].run.machine["torch_threads"] == 2
+    assert torch.equal(torch.get_rng_state(), state)
+    for a, b in zip(loops[0].agent.critic.parameters(), loops[1].agent.critic.parameters()):
+        assert torch.equal(a, b)
+    for loop in reversed(loops):  # each gives back the count it found
+        loop.close()
+    assert torch.get_num_threads() == threads
+
+
 @pytest.mark.parametrize("algo, stop_at", [("ddpg", 131), ("ddpg_per", 197), ("ddpg_lap", 163), ("ddpg_pal", 150)])
 def test_interrupted_and_resumed_equals_uninterrupted(tmp_path, algo, stop_at):
     schedule = "linear:0:1" if algo in ("ddpg", "ddpg_per") else "constant:0"

@@ -115,11 +115,14 @@ class TrainingLoop:
 
     ``update`` is the update :meth:`learn` calls: ``agent.update``, or with ``config.compile_update`` the
     same update with compiled gradient passes (:class:`~ddpg_lib.core.compiled.CompiledUpdate`).
+
+    The networks are initialised from torch's CPU generator seeded with ``config.seed``, on a fork of
+    it (``torch.random.fork_rng``), so the caller's RNG is left as it was. The loop runs with
+    ``config.torch_threads`` torch threads from its creation until :meth:`close`, which gives back the
+    thread count torch had before.
     """
 
     def __init__(self, config: TrainConfig, best_actor_path: str | os.PathLike | None = None) -> None:
-        torch.set_num_threads(config.torch_threads)
-        torch.manual_seed(config.seed)
         self.config = config
         # Both environments get one seeded reset at creation. Some tasks keep state from their first
         # reset for good (PyBullet's locomotion robots record their initial height), so a fixed first
@@ -128,14 +131,18 @@ class TrainingLoop:
         self.eval_env = make_env(config.env_id, seed=episode_seed(config.seed, SETUP_STREAM, 0))
         obs_dim, act_dim = env_dims(self.env)
         agent_seed, buffer_seed = generator_seeds(config.seed, config.independent_rngs)
-        self.agent = DDPG(obs_dim, act_dim, self.env.action_space.low, self.env.action_space.high, config,
-                          seed=agent_seed)
+        with torch.random.fork_rng(devices=[]):  # the networks are initialised on the CPU, then moved
+            torch.default_generator.manual_seed(config.seed)  # torch.manual_seed, for the CPU only
+            self.agent = DDPG(obs_dim, act_dim, self.env.action_space.low, self.env.action_space.high, config,
+                              seed=agent_seed)
         self.update: Callable[[Batch], UpdateStats] = (
             CompiledUpdate(self.agent) if config.compile_update else self.agent.update)
         self.buffer = make_buffer(config, obs_dim, act_dim, seed=buffer_seed)
         self.beta_at = parse_schedule(config.beta_schedule)
         self.best_actor_path = Path(best_actor_path) if best_actor_path is not None else None
-        self.run = RunResult(config=config.to_dict())
+        self._caller_threads = torch.get_num_threads()
+        torch.set_num_threads(config.torch_threads)
+        self.run = RunResult(config=config.to_dict())  # records the thread count of the run
         self.step = self.episode = self.episode_length = 0
         self.episode_return, self.episode_actions = 0.0, []
         self.interval = IntervalStats()
@@ -282,8 +289,10 @@ class TrainingLoop:
         return self.run
 
     def close(self) -> None:
+        """Close both environments and give back the thread count torch had when the loop was made."""
         self.env.close()
         self.eval_env.close()
+        torch.set_num_threads(self._caller_threads)
 
 
 def train(config: TrainConfig, run_path: str | os.PathLike | None = None, resume: bool = False,
