@@ -198,8 +198,8 @@ print("largest gap:", np.abs(freq - exact).max().round(4))
 # batched `find` / `update` over arrays, a min tree beside the sums (for the IS weights below), and
 # two guards against floating-point drift — parents are recomputed from their children (never
 # adjusted by deltas), and the descent only goes right into positive mass, so it never returns an
-# empty leaf. The kernels are compiled with numba when it is installed; without it, the very same
-# Python runs. Here is the descent:
+# empty leaf. The kernels are compiled with numba (`numba.njit`); each one's `py_func` is the same
+# code run as plain Python. Here is the descent:
 
 # %%
 from ddpg_lib.core.sum_tree import _find_kernel

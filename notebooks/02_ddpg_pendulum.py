@@ -171,7 +171,7 @@ print(inspect.getsource(TrainingLoop.advance))
 #    targets trail the learned networks by about $1/\tau$ updates, which keeps $y_i$ from chasing itself.
 #
 # It returns $\delta_i = y_i - Q(s_i, a_i)$ (lesson 3 turns these into priorities) and the losses. Here is
-# `textbook_update` from `ddpg_lib/core/agent.py`: the same four steps, in the same order, with PyTorch's
+# `textbook_update` from `ddpg_lib/core/reference.py`: the same four steps, in the same order, with PyTorch's
 # plain `zero_grad()`, `backward()` and `step()`:
 
 # %%
