@@ -167,6 +167,14 @@ class Batch:
         return int(self.indices.shape[0])
 
 
+def row_columns(obs_dim: int, act_dim: int) -> tuple[slice, slice, int, slice, int]:
+    """Where the fields of a transition sit in its storage row ``[obs | action | reward | next_obs |
+    terminated]`` (``2 obs_dim + act_dim + 2`` floats): the column of each, in that order, for
+    ``storage[:, column]``. The buffer's named views and every minibatch's fields both come from here."""
+    o, a = obs_dim, act_dim
+    return slice(0, o), slice(o, o + a), o + a, slice(o + a + 1, 2 * o + a + 1), 2 * o + a + 1
+
+
 _PRIORITY_ARGS = ("indices", "td_errors")  # the argument names in update_priorities' errors
 
 
@@ -183,15 +191,11 @@ class ReplayBuffer:
         self.capacity = integer("capacity", capacity, 1, MAX_CAPACITY)
         self.obs_dim, self.act_dim = integer("obs_dim", obs_dim, 1, MAX_DIM), integer("act_dim", act_dim, 1, MAX_DIM)
         self.rng = np.random.default_rng(seed_value("seed", seed))
-        # One row per transition, [obs | action | reward | next_obs | terminated], so that a minibatch is a
-        # single gather; the named fields below are views into it.
-        o, a = self.obs_dim, self.act_dim
-        self._storage = _zeros_for(self.capacity, 2 * o + a + 2)
-        self.obs = self._storage[:, :o]
-        self.action = self._storage[:, o:o + a]
-        self.reward = self._storage[:, o + a]
-        self.next_obs = self._storage[:, o + a + 1:2 * o + a + 1]
-        self.terminated = self._storage[:, 2 * o + a + 1]
+        # One row per transition, so that a minibatch is a single gather; the named fields are views into it.
+        self._columns = row_columns(self.obs_dim, self.act_dim)
+        self._storage = _zeros_for(self.capacity, self._columns[-1] + 1)  # terminated is the last column
+        views = (self._storage[:, column] for column in self._columns)
+        self.obs, self.action, self.reward, self.next_obs, self.terminated = views
         self._next = 0  # slot the next transition goes to
         self._size = 0
 
@@ -273,9 +277,8 @@ class ReplayBuffer:
 
     def _gather(self, idx: np.ndarray, weights: np.ndarray) -> Batch:
         rows = self._storage.take(idx, axis=0)
-        o, a = self.obs_dim, self.act_dim
-        return Batch(obs=rows[:, :o], action=rows[:, o:o + a], reward=rows[:, o + a],
-                     next_obs=rows[:, o + a + 1:2 * o + a + 1], terminated=rows[:, 2 * o + a + 1],
+        obs, action, reward, next_obs, terminated = (rows[:, column] for column in self._columns)
+        return Batch(obs=obs, action=action, reward=reward, next_obs=next_obs, terminated=terminated,
                      weights=weights, indices=idx)
 
     def _check_sample_args(self, batch_size: Any, beta: Any) -> tuple[int, float]:
