@@ -64,7 +64,7 @@ from IPython.display import Markdown, display
 
 from ddpg_lib import LossAdjustedReplayBuffer, TrainConfig, train
 from ddpg_lib.core.losses import huber_loss, pal_loss
-from ddpg_lib.core.replay import is_weights, lap_priorities, sampling_probabilities
+from ddpg_lib.core.replay import PriorityRule, is_weights, lap_priorities, sampling_probabilities
 from ddpg_lib.core.tasks import simulator_of
 from ddpg_lib.experiments import load_runs
 from ddpg_lib.experiments.plotting import plot_seeds
@@ -107,11 +107,11 @@ print(inspect.getsource(lap_priorities))
 print(inspect.getsource(pal_loss))
 
 # %% [markdown]
-# The buffer stores these priorities with the same kernel as PER's, `max(|δ| + ε, floor) ** α`,
-# with LAP's $\epsilon = 0$ and floor 1 (PER's floor is 0):
+# LAP's buffer is PER's with another `PriorityRule`: the same kernel stores `max(|δ| + ε, min_priority) ** α`,
+# with LAP's $\epsilon = 0$ and floor $\kappa = 1$ (PER's floor is 0), and no importance weights:
 
 # %%
-print(inspect.getsource(LossAdjustedReplayBuffer.__init__))
+print(inspect.getsource(PriorityRule.lap))
 
 # %% [markdown]
 # ## What each scheme aims at: one Q value, fixed targets

@@ -8,10 +8,10 @@ import torch
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
-from ddpg_lib import DDPG, LossAdjustedReplayBuffer, TrainConfig
+from ddpg_lib import DDPG, LossAdjustedReplayBuffer, PrioritizedReplayBuffer, TrainConfig
 from ddpg_lib.core.losses import critic_loss_for, huber_loss, pal_loss, squared_td_loss
 from ddpg_lib.core.networks import Critic
-from ddpg_lib.core.replay import lap_priorities, sampling_probabilities
+from ddpg_lib.core.replay import PriorityRule, lap_priorities, sampling_probabilities
 from ddpg_lib.run.training import make_buffer
 
 OBS, ACT = 3, 2
@@ -76,6 +76,48 @@ def test_sampling_frequencies_follow_the_lap_probabilities():
     assert np.all(np.abs(freq - p) < 5 * se + 1e-12)
     # and it is not uniform: the largest errors are drawn more than twice as often as the smallest
     assert freq[np.argmax(np.abs(td))] > 2 * freq[np.argmin(np.abs(td))]
+
+
+def test_lap_is_the_per_buffer_with_lap_s_priority_rule():
+    """The named LAP buffer adds nothing to the prioritized buffer but LAP's rule: the buffer built with
+    ``rule=PriorityRule.lap(...)`` stores the same priorities, draws the same batches and weights them
+    all one, whatever beta."""
+    td = np.random.default_rng(2).standard_normal(20) * 3.0
+    named = LossAdjustedReplayBuffer(32, OBS, ACT, alpha=0.5, min_priority=2.0, seed=4)
+    injected = PrioritizedReplayBuffer(32, OBS, ACT, seed=4, rule=PriorityRule.lap(0.5, 2.0))
+    for buf in (named, injected):
+        fill(buf, 20)
+        assert buf.max_priority == 2.0  # p_max starts at kappa
+        buf.update_priorities(np.arange(20), td)
+    np.testing.assert_array_equal(named.priorities(), lap_priorities(td, alpha=0.5, min_priority=2.0))
+    np.testing.assert_array_equal(injected.priorities(), named.priorities())
+    a, b = named.sample(16, beta=0.9), injected.sample(16, beta=0.9)
+    np.testing.assert_array_equal(a.indices, b.indices)
+    np.testing.assert_array_equal(a.weights, np.ones(16, np.float32))
+    np.testing.assert_array_equal(b.weights, a.weights)
+    assert named.rule == injected.rule == PriorityRule(0.5, eps=0.0, min_priority=2.0, start=2.0, weighted=False)
+
+
+def test_a_priority_rule_keeps_every_priority_positive_and_names_what_is_wrong():
+    with pytest.raises(ValueError, match="eps or min_priority must be > 0"):
+        PriorityRule(alpha=0.6, eps=0.0)  # a TD error of 0 would never be drawn again
+    with pytest.raises(ValueError, match="eps"):
+        PriorityRule.per(alpha=0.6, eps=0.0)  # PER keeps its eps > 0
+    with pytest.raises(ValueError, match="min_priority"):
+        PriorityRule.lap(alpha=0.4, min_priority=0.0)
+    for field, value in (("alpha", -0.1), ("eps", -1.0), ("min_priority", float("nan")), ("start", 0.0)):
+        with pytest.raises(ValueError, match=field):
+            PriorityRule(**{"alpha": 0.6, "eps": 1e-6, field: value})
+    with pytest.raises(TypeError, match="weighted"):
+        PriorityRule(0.6, 1e-6, weighted="yes")
+    with pytest.raises(ValueError, match="give rule or alpha and eps"):
+        PrioritizedReplayBuffer(8, OBS, ACT, alpha=0.5, rule=PriorityRule.lap())
+    with pytest.raises(TypeError, match="rule must be a PriorityRule"):
+        PrioritizedReplayBuffer(8, OBS, ACT, rule="lap")
+    rule = PriorityRule(alpha=1, eps=0, min_priority=2)  # integers are stored as floats
+    assert all(type(v) is float for v in (rule.alpha, rule.eps, rule.min_priority, rule.start))
+    with pytest.raises(AttributeError):
+        PrioritizedReplayBuffer(8, OBS, ACT).eps = 0.0  # the rule is fixed with the buffer
 
 
 # -- bad input, checkpoints -------------------------------------------------------------------------

@@ -13,8 +13,9 @@ without its bug of never sampling the newest slot:
   ``w_i = (N * P(i))**(-beta) / max_j (N * P(j))**(-beta)`` with ``P(i) = p_i**alpha / sum_k p_k**alpha``
   and the max over the whole buffer, which simplifies to ``(min_k p_k**alpha / p_i**alpha)**beta``.
 
-:class:`LossAdjustedReplayBuffer` is LAP's (``notebooks/06_lap_pal``): the same tree and sampling,
-priorities ``max(|delta|, kappa)^alpha`` (:func:`lap_priorities`), no importance weights.
+How a TD error becomes a priority is the buffer's :class:`PriorityRule`, PER's by default. LAP's buffer
+(``notebooks/06_lap_pal``) is the same buffer with LAP's rule, :class:`LossAdjustedReplayBuffer`: the same
+tree and sampling, priorities ``max(|delta|, kappa)^alpha`` (:func:`lap_priorities`), no importance weights.
 
 The two formulas, for a whole set of TD errors at once, are :func:`sampling_probabilities` and
 :func:`is_weights` (the lessons' widgets plot them); the buffer computes the same quantities
@@ -320,10 +321,10 @@ def _current_state_keys(state: dict[str, Any]) -> dict[str, Any]:
 def _priority_kernel(idx: np.ndarray, n_filled: int, td: np.ndarray, alpha: float, eps: float, floor: float,
                      out: np.ndarray) -> tuple[bool, float]:
     """Check and compute in one pass. If every index lies in ``[0, n_filled)`` and every TD error is
-    finite, write ``out[k] = p_k**alpha`` with ``p_k = max(|delta_k| + eps, floor)`` and return
-    ``(True, max_k p_k)``; else return ``(False, 0.0)``, and :func:`ddpg_lib.core.validation.indexed_values`
-    names the bad argument. PER has ``floor = 0`` (the numerators of :func:`sampling_probabilities`),
-    LAP ``eps = 0`` and ``floor = kappa`` (:func:`lap_priorities`).
+    finite, write ``out[k] = p_k**alpha`` with ``p_k = max(|delta_k| + eps, floor)`` (a :class:`PriorityRule`)
+    and return ``(True, max_k p_k)``; else return ``(False, 0.0)``, and
+    :func:`ddpg_lib.core.validation.indexed_values` names the bad argument. PER has ``floor = 0`` (the
+    numerators of :func:`sampling_probabilities`), LAP ``eps = 0`` and ``floor = kappa`` (:func:`lap_priorities`).
     """
     largest = 0.0
     for k in range(td.shape[0]):
@@ -335,8 +336,57 @@ def _priority_kernel(idx: np.ndarray, n_filled: int, td: np.ndarray, alpha: floa
     return True, largest
 
 
+@dataclass(frozen=True)
+class PriorityRule:
+    """How :class:`PrioritizedReplayBuffer` turns a TD error into a transition's priority:
+
+        p_i = max(|delta_i| + eps, min_priority),   stored as p_i^alpha,   P(i) = p_i^alpha / sum_k p_k^alpha.
+
+    * PER (Schaul et al., 2015, Sec. 3.3), :meth:`per`: ``eps > 0``, no floor, importance-sampling
+      weights (:func:`is_weights`); before any update ``p_max = 1``.
+    * LAP (Fujimoto et al., 2020), :meth:`lap`: ``eps = 0``, the floor ``kappa`` (:func:`lap_priorities`),
+      no importance weights; before any update ``p_max = kappa``.
+
+    Every priority is positive (``eps > 0`` or ``min_priority > 0``, checked here), so every stored
+    transition can be drawn and every IS weight is finite. Values are checked and stored as floats.
+    """
+
+    alpha: float
+    """The prioritisation exponent, ``>= 0``; 0 gives uniform (stratified) sampling."""
+    eps: float
+    """Added to ``|delta|``, ``>= 0``."""
+    min_priority: float = 0.0
+    """The floor of ``p``, ``>= 0``."""
+    start: float = 1.0
+    """``p_max`` before any update, ``> 0``: new transitions enter at ``p_max^alpha``."""
+    weighted: bool = True
+    """``sample`` returns the importance-sampling weights for its ``beta``; else ones, whatever ``beta``."""
+
+    def __post_init__(self) -> None:
+        for name, bounds in (("alpha", dict(ge=0.0)), ("eps", dict(ge=0.0)), ("min_priority", dict(ge=0.0)),
+                             ("start", dict(gt=0.0))):
+            object.__setattr__(self, name, number(name, getattr(self, name), **bounds))
+        object.__setattr__(self, "weighted", flag("weighted", self.weighted))
+        if self.eps == 0.0 and self.min_priority == 0.0:
+            raise ValueError("eps or min_priority must be > 0, got both 0: a transition of TD error 0 would "
+                             "get priority 0 and never be drawn again")
+
+    @classmethod
+    def per(cls, alpha: float = 0.6, eps: float = 1e-6) -> PriorityRule:
+        """PER's rule, ``p = |delta| + eps`` with ``eps > 0``, and importance-sampling weights."""
+        return cls(number("alpha", alpha, ge=0.0), number("eps", eps, gt=0.0))
+
+    @classmethod
+    def lap(cls, alpha: float = 0.4, min_priority: float = 1.0) -> PriorityRule:
+        """LAP's rule, ``p = max(|delta|, kappa)`` with ``kappa = min_priority > 0`` (:func:`lap_priorities`),
+        no importance weights; the first transitions enter at ``kappa^alpha``."""
+        kappa = number("min_priority", min_priority, gt=0.0)
+        return cls(number("alpha", alpha, ge=0.0), eps=0.0, min_priority=kappa, start=kappa, weighted=False)
+
+
 class PrioritizedReplayBuffer(ReplayBuffer):
-    """Proportional prioritized replay (Schaul et al., 2015) over a :class:`SumTree`.
+    """Prioritized replay over a :class:`SumTree`: proportional PER (Schaul et al., 2015) by default, or
+    any other :class:`PriorityRule` (LAP's: :class:`LossAdjustedReplayBuffer`).
 
     Args:
         capacity: number of transitions kept (FIFO overwrite).
@@ -348,20 +398,34 @@ class PrioritizedReplayBuffer(ReplayBuffer):
             until the buffer is full), as the OpenAI baselines buffer does: its sum over
             ``[0, len - 1)`` leaves that slot's mass out. Off by default; the ``td3-repo`` preset
             turns it on. The IS weights still use the full total, as baselines' do.
+        rule: the priority rule; by default PER's, ``PriorityRule.per(alpha, eps)``. Given, it replaces
+            ``alpha`` and ``eps``, which must then stay at their defaults.
     """
 
-    _extra_state_keys = ("priorities", "max_priority", "alpha", "eps")
+    _extra_state_keys = ("priorities", "max_priority", "alpha", "eps")  # and min_priority (0 where missing)
 
     def __init__(self, capacity: int, obs_dim: int, act_dim: int, alpha: float = 0.6,
-                 eps: float = 1e-6, seed: int | None = None, skip_newest: bool = False) -> None:
-        alpha, eps = number("alpha", alpha, ge=0.0), number("eps", eps, gt=0.0)
+                 eps: float = 1e-6, seed: int | None = None, skip_newest: bool = False,
+                 rule: PriorityRule | None = None) -> None:
+        self.rule = _priority_rule(alpha, eps, rule)
         super().__init__(capacity, obs_dim, act_dim, seed)
-        self.alpha, self.eps, self.skip_newest = alpha, eps, flag("skip_newest", skip_newest)
+        self.skip_newest = flag("skip_newest", skip_newest)
         self.tree = SumTree(self.capacity)
-        self.max_priority = 1.0  # largest p = |delta| + eps seen so far (raw, before ** alpha)
-        self._floor = 0.0  # p = max(|delta| + eps, floor); LAP raises it to kappa
+        self.max_priority = self.rule.start  # largest raw p = max(|delta| + eps, min_priority) so far
         self._slot = np.zeros(1, dtype=np.int64)
         self._value = np.zeros(1, dtype=np.float64)
+
+    @property
+    def alpha(self) -> float:
+        return self.rule.alpha
+
+    @property
+    def eps(self) -> float:
+        return self.rule.eps
+
+    @property
+    def min_priority(self) -> float:
+        return self.rule.min_priority
 
     def add(self, obs: ArrayLike, action: ArrayLike, reward: float, next_obs: ArrayLike,
             terminated: bool) -> int:
@@ -375,10 +439,13 @@ class PrioritizedReplayBuffer(ReplayBuffer):
     def sample(self, batch_size: int, beta: float = 0.0) -> Batch:
         """Stratified proportional sample of ``batch_size`` transitions with IS weights for ``beta``.
 
-        Transition ``i`` is drawn with probability ``P(i)`` (:func:`sampling_probabilities`) and
-        weighted by ``w_i`` (:func:`is_weights`), normalised by the largest weight in the buffer.
+        Transition ``i`` is drawn with probability ``P(i) = p_i^alpha / sum_k p_k^alpha``
+        (:func:`sampling_probabilities` for PER) and weighted by ``w_i`` (:func:`is_weights`),
+        normalised by the largest weight in the buffer; all ones for a rule without weights (LAP's).
         """
         batch_size, beta = self._check_sample_args(batch_size, beta)
+        if not self.rule.weighted:
+            beta = 0.0  # w_i = (min_k p_k / p_i)**0 = 1
         uniforms = self.rng.random(batch_size)
         total = self.tree.total
         if self.skip_newest and self._size > 1:
@@ -387,7 +454,8 @@ class PrioritizedReplayBuffer(ReplayBuffer):
         return self._gather(idx, weights)
 
     def update_priorities(self, indices: ArrayLike, td_errors: ArrayLike) -> None:
-        """Set ``p_i = |delta_i| + eps`` and store ``p_i**alpha``; for a repeated index the last wins.
+        """Set ``p_i = max(|delta_i| + eps, min_priority)`` and store ``p_i**alpha``; for a repeated index
+        the last wins.
 
         Checks everything first (``indices`` in ``[0, len(buffer))``, finite ``td_errors``, a
         finite total), so on error nothing has changed.
@@ -396,7 +464,8 @@ class PrioritizedReplayBuffer(ReplayBuffer):
         if idx.size == 0:
             return
         values = np.empty(idx.size, dtype=np.float64)
-        checked, largest = _priority_kernel(idx, self._size, td, self.alpha, self.eps, self._floor, values)
+        rule = self.rule
+        checked, largest = _priority_kernel(idx, self._size, td, rule.alpha, rule.eps, rule.min_priority, values)
         if not checked:  # an index or a TD error is bad: the full check raises the error that names it
             self._check_priority_args(idx, td)
             raise AssertionError("_priority_kernel refused arguments that validation accepts")  # pragma: no cover
@@ -414,15 +483,16 @@ class PrioritizedReplayBuffer(ReplayBuffer):
     def state_dict(self) -> dict[str, Any]:
         state = super().state_dict()
         state.update(priorities=self.priorities(), max_priority=self.max_priority,
-                     alpha=self.alpha, eps=self.eps)
+                     alpha=self.alpha, eps=self.eps, min_priority=self.min_priority)
         return state
 
     def load_state_dict(self, state: dict[str, Any]) -> None:
         state = _current_state_keys(state)
         self._check_state(state)
-        if (float(state["alpha"]), float(state["eps"])) != (self.alpha, self.eps):
-            raise ValueError(f"state has alpha={state['alpha']}, eps={state['eps']}; "
-                             f"buffer has alpha={self.alpha}, eps={self.eps}")
+        saved = (float(state["alpha"]), float(state["eps"]), float(state.get("min_priority", 0.0)))
+        if saved != (self.alpha, self.eps, self.min_priority):
+            raise ValueError(f"state has alpha={saved[0]}, eps={saved[1]}, min_priority={saved[2]}; buffer has "
+                             f"alpha={self.alpha}, eps={self.eps}, min_priority={self.min_priority}")
         tree = SumTree(self.capacity)
         tree.update(np.arange(int(state["size"])), np.asarray(state["priorities"], dtype=np.float64))
         super().load_state_dict(state)
@@ -430,37 +500,31 @@ class PrioritizedReplayBuffer(ReplayBuffer):
         self.max_priority = float(state["max_priority"])
 
 
+def _priority_rule(alpha: float, eps: float, rule: PriorityRule | None) -> PriorityRule:
+    """PER's rule from ``alpha`` and ``eps``, or ``rule`` where one is given (with both left at their defaults)."""
+    if rule is None:
+        return PriorityRule.per(alpha, eps)
+    if not isinstance(rule, PriorityRule):
+        raise TypeError(f"rule must be a PriorityRule or None, got {type(rule).__name__}")
+    if (alpha, eps) != (0.6, 1e-6):
+        raise ValueError(f"give rule or alpha and eps, not both: rule={rule} replaces alpha={alpha}, eps={eps}")
+    return rule
+
+
 class LossAdjustedReplayBuffer(PrioritizedReplayBuffer):
-    """LAP's buffer (Fujimoto et al., 2020): the prioritized buffer's sum tree and stratified sampling,
-    with priorities ``max(|delta|, kappa)^alpha`` (:func:`lap_priorities`) and no importance weights.
+    """LAP's buffer (Fujimoto et al., 2020): the prioritized buffer with LAP's rule, nothing else,
+    ``PrioritizedReplayBuffer(..., rule=PriorityRule.lap(alpha, min_priority))`` under its own name.
 
     Args:
         capacity, obs_dim, act_dim, seed: as for :class:`PrioritizedReplayBuffer`.
         alpha: exponent of the priority, ``>= 0`` (LAP's 0.4 by default).
         min_priority: ``kappa > 0``, the floor of ``|delta|``; also the Huber threshold of LAP's loss.
 
-    A new transition gets the largest priority seen so far (``kappa^alpha`` before any update);
-    ``update_priorities`` stores ``max(|delta_i|, kappa)^alpha`` (checked first, the last write to a
-    repeated index wins); ``sample`` returns weights of one whatever ``beta`` is (validated, unused).
+    Priorities ``max(|delta|, kappa)^alpha`` (:func:`lap_priorities`); a new transition gets the largest
+    priority seen so far (``kappa^alpha`` before any update); ``sample`` returns weights of one whatever
+    ``beta`` is (validated, unused).
     """
 
     def __init__(self, capacity: int, obs_dim: int, act_dim: int, alpha: float = 0.4,
                  min_priority: float = 1.0, seed: int | None = None) -> None:
-        min_priority = number("min_priority", min_priority, gt=0.0)
-        super().__init__(capacity, obs_dim, act_dim, alpha=alpha, seed=seed)
-        self.eps, self._floor = 0.0, min_priority
-        self.min_priority = self.max_priority = min_priority
-
-    def sample(self, batch_size: int, beta: float = 0.0) -> Batch:
-        """Stratified sample with ``P(i) = p_i / sum_k p_k``; weights all ones (LAP has none)."""
-        number("beta", beta, ge=0.0, le=1.0)  # validated, unused; the rest is checked once, by the PER buffer
-        return super().sample(batch_size, beta=0.0)
-
-    def state_dict(self) -> dict[str, Any]:
-        return {**super().state_dict(), "min_priority": self.min_priority}
-
-    def load_state_dict(self, state: dict[str, Any]) -> None:
-        if float(state.get("min_priority", float("nan"))) != self.min_priority:
-            raise ValueError(f"state has min_priority={state.get('min_priority')}; "
-                             f"buffer has min_priority={self.min_priority}")
-        super().load_state_dict(state)
+        super().__init__(capacity, obs_dim, act_dim, seed=seed, rule=PriorityRule.lap(alpha, min_priority))
