@@ -17,6 +17,7 @@ __version__ = "0.1.0"
 
 # Each public name and the module that defines it.
 _EXPORTS = {
+    "Algorithm": "ddpg_lib.core.algorithms",
     "DDPG": "ddpg_lib.core.agent",
     "TrainConfig": "ddpg_lib.core.config",
     "make_env": "ddpg_lib.run.envs",
@@ -29,14 +30,17 @@ _EXPORTS = {
     "ReplayBuffer": "ddpg_lib.core.replay",
     "RunResult": "ddpg_lib.run.results",
     "SumTree": "ddpg_lib.core.sum_tree",
+    "register_algorithm": "ddpg_lib.core.algorithms",
     "train": "ddpg_lib.run.training",
 }
 
-__all__ = ["DDPG", "Actor", "Batch", "Critic", "LossAdjustedReplayBuffer", "PrioritizedReplayBuffer", "ReplayBuffer",
-           "RunResult", "SumTree", "TrainConfig", "__version__", "evaluate", "make_env", "train"]
+__all__ = ["DDPG", "Actor", "Algorithm", "Batch", "Critic", "LossAdjustedReplayBuffer", "PrioritizedReplayBuffer",
+           "ReplayBuffer", "RunResult", "SumTree", "TrainConfig", "__version__", "evaluate", "make_env",
+           "register_algorithm", "train"]
 
 if TYPE_CHECKING:  # for type checkers and IDEs: the names as plain imports
     from ddpg_lib.core.agent import DDPG
+    from ddpg_lib.core.algorithms import Algorithm, register_algorithm
     from ddpg_lib.core.config import TrainConfig
     from ddpg_lib.core.networks import Actor, Critic
     from ddpg_lib.core.replay import Batch, LossAdjustedReplayBuffer, PrioritizedReplayBuffer, ReplayBuffer

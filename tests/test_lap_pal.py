@@ -9,7 +9,8 @@ from hypothesis import given, settings
 from hypothesis import strategies as st
 
 from ddpg_lib import DDPG, LossAdjustedReplayBuffer, PrioritizedReplayBuffer, TrainConfig
-from ddpg_lib.core.losses import critic_loss_for, huber_loss, pal_loss, squared_td_loss
+from ddpg_lib.core.algorithms import critic_loss_for
+from ddpg_lib.core.losses import huber_loss, pal_loss, squared_td_loss
 from ddpg_lib.core.networks import Critic
 from ddpg_lib.core.replay import PriorityRule, lap_priorities, sampling_probabilities
 from ddpg_lib.run.training import make_buffer

@@ -28,9 +28,9 @@ import torch
 from numpy.typing import ArrayLike
 
 from ddpg_lib.core.action_scale import ActionScale
+from ddpg_lib.core.algorithms import critic_loss_for
 from ddpg_lib.core.compiled import CompiledUpdate
 from ddpg_lib.core.config import TrainConfig
-from ddpg_lib.core.losses import critic_loss_for
 from ddpg_lib.core.networks import Actor, Critic
 from ddpg_lib.core.noise import GaussianNoise, OrnsteinUhlenbeckNoise
 from ddpg_lib.core.replay import MAX_DIM, Batch

@@ -10,21 +10,13 @@ import dataclasses
 from dataclasses import dataclass
 from typing import Any
 
+from ddpg_lib.core.algorithms import ALGORITHMS
+from ddpg_lib.core.limits import MAX_BATCH, MAX_BUFFER, MAX_SEED, MAX_STEPS
 from ddpg_lib.core.validation import choice, integer, number, strict_flag
 
-ALGOS = ("ddpg", "ddpg_per", "ddpg_lap", "ddpg_pal")
-# LAP and PAL refuse a beta schedule: they have no importance weights by design (plain DDPG accepts and
-# ignores one, as it always has).
-UNWEIGHTED_ALGOS = ("ddpg_lap", "ddpg_pal")
 NOISES = ("gaussian", "ou")
 DEVICES = ("auto", "cpu", "cuda")
 FINAL_INITS = ("small", "torch")
-# Upper bounds that keep a typo from exhausting memory or time before the run starts: a seed must fit
-# torch's and numpy's seeding, a buffer of 10^8 Hopper transitions already takes 13 GB.
-MAX_SEED = 2**32 - 1
-MAX_STEPS = 10**9
-MAX_BATCH = 65_536
-MAX_BUFFER = 100_000_000
 INTEGER_RANGES = {"seed": (0, MAX_SEED), "learning_starts": (0, MAX_STEPS), "warmup_steps": (0, MAX_STEPS),
                   "checkpoint_every": (0, MAX_STEPS), "total_steps": (1, MAX_STEPS), "eval_every": (1, MAX_STEPS),
                   "eval_episodes": (1, MAX_STEPS), "log_every": (1, MAX_STEPS), "batch_size": (1, MAX_BATCH),
@@ -49,7 +41,8 @@ class TrainConfig:
     algo: str = "ddpg"
     """``ddpg`` (uniform replay), ``ddpg_per`` (proportional prioritized replay), ``ddpg_lap``
     (loss-adjusted prioritized replay: Huber loss, priorities max(|delta|, 1)^0.4) or ``ddpg_pal``
-    (uniform replay with the loss of LAP's expected gradient); LAP and PAL: Fujimoto et al., 2020."""
+    (uniform replay with the loss of LAP's expected gradient); LAP and PAL: Fujimoto et al., 2020. Or any
+    algorithm added with :func:`ddpg_lib.core.algorithms.register_algorithm`."""
     seed: int = 0
     """Seeds network initialisation, exploration noise, environment resets and replay sampling."""
     total_steps: int = 100_000
@@ -87,7 +80,8 @@ class TrainConfig:
     """PER: added to |delta| so that no transition has zero priority."""
     beta_schedule: str = "constant:0"
     """PER importance-sampling exponent over the run: ``constant:B`` or ``linear:B0:B1`` (``ddpg_per``
-    only; the other algorithms have no importance weights)."""
+    only, the algorithm with importance weights; ``ddpg`` ignores it, LAP and PAL refuse all but
+    ``constant:0``)."""
     lap_alpha: float = 0.4
     """LAP and PAL: the exponent of the priority max(|delta|, lap_min_priority)^lap_alpha."""
     lap_min_priority: float = 1.0
@@ -134,11 +128,11 @@ class TrainConfig:
     """Write a resumable checkpoint every this many steps (0: only on interruption)."""
 
     def __post_init__(self) -> None:
-        from ddpg_lib.core.schedules import parse_schedule
         from ddpg_lib.core.tasks import check_env_id
 
         check_env_id(self.env_id)
-        for name, allowed in (("algo", ALGOS), ("noise", NOISES), ("device", DEVICES), ("final_init", FINAL_INITS)):
+        choices = (("algo", tuple(ALGORITHMS)), ("noise", NOISES), ("device", DEVICES), ("final_init", FINAL_INITS))
+        for name, allowed in choices:
             choice(name, getattr(self, name), allowed)
         for name, (low, high) in INTEGER_RANGES.items():
             integer(name, getattr(self, name), low, high)
@@ -147,10 +141,7 @@ class TrainConfig:
         for name in ("batch_norm", "critic_decay_biases", "updates_during_warmup", "per_skip_newest",
                      "eval_repeat_starts", "independent_rngs", "compile_update"):
             strict_flag(name, getattr(self, name))
-        schedule = parse_schedule(self.beta_schedule)
-        if self.algo in UNWEIGHTED_ALGOS and (schedule.start, schedule.end) != (0.0, 0.0):
-            raise ValueError(f"beta_schedule={self.beta_schedule!r} needs algo='ddpg_per': {self.algo} has no "
-                             "importance-sampling weights; leave beta_schedule at 'constant:0'")
+        ALGORITHMS[self.algo].check_beta_schedule(self.beta_schedule)  # parses it, refuses it where unused
         if self.compile_update and self.batch_norm:
             raise ValueError("compile_update=True needs batch_norm=False: batch normalisation updates running "
                              "statistics inside the forward pass, which the compiled update does not carry")

@@ -14,6 +14,8 @@ of order ``|delta|^(2 + alpha)``: it chases outliers. LAP and PAL are their fix:
   ``kappa`` get the L1 gradient, which the priority multiplies back up to ``|delta|^alpha``.
 * **PAL** samples uniformly and minimises the loss whose gradient equals LAP's expected one
   (:func:`pal_loss`): the same training signal with no sum tree at all.
+
+Which algorithm uses which loss is its record's (:mod:`ddpg_lib.core.algorithms`, ``critic_loss_for``).
 """
 
 from __future__ import annotations
@@ -21,8 +23,6 @@ from __future__ import annotations
 from collections.abc import Callable
 
 import torch
-
-from ddpg_lib.core.config import TrainConfig
 
 CriticLoss = Callable[[torch.Tensor, torch.Tensor], torch.Tensor]  # (td_errors, weights) -> loss
 
@@ -60,14 +60,3 @@ def pal_loss(td_error: torch.Tensor, alpha: float = 0.4, kappa: float = 1.0) -> 
     outside = kappa * abs_td.pow(1.0 + alpha) / (1.0 + alpha)
     mean_priority = abs_td.detach().clamp(min=kappa).pow(alpha).mean()
     return torch.where(abs_td < kappa, inside, outside).mean() / mean_priority
-
-
-def critic_loss_for(config: TrainConfig) -> CriticLoss:
-    """The critic loss of ``config.algo``, as ``loss(td_errors, weights)``: squared (importance-
-    weighted for PER) for ``ddpg`` and ``ddpg_per``, Huber for ``ddpg_lap``, PAL for ``ddpg_pal``
-    (LAP and PAL have no importance weights)."""
-    if config.algo == "ddpg_lap":
-        return lambda td_error, weights: huber_loss(td_error, config.lap_min_priority)
-    if config.algo == "ddpg_pal":
-        return lambda td_error, weights: pal_loss(td_error, config.lap_alpha, config.lap_min_priority)
-    return squared_td_loss

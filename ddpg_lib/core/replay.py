@@ -31,7 +31,7 @@ import numpy as np
 from numpy.typing import ArrayLike
 
 from ddpg_lib.core._jit import jit
-from ddpg_lib.core.config import MAX_BATCH, MAX_BUFFER
+from ddpg_lib.core.limits import MAX_BATCH, MAX_BUFFER
 from ddpg_lib.core.sum_tree import SumTree
 from ddpg_lib.core.validation import (
     batch_fields,

@@ -13,6 +13,7 @@ from collections.abc import Iterable, Mapping
 from dataclasses import dataclass, field
 from typing import Literal
 
+from ddpg_lib.core.algorithms import ALGORITHMS
 from ddpg_lib.core.config import PRESETS, TrainConfig
 from ddpg_lib.core.tasks import SIMULATORS, on_simulator, simulator_of
 
@@ -43,7 +44,8 @@ class Experiment:
     envs: tuple[str, ...]
     algos: tuple[str, ...] = ("ddpg", "ddpg_per")
     schedules: tuple[str, ...] = ("constant:0",)
-    """Beta schedules of the DDPG + PER runs (DDPG runs have none)."""
+    """Beta schedules of the runs of algorithms with importance weights (DDPG + PER); the others run
+    ``constant:0`` alone (``Algorithm.grid_schedules``)."""
     variants: tuple[Settings, ...] = ((),)
     """Extra field settings, one cell each; ``()`` is the defaults."""
     fixed: Settings = ()
@@ -100,7 +102,7 @@ class Experiment:
         out = []
         for env_id in self.envs:
             for algo in self.algos:
-                for schedule in self.schedules if algo == "ddpg_per" else ("constant:0",):
+                for schedule in ALGORITHMS[algo].grid_schedules(self.schedules):
                     for variant in self.variants:
                         for seed in seeds:
                             fields = dict(env_id=env_id, algo=algo, beta_schedule=schedule, seed=seed)

@@ -10,9 +10,11 @@ from __future__ import annotations
 import dataclasses
 import hashlib
 import os
+from collections.abc import Iterator, Mapping
 from pathlib import Path
 from typing import Any
 
+from ddpg_lib.core.algorithms import ALGORITHMS
 from ddpg_lib.core.config import PRESETS, TrainConfig, presets_of
 from ddpg_lib.experiments.grids import Experiment
 
@@ -41,20 +43,37 @@ EXECUTION_FIELDS = fields_with("execution")  # in no run id
 BUDGET_FIELDS = fields_with("seed", "budget", "execution")  # runs differing only in these share a cell
 
 MAX_TAGS_LENGTH = 120  # longer tag lists are shortened to a digest: file names stay under 255 bytes
-ALGO_LABELS = {"ddpg": "DDPG", "ddpg_per": "DDPG + PER", "ddpg_lap": "DDPG + LAP", "ddpg_pal": "DDPG + PAL"}
+
+
+class _AlgoLabels(Mapping[str, str]):
+    """Each registered algorithm's label, ``ALGORITHMS[algo].label``, read at every access (so that an
+    algorithm registered later is labelled too)."""
+
+    def __getitem__(self, algo: str) -> str:
+        return ALGORITHMS[algo].label
+
+    def __iter__(self) -> Iterator[str]:
+        return iter(ALGORITHMS)
+
+    def __len__(self) -> int:
+        return len(ALGORITHMS)
+
+
+ALGO_LABELS: Mapping[str, str] = _AlgoLabels()
+"""``algo`` -> its label in tables and legends (``ddpg_per`` -> ``DDPG + PER``)."""
 
 
 def run_id(config: TrainConfig) -> str:
-    """``<env>__<algo>[__beta-<schedule>][__<field>-<value>...]__seed<k>``, tags for non-defaults.
+    """``<env>__<algo>[__beta-<schedule>][__<field>-<value>...]__seed<k>``, tags for non-defaults; the
+    beta tag for an algorithm with importance weights only (``Algorithm.beta_tag``).
 
     A config that has every value of a preset is tagged ``preset-<name>`` instead of those fields;
     a tag list longer than ``MAX_TAGS_LENGTH`` characters becomes ``tags-<digest>`` (the run file
     holds the full config either way).
     """
     defaults = TrainConfig()
-    parts = [config.env_id, config.algo]
-    if config.algo == "ddpg_per":
-        parts.append("beta-" + config.beta_schedule.replace(":", "_"))
+    beta_tag = ALGORITHMS[config.algo].beta_tag(config.beta_schedule)
+    parts = [config.env_id, config.algo] + ([beta_tag] if beta_tag else [])
     preset_fields: set[str] = set()
     for name in presets_of(config):
         parts.append(f"preset-{name}")

@@ -34,8 +34,9 @@ import numpy as np
 import torch
 
 from ddpg_lib.core.agent import DDPG, UpdateStats
+from ddpg_lib.core.algorithms import ALGORITHMS
 from ddpg_lib.core.config import TrainConfig
-from ddpg_lib.core.replay import LossAdjustedReplayBuffer, PrioritizedReplayBuffer, ReplayBuffer
+from ddpg_lib.core.replay import ReplayBuffer
 from ddpg_lib.core.schedules import parse_schedule
 from ddpg_lib.run.checkpoint import check_training_state, load_checkpoint, save_checkpoint
 from ddpg_lib.run.envs import env_dims, make_env
@@ -55,16 +56,10 @@ def checkpoint_path_for(run_path: str | os.PathLike) -> Path:
 
 
 def make_buffer(config: TrainConfig, obs_dim: int, act_dim: int, seed: GeneratorSeed | None = None) -> ReplayBuffer:
-    """The prioritized buffer for ``ddpg_per``, the loss-adjusted one for ``ddpg_lap``, the uniform one
-    for ``ddpg`` and ``ddpg_pal``; ``seed`` seeds its generator (default: ``config.seed``)."""
-    seed = config.seed if seed is None else seed
-    if config.algo == "ddpg_per":
-        return PrioritizedReplayBuffer(config.buffer_size, obs_dim, act_dim, alpha=config.alpha,
-                                       eps=config.eps, seed=seed, skip_newest=config.per_skip_newest)
-    if config.algo == "ddpg_lap":
-        return LossAdjustedReplayBuffer(config.buffer_size, obs_dim, act_dim, alpha=config.lap_alpha,
-                                        min_priority=config.lap_min_priority, seed=seed)
-    return ReplayBuffer(config.buffer_size, obs_dim, act_dim, seed=seed)
+    """The replay buffer of ``config.algo``, which its record builds (``ALGORITHMS[algo].make_buffer``:
+    uniform for ``ddpg`` and ``ddpg_pal``, PER's for ``ddpg_per``, LAP's for ``ddpg_lap``); ``seed`` seeds
+    its generator (default: ``config.seed``)."""
+    return ALGORITHMS[config.algo].make_buffer(config, obs_dim, act_dim, config.seed if seed is None else seed)
 
 
 @dataclass

@@ -1,0 +1,76 @@
+"""The algorithm registry: one record per algorithm, and what follows from a record alone."""
+
+from __future__ import annotations
+
+import pytest
+
+from ddpg_lib import LossAdjustedReplayBuffer, PrioritizedReplayBuffer, ReplayBuffer, TrainConfig
+from ddpg_lib.core.algorithms import (
+    ALGORITHMS,
+    Algorithm,
+    critic_loss_for,
+    per_buffer,
+    register_algorithm,
+    squared_critic_loss,
+    unregister_algorithm,
+)
+from ddpg_lib.core.losses import squared_td_loss
+from ddpg_lib.experiments import ALGO_LABELS, run_id
+from ddpg_lib.run.training import make_buffer
+
+OBS, ACT = 3, 1
+
+
+def test_the_four_built_in_records():
+    assert list(ALGORITHMS) == ["ddpg", "ddpg_per", "ddpg_lap", "ddpg_pal"]
+    assert dict(ALGO_LABELS) == {"ddpg": "DDPG", "ddpg_per": "DDPG + PER", "ddpg_lap": "DDPG + LAP",
+                                 "ddpg_pal": "DDPG + PAL"}
+    assert [a for a, record in ALGORITHMS.items() if record.importance_weights] == ["ddpg_per"]
+    buffers = {algo: make_buffer(TrainConfig(algo=algo, buffer_size=10), OBS, ACT) for algo in ALGORITHMS}
+    assert {algo: type(buf) for algo, buf in buffers.items()} == {
+        "ddpg": ReplayBuffer, "ddpg_per": PrioritizedReplayBuffer, "ddpg_lap": LossAdjustedReplayBuffer,
+        "ddpg_pal": ReplayBuffer}
+    assert critic_loss_for(TrainConfig(algo="ddpg_per")) is squared_td_loss
+    schedules = ("constant:0", "linear:0:1")
+    assert {a: r.grid_schedules(schedules) for a, r in ALGORITHMS.items()} == {
+        "ddpg": ("constant:0",), "ddpg_per": schedules, "ddpg_lap": ("constant:0",), "ddpg_pal": ("constant:0",)}
+    assert [r.beta_tag("linear:0:1") for r in ALGORITHMS.values()] == [None, "beta-linear_0_1", None, None]
+
+
+def test_beta_schedules_are_used_ignored_or_refused_as_each_record_says():
+    TrainConfig(algo="ddpg", beta_schedule="linear:0:1")  # plain DDPG accepts one and ignores it
+    assert run_id(TrainConfig(algo="ddpg", beta_schedule="linear:0:1")) == run_id(TrainConfig(algo="ddpg"))
+    assert "__beta-linear_0_1__" in run_id(TrainConfig(algo="ddpg_per", beta_schedule="linear:0:1"))
+    for algo in ("ddpg_lap", "ddpg_pal"):
+        TrainConfig(algo=algo, beta_schedule="constant:0")
+        with pytest.raises(ValueError, match=f"beta_schedule='constant:0.5' needs an algo .*'ddpg_per'.*{algo}"):
+            TrainConfig(algo=algo, beta_schedule="constant:0.5")
+    with pytest.raises(ValueError, match="beta_schedule must be"):
+        TrainConfig(algo="ddpg_lap", beta_schedule="cosine")  # parsed for every algorithm
+
+
+def test_a_record_and_the_registry_refuse_what_would_break_runs():
+    good = dict(name="ddpg_x", label="DDPG + x", make_buffer=per_buffer, critic_loss=squared_critic_loss)
+    for field, value, error, match in [
+            ("name", "DDPG_X", ValueError, "name must be lowercase"), ("name", "ddpg__x", ValueError, "name"),
+            ("name", "", ValueError, "name"), ("name", 3, ValueError, "name"), ("label", " ", ValueError, "label"),
+            ("make_buffer", "per", TypeError, "make_buffer must be callable"),
+            ("critic_loss", None, TypeError, "critic_loss must be callable"),
+            ("importance_weights", 1, TypeError, "importance_weights")]:
+        with pytest.raises(error, match=match):
+            Algorithm(**{**good, field: value})
+    with pytest.raises(ValueError, match="ignores_beta_schedule=True needs importance_weights=False"):
+        Algorithm(**good, importance_weights=True, ignores_beta_schedule=True)
+    with pytest.raises(TypeError, match="algorithm must be an Algorithm"):
+        register_algorithm(good)
+    with pytest.raises(ValueError, match="'ddpg_per' is registered already"):
+        register_algorithm(Algorithm(**{**good, "name": "ddpg_per"}))
+    with pytest.raises(ValueError, match="label 'DDPG \\+ PER' is taken by 'ddpg_per'"):
+        register_algorithm(Algorithm(**{**good, "label": "DDPG + PER"}))
+    with pytest.raises(ValueError, match="'ddpg_lap' is built in"):
+        unregister_algorithm("ddpg_lap")
+    with pytest.raises(ValueError, match="name must be one of"):
+        unregister_algorithm("ddpg_x")
+    with pytest.raises(TypeError):
+        ALGORITHMS["ddpg_x"] = Algorithm(**good)  # read-only: register_algorithm checks first
+    assert "ddpg_x" not in ALGORITHMS
