@@ -2,9 +2,10 @@
 
 from __future__ import annotations
 
+import numpy as np
 import pytest
 
-from ddpg_lib import LossAdjustedReplayBuffer, PrioritizedReplayBuffer, ReplayBuffer, TrainConfig
+from ddpg_lib import LossAdjustedReplayBuffer, PrioritizedReplayBuffer, ReplayBuffer, RunResult, TrainConfig, train
 from ddpg_lib.core.algorithms import (
     ALGORITHMS,
     Algorithm,
@@ -15,7 +16,10 @@ from ddpg_lib.core.algorithms import (
     unregister_algorithm,
 )
 from ddpg_lib.core.losses import squared_td_loss
-from ddpg_lib.experiments import ALGO_LABELS, run_id
+from ddpg_lib.core.replay import PriorityRule
+from ddpg_lib.experiments import ALGO_LABELS, PENDULUM, Experiment, cell_label, group_runs, markdown_table, run_id
+from ddpg_lib.experiments.reporting import table_rows
+from ddpg_lib.run.checkpoint import updates_by
 from ddpg_lib.run.training import make_buffer
 
 OBS, ACT = 3, 1
@@ -74,3 +78,66 @@ def test_a_record_and_the_registry_refuse_what_would_break_runs():
     with pytest.raises(TypeError):
         ALGORITHMS["ddpg_x"] = Algorithm(**good)  # read-only: register_algorithm checks first
     assert "ddpg_x" not in ALGORITHMS
+
+
+# -- a sixth algorithm is one record -----------------------------------------------------------------------
+TOY_RULE = PriorityRule(alpha=1.0, eps=1e-3)  # proportional to |delta|, a rule no built-in algorithm has
+
+
+@pytest.fixture
+def toy():
+    """``ddpg_toy``: PER's sum tree with its own priority rule and an importance-weighted L1 critic loss,
+    registered for one test. ``seen`` records what the run built and every batch's smallest weight."""
+    seen: dict[str, list] = {"buffers": [], "min_weights": []}
+
+    def toy_buffer(config, obs_dim, act_dim, seed):
+        buffer = PrioritizedReplayBuffer(config.buffer_size, obs_dim, act_dim, seed=seed, rule=TOY_RULE)
+        seen["buffers"].append(buffer)
+        return buffer
+
+    def toy_loss(config):
+        def loss(td_error, weights):  # mean_i w_i |delta_i|
+            seen["min_weights"].append(float(weights.min()))
+            return (weights * td_error.abs()).mean()
+        return loss
+
+    record = register_algorithm(Algorithm("ddpg_toy", "DDPG + toy", toy_buffer, toy_loss, importance_weights=True))
+    yield record, seen
+    unregister_algorithm("ddpg_toy")
+
+
+def test_a_registered_toy_algorithm_trains_and_is_named_labelled_and_gridded(toy, tmp_path):
+    record, seen = toy
+    tiny = (("total_steps", 300), ("warmup_steps", 100), ("batch_size", 16), ("buffer_size", 500))
+    config = TrainConfig(env_id=PENDULUM, algo="ddpg_toy", beta_schedule="linear:0:1", eval_every=150,
+                         eval_episodes=1, log_every=100, **dict(tiny))
+    run = train(config, progress=False)
+    assert run.status == "complete" and run.config["algo"] == "ddpg_toy"
+    (buffer,) = seen["buffers"]  # the run sampled from the toy's buffer, with the toy's rule ...
+    assert buffer.rule == TOY_RULE and len(buffer) == 300
+    assert len(seen["min_weights"]) == updates_by(config, 300)  # ... and updated with its loss, every step
+    assert seen["min_weights"][0] == 1.0 and min(seen["min_weights"]) < 1.0  # IS weights, beta rising from 0
+    assert run.log["beta"][-1] == pytest.approx(299 / 300)
+
+    assert ALGO_LABELS["ddpg_toy"] == "DDPG + toy"
+    assert run_id(config).startswith(f"{PENDULUM}__ddpg_toy__beta-linear_0_1__")
+    grid = Experiment("toy", "DDPG + toy beside DDPG", envs=(PENDULUM,), algos=("ddpg", "ddpg_toy"),
+                      schedules=("constant:0", "linear:0:1"), fixed=tiny, baseline="ddpg")
+    assert [(c.algo, c.beta_schedule) for c in grid.configs(seeds=[0])] == [
+        ("ddpg", "constant:0"), ("ddpg_toy", "constant:0"), ("ddpg_toy", "linear:0:1")]
+    assert cell_label(config, grid) == ("InvertedPendulum", "DDPG + toy")
+    baseline = RunResult(config={**run.config, "algo": "ddpg", "beta_schedule": "constant:0"}, status="complete")
+    baseline.add_evaluation(300, np.array([5.0]))  # a DDPG run of the same settings, for the toy's table
+    table = markdown_table(table_rows(grid, group_runs(grid, [run, baseline])))
+    assert "| InvertedPendulum | DDPG + toy |" in table and "this − DDPG" in table
+
+
+def test_an_unregistered_algorithm_is_refused_again(toy):
+    TrainConfig(algo="ddpg_toy")
+    unregister_algorithm("ddpg_toy")
+    try:
+        with pytest.raises(ValueError, match="algo must be one of \\['ddpg', 'ddpg_per', 'ddpg_lap', 'ddpg_pal'\\]"):
+            TrainConfig(algo="ddpg_toy")
+        assert "ddpg_toy" not in ALGO_LABELS
+    finally:
+        register_algorithm(toy[0])  # for the fixture to remove
