@@ -29,8 +29,8 @@ from ddpg_lib.experiments import (
     report,
     reproduce,
     run_configs,
+    run_file_path,
     run_id,
-    run_path,
     write_outputs,
 )
 from ddpg_lib.experiments.stats import bootstrap_diff_ci, bootstrap_mean_ci, welch_p_value
@@ -77,12 +77,12 @@ def test_skip_existing_and_resume_interrupted(tmp_path, monkeypatch):
             raise KeyboardInterrupt
 
     with pytest.raises(KeyboardInterrupt):  # leaves a checkpoint for the second run
-        train(configs[1], run_path=run_path(configs[1], tmp_path), progress=False, callback=interrupt)
+        train(configs[1], run_path=run_file_path(configs[1], tmp_path), progress=False, callback=interrupt)
     run_configs(configs[:1], tmp_path, jobs=1, progress=False)
-    first_mtime = run_path(configs[0], tmp_path).stat().st_mtime_ns
+    first_mtime = run_file_path(configs[0], tmp_path).stat().st_mtime_ns
     paths = run_configs(configs, tmp_path, jobs=1, progress=False)  # runs only the interrupted one
     assert all(p.exists() for p in paths) and all(is_done(c, tmp_path) for c in configs)
-    assert run_path(configs[0], tmp_path).stat().st_mtime_ns == first_mtime
+    assert run_file_path(configs[0], tmp_path).stat().st_mtime_ns == first_mtime
     resumed = RunResult.load(paths[1])
     np.testing.assert_array_equal(resumed.eval_returns, reference.eval_returns)
     np.testing.assert_array_equal(resumed.log["critic_loss"], reference.log["critic_loss"])
@@ -109,7 +109,7 @@ def test_report_table_numbers_match_a_hand_computation(tmp_path, capsys, monkeyp
         for seed, b in enumerate(values):
             for env_id in (HOPPER, PENDULUM):
                 config = TrainConfig(env_id=env_id, algo=algo, seed=seed)
-                fake_run(config, [b / 4, b, b / 2]).save(run_path(config, tmp_path))
+                fake_run(config, [b / 4, b, b / 2]).save(run_file_path(config, tmp_path))
     written = report(tmp_path)
     # the ablation's default cell and the lap grid's DDPG and PER cells are the same runs: written too
     assert {p.name for p in written} == {"table1", "figure2", "figure1", "ablation", "lap"}
@@ -149,7 +149,7 @@ def test_extra_seeds_get_their_own_row_beside_seeds_0_to_2(tmp_path):
     for algo, values in best.items():
         for seed, b in enumerate(values):
             config = TrainConfig(env_id=HOPPER, algo=algo, seed=seed)
-            fake_run(config, [b / 4, b]).save(run_path(config, tmp_path))
+            fake_run(config, [b / 4, b]).save(run_file_path(config, tmp_path))
     report(tmp_path)
     rows = list(csv.DictReader(open(tmp_path / "table1" / "table.csv")))
     assert [r["environment"] for r in rows] == ["Hopper", "Hopper, all seeds"]
@@ -238,7 +238,7 @@ def test_cells_keep_runs_of_their_own_length(tmp_path, monkeypatch, quick):
     for seed in range(2):
         for steps, best in ((100_000, 900.0), (40_000, 40.0)):
             config = TrainConfig(algo="ddpg_per", seed=seed, total_steps=steps)
-            fake_run(config, [best / 2, best]).save(run_path(config, tmp_path))
+            fake_run(config, [best / 2, best]).save(run_file_path(config, tmp_path))
     runs = load_runs(tmp_path)
     table1 = {c.algo: m for c, m in group_runs(EXPERIMENTS["table1"], runs) if c.env_id == PENDULUM}
     onebyone = group_runs(EXPERIMENTS["td3repo_onebyone"], runs)[0][1]  # its defaults cell

@@ -6,7 +6,7 @@ import numpy as np
 import pytest
 
 from ddpg_lib.core.config import TrainConfig
-from ddpg_lib.experiments import get_experiment, run_path
+from ddpg_lib.experiments import get_experiment, run_file_path
 from ddpg_lib.lessons import hopper as lesson
 from ddpg_lib.run.results import RunResult
 
@@ -114,7 +114,7 @@ def test_shown_policies_pick_the_best_standing_and_hopping_actors(tmp_path, caps
         path.write_bytes(b"")
     shown = lesson.shown_policies(runs, tmp_path, HOPPER)
     assert [(kind, run.seed) for kind, run in shown] == [("standing", 0), ("hopping", 2)]
-    assert lesson.committed_actor(runs[0], tmp_path) == run_path(TrainConfig.from_dict(runs[0].config),
+    assert lesson.committed_actor(runs[0], tmp_path) == run_file_path(TrainConfig.from_dict(runs[0].config),
                                                                  tmp_path).with_name(
         "HopperBulletEnv-v0__ddpg__seed0.best_actor.pt")
     assert lesson.shown_policies(runs, tmp_path, "Hopper-v5") == []

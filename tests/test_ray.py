@@ -12,7 +12,7 @@ import numpy as np
 import pytest
 
 from ddpg_lib import RunResult, TrainConfig
-from ddpg_lib.experiments import EXPERIMENTS, run_configs, run_path
+from ddpg_lib.experiments import EXPERIMENTS, run_configs, run_file_path
 from ddpg_lib.experiments.ray_runner import RayOptions
 
 ray = pytest.importorskip("ray")
@@ -37,7 +37,7 @@ def test_ray_grid_equals_the_jobs_grid_and_a_second_invocation_skips(local_clust
     paths = run_configs(configs, tmp_path / "ray", progress=False, ray=RayOptions())
     ray_seconds = time.perf_counter() - started
     for config, path in zip(configs, paths):
-        on_ray, local = RunResult.load(path), RunResult.load(run_path(config, tmp_path / "jobs"))
+        on_ray, local = RunResult.load(path), RunResult.load(run_file_path(config, tmp_path / "jobs"))
         assert on_ray.eval_steps == local.eval_steps
         np.testing.assert_array_equal(on_ray.eval_returns, local.eval_returns)  # bit for bit
         np.testing.assert_array_equal(on_ray.log["critic_loss"], local.log["critic_loss"])

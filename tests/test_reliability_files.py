@@ -19,7 +19,7 @@ import torch
 
 from ddpg_lib import RunResult, TrainConfig, train
 from ddpg_lib.__main__ import main
-from ddpg_lib.experiments import load_runs, run_path, write_outputs
+from ddpg_lib.experiments import load_runs, run_file_path, write_outputs
 from ddpg_lib.run.checkpoint import check_training_state, load_checkpoint, save_checkpoint, updates_by
 from ddpg_lib.run.results import UncheckedRunFile, add_checksum, content_digest
 
@@ -174,8 +174,8 @@ def test_a_nan_run_is_left_out_of_the_table_and_named(tmp_path, capsys, monkeypa
     for algo in ("ddpg", "ddpg_per"):
         for seed in range(3):
             config = TrainConfig(env_id=PENDULUM, algo=algo, seed=seed)
-            fake_run(config, means=[200.0 * (seed + 1), 900.0]).save(run_path(config, tmp_path))
-    poisoned = run_path(TrainConfig(env_id=PENDULUM, algo="ddpg", seed=1), tmp_path)
+            fake_run(config, means=[200.0 * (seed + 1), 900.0]).save(run_file_path(config, tmp_path))
+    poisoned = run_file_path(TrainConfig(env_id=PENDULUM, algo="ddpg", seed=1), tmp_path)
     data = json.loads(poisoned.read_text())
     data["eval_returns"][1][0] = float("nan")  # one NaN evaluation return, checksum recomputed
     write_forged(poisoned, data)
@@ -259,8 +259,8 @@ def test_cli_report_with_every_odd_entry_at_once_exits_0(tmp_path, capsys, monke
     folder.mkdir()
     for seed in range(2):
         config = TrainConfig(algo="ddpg_per", seed=seed)
-        fake_run(config, means=[500.0, 800.0]).save(run_path(config, tmp_path))
-    (folder / "good0.json").write_bytes(run_path(TrainConfig(algo="ddpg_per"), tmp_path).read_bytes())
+        fake_run(config, means=[500.0, 800.0]).save(run_file_path(config, tmp_path))
+    (folder / "good0.json").write_bytes(run_file_path(TrainConfig(algo="ddpg_per"), tmp_path).read_bytes())
     for make, _ in ODD_ENTRIES.values():
         make(folder)
     assert main(["report", str(tmp_path)]) == 0

@@ -18,7 +18,7 @@ import pytest
 
 from ddpg_lib import RunResult, TrainConfig
 from ddpg_lib.__main__ import main
-from ddpg_lib.experiments import experiment_configs, run_configs, run_path
+from ddpg_lib.experiments import experiment_configs, run_configs, run_file_path
 from ddpg_lib.experiments.locks import lock_owner, lock_path_for, owner_is_running, run_lock
 from ddpg_lib.experiments.running import RunsNotFinished
 
@@ -88,7 +88,7 @@ def test_a_lock_this_host_cannot_vouch_for_is_left_alone(tmp_path):
 ], ids=["forged-live-pid", "older-than-a-run", "another-host"])
 def test_a_run_skipped_for_a_lock_is_named_and_the_grid_fails(tmp_path, record, words):
     configs = tiny_configs()
-    locked = run_path(configs[1], tmp_path)
+    locked = run_file_path(configs[1], tmp_path)
     _forge_lock(locked, **record)
     if not words:
         lock_path_for(locked).write_text(json.dumps({"host": "elsewhere", **record}))
@@ -98,7 +98,7 @@ def test_a_run_skipped_for_a_lock_is_named_and_the_grid_fails(tmp_path, record, 
     message = str(caught.value)
     assert locked.stem in message and str(lock_path_for(locked)) in message
     assert all(word in message for word in words), message
-    assert run_path(configs[0], tmp_path).exists() and not locked.exists()  # the other run was trained
+    assert run_file_path(configs[0], tmp_path).exists() and not locked.exists()  # the other run was trained
 
 
 def test_cli_reproduce_that_skips_a_locked_run_exits_2_naming_it(tmp_path, capsys, monkeypatch):
@@ -107,10 +107,10 @@ def test_cli_reproduce_that_skips_a_locked_run_exits_2_naming_it(tmp_path, capsy
 
     args = ["reproduce", "alpha0", "--total-steps", "150", "--jobs", "1", "--out", str(tmp_path), "--no-progress"]
     config = experiment_configs("alpha0", seeds=[0], **{**QUICK_BUDGET, "total_steps": 150})[0]  # as reproduce does
-    _forge_lock(run_path(config, tmp_path), pid=1)
+    _forge_lock(run_file_path(config, tmp_path), pid=1)
     assert main(args) == 2
     err = capsys.readouterr().err.strip().splitlines()[-1]
-    assert err.startswith("error:") and run_path(config, tmp_path).stem in err and "pid 1" in err
+    assert err.startswith("error:") and run_file_path(config, tmp_path).stem in err and "pid 1" in err
 
 
 @pytest.mark.slow
@@ -122,7 +122,7 @@ def test_a_run_another_process_is_training_is_waited_for(tmp_path):
               f"config = TrainConfig.from_dict({config.to_dict()!r})\n"
               "with run_lock(sys.argv[1]) as mine:\n    time.sleep(3)\n"
               "    train(config, run_path=sys.argv[1], progress=False)\n")
-    path = run_path(config, tmp_path)
+    path = run_file_path(config, tmp_path)
     path.parent.mkdir(parents=True)
     proc = subprocess.Popen([sys.executable, "-c", holder, str(path)])
     try:

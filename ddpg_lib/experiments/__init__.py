@@ -35,8 +35,8 @@ from ddpg_lib.experiments.naming import (
     cell_key,
     cell_label,
     fields_with,
+    run_file_path,
     run_id,
-    run_path,
     setting_label,
     short_env,
     variant_label,
@@ -59,6 +59,6 @@ __all__ = [
     "HOPPER", "MAX_TAGS_LENGTH", "PENDULUM", "REPORT_FIGURE1", "REPORT_TABLE1", "TD3_REPO", "TD3_REPO_TRAINING",
     "Experiment", "GridIncomplete", "Groups", "behaviour_counts", "behaviour_rows", "cell_key", "cell_label",
     "experiment_configs", "experiment_names", "fields_with", "get_experiment", "group_runs", "is_done",
-    "load_runs", "markdown_table", "report", "reproduce", "run_configs", "run_id", "run_one", "run_path",
+    "load_runs", "markdown_table", "report", "reproduce", "run_configs", "run_file_path", "run_id", "run_one",
     "setting_label", "short_env", "table_rows", "variant_label", "write_outputs",
 ]

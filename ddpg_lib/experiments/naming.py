@@ -86,7 +86,7 @@ def run_id(config: TrainConfig) -> str:
     return "__".join(parts + tags + [f"seed{config.seed}"])
 
 
-def run_path(config: TrainConfig, out_dir: str | os.PathLike) -> Path:
+def run_file_path(config: TrainConfig, out_dir: str | os.PathLike) -> Path:
     """Where the run file of ``config`` lives in results folder ``out_dir``: ``runs/<run_id>.json``."""
     return Path(out_dir) / "runs" / f"{run_id(config)}.json"
 

@@ -24,7 +24,7 @@ from typing import Any
 from ddpg_lib.core.config import TrainConfig
 from ddpg_lib.core.validation import choice
 from ddpg_lib.experiments.grids import EXPERIMENTS, experiment_configs, experiment_names
-from ddpg_lib.experiments.naming import EXECUTION_FIELDS, run_id, run_path
+from ddpg_lib.experiments.naming import EXECUTION_FIELDS, run_file_path, run_id
 from ddpg_lib.experiments.quick import QUICK_BUDGET, QUICK_RESULTS, QUICK_SEEDS, quick_mode
 from ddpg_lib.experiments.ray_runner import RayOptions
 from ddpg_lib.experiments.reporting import load_runs, write_outputs
@@ -33,7 +33,7 @@ from ddpg_lib.run.results import RunResult
 
 def is_done(config: TrainConfig, out_dir: str | os.PathLike) -> bool:
     """True if a complete run file with exactly this config exists."""
-    path = run_path(config, out_dir)
+    path = run_file_path(config, out_dir)
     if not path.exists():
         return False
     try:
@@ -62,7 +62,7 @@ def run_one(args: tuple[TrainConfig, str]) -> RunOutcome:
     from ddpg_lib.run.training import train
 
     config, out_dir = args
-    path = run_path(config, out_dir)
+    path = run_file_path(config, out_dir)
     with run_lock(path) as mine:
         if not mine:
             return "locked"
@@ -120,14 +120,14 @@ def run_configs(configs: Sequence[TrainConfig], out_dir: str | os.PathLike, jobs
         _run_on_ray(todo, out_dir, ray, progress)
     else:
         _run_in_processes(todo, out_dir, jobs, len(unique), progress)
-    return [run_path(c, out_dir) for c in configs]
+    return [run_file_path(c, out_dir) for c in configs]
 
 
 def _run_on_ray(todo: Sequence[TrainConfig], out_dir: str | os.PathLike, ray: RayOptions, progress: bool) -> None:
     """Run ``todo`` as Ray tasks; :class:`GridIncomplete` names those that failed after their retries."""
     from ddpg_lib.experiments.ray_runner import run_on_ray
 
-    failed = run_on_ray(todo, [run_path(c, out_dir) for c in todo], ray, progress=progress) if todo else []
+    failed = run_on_ray(todo, [run_file_path(c, out_dir) for c in todo], ray, progress=progress) if todo else []
     if failed:
         raise GridIncomplete(failed)
 
@@ -281,7 +281,7 @@ def _settle_locked(configs: Sequence[TrainConfig], out_dir: str | os.PathLike) -
     still unfinished after that (who holds the lock, and whether it is stale), skipping those now done."""
     unsettled = []
     for config in configs:
-        path = run_path(config, out_dir)
+        path = run_file_path(config, out_dir)
         owner = _wait_for_owner(path, _longest_run_seconds(config))
         if not is_done(config, out_dir):
             unsettled.append(_describe_lock(path, config, owner))

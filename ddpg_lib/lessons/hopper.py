@@ -29,7 +29,7 @@ from ddpg_lib.experiments.gaits import (
     describe,
 )
 from ddpg_lib.experiments.grids import Experiment
-from ddpg_lib.experiments.naming import ALGO_LABELS, run_path, setting_label, short_env
+from ddpg_lib.experiments.naming import ALGO_LABELS, run_file_path, setting_label, short_env
 from ddpg_lib.experiments.reporting import behaviour_counts, behaviour_rows, find_cell, group_runs, markdown_table
 from ddpg_lib.experiments.stats import probability_of_improvement, welch_p_value
 from ddpg_lib.run.evaluation import Evaluation
@@ -202,7 +202,7 @@ def behaviour_summary(runs: Sequence[RunResult], env_id: str) -> str:
 
 def committed_actor(run: RunResult, results: str | os.PathLike) -> Path:
     """Where the best actor of a committed run lies (beside its run file), whether or not it exists."""
-    return actor_path_for(run_path(TrainConfig.from_dict(run.config), results))
+    return actor_path_for(run_file_path(TrainConfig.from_dict(run.config), results))
 
 
 def describe_run(run: RunResult) -> str:
