@@ -23,6 +23,7 @@ from numpy.typing import ArrayLike
 from ddpg_lib.core.replay import is_weights, sampling_probabilities  # the PER formulas; widgets plot them
 from ddpg_lib.core.schedules import parse_schedule
 from ddpg_lib.core.validation import finite_array, integer, number
+from ddpg_lib.experiments.grids import FIGURE1_SCHEDULES  # the report's Figure 1, plus its proposed 0 -> 0.1
 
 
 def figure_png(draw: Callable[..., None], figsize: tuple[float, float] = (7.0, 3.4), **values: Any) -> bytes:
@@ -151,13 +152,14 @@ def beta_widget(td_errors: ArrayLike, alpha: float = 0.6) -> SliderPlot:
 
 
 def schedule_widget(total_steps: int = 100_000) -> SliderPlot:
-    """Draw linear beta schedules over a run, beside the report's Figure 1 schedules."""
+    """Draw linear beta schedules over a run, beside the report's Figure 1 schedules (``FIGURE1_SCHEDULES``,
+    the grid ``figure1`` runs)."""
     total_steps = integer("total_steps", total_steps, 1, 10**9)
 
     def draw(fig: plt.Figure, beta_start: float, beta_end: float) -> None:
         ax = fig.subplots()
         steps = np.linspace(0, total_steps, 201)
-        for spec in ("constant:0", "linear:0:1", "linear:0.6:1", "linear:0:0.1"):
+        for spec in FIGURE1_SCHEDULES:
             schedule = parse_schedule(spec)
             ax.plot(steps, [schedule(t, total_steps) for t in steps], lw=1, alpha=0.6, label=spec)
         mine = parse_schedule(f"linear:{beta_start}:{beta_end}")
