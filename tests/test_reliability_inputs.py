@@ -65,7 +65,8 @@ def test_set_repo_keeps_every_file_valid_and_can_be_undone(checkout):
     result = set_repo(checkout, "set-repo", "Me-2/my.fork_x")
     assert result.returncode == 0, result.stderr
     updated = [line.removeprefix("updated ") for line in result.stdout.splitlines()]
-    assert updated[-1].endswith("notebook_setup.py") and any(u.endswith(".ipynb") for u in updated)  # its own source last
+    # its own source last
+    assert updated[-1].endswith("notebook_setup.py") and any(u.endswith(".ipynb") for u in updated)
     for notebook in (checkout / "notebooks").glob("*.ipynb"):
         text = notebook.read_text()
         assert SLUG not in text and "Me-2/my.fork_x" in text
