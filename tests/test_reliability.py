@@ -173,6 +173,22 @@ def test_damaged_checkpoints_are_refused_never_resumed(finished, tmp_path, damag
     assert not (tmp_path / "run.json").exists()
 
 
+def test_a_checkpoint_without_the_header_is_refused_naming_the_fix(finished, tmp_path):
+    """A bare ``torch.save`` file, as checkpoints were before they had a checksum: refused, not loaded unchecked."""
+    import io
+
+    config, _, ckpt = finished
+    payload = ckpt.read_bytes().partition(b"\n")[2]  # a whole training state, without the header line
+    assert payload[:2] == b"PK" and "agent" in torch.load(io.BytesIO(payload), weights_only=False)
+    old = tmp_path / "run.ckpt"
+    old.write_bytes(payload)
+    with pytest.raises(ValueError, match="without the .* header .* no longer reads: delete it, or train with --overwr"):
+        load_checkpoint(old)
+    with pytest.raises(ValueError, match=str(old)):
+        train(config, run_path=tmp_path / "run.json", resume=True, progress=False)
+    assert old.read_bytes() == payload and not (tmp_path / "run.json").exists()  # left as it was
+
+
 @pytest.mark.parametrize("damage", sorted(DAMAGES))
 def test_damaged_run_files_are_named(finished, tmp_path, damage):
     _, run_file, _ = finished

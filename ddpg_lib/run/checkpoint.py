@@ -4,7 +4,8 @@ A checkpoint is one line of JSON — the format, the payload's length and its sh
 payload, which ``torch.save`` wrote (networks, optimisers, replay buffer, RNG states, loop state). A
 truncated or altered file fails the check and is refused, never resumed. Files are written
 atomically (a temporary file, then a rename), so an interruption leaves the previous one intact.
-Checkpoints written before the header existed (a bare ``torch.save`` zip) still load, unchecked.
+A file without the header (a bare ``torch.save`` zip, as checkpoints were before it existed) is
+refused like any other file that is not a checkpoint of this format.
 """
 
 from __future__ import annotations
@@ -40,22 +41,23 @@ def load_checkpoint(path: str | os.PathLike, map_location: Any = None) -> dict[s
     import torch
 
     raw = Path(path).read_bytes()
-    if raw[:2] == b"PK":  # a checkpoint from before the header: torch's zip format, unchecked
-        payload = raw
-    else:
-        line, _, payload = raw.partition(b"\n")
-        try:
-            header = json.loads(line)
-        except ValueError:
-            raise ValueError(f"{path}: not a ddpg_lib checkpoint; delete it or train with --overwrite") from None
-        if not isinstance(header, dict) or header.get("format") != FORMAT:
-            raise ValueError(f"{path}: unknown checkpoint format {header!r}; this library reads {FORMAT}")
-        if len(payload) != header.get("bytes") or hashlib.sha256(payload).hexdigest() != header.get("sha256"):
-            raise ValueError(f"{path}: the checkpoint is truncated or corrupted (checksum mismatch); refusing to "
-                             "resume from it: delete it, or train with --overwrite to start afresh")
+    if raw[:2] == b"PK":  # torch's zip format without the header: written before checksums existed
+        raise ValueError(f"{path}: a checkpoint without the {FORMAT} header (written before checkpoints had "
+                         "checksums), which this library no longer reads: delete it, or train with --overwrite "
+                         "to start afresh")
+    line, _, payload = raw.partition(b"\n")
+    try:
+        header = json.loads(line)
+    except ValueError:
+        raise ValueError(f"{path}: not a ddpg_lib checkpoint; delete it or train with --overwrite") from None
+    if not isinstance(header, dict) or header.get("format") != FORMAT:
+        raise ValueError(f"{path}: unknown checkpoint format {header!r}; this library reads {FORMAT}")
+    if len(payload) != header.get("bytes") or hashlib.sha256(payload).hexdigest() != header.get("sha256"):
+        raise ValueError(f"{path}: the checkpoint is truncated or corrupted (checksum mismatch); refusing to "
+                         "resume from it: delete it, or train with --overwrite to start afresh")
     try:
         return torch.load(io.BytesIO(payload), weights_only=False, map_location=map_location)
-    except Exception as err:  # an unchecked legacy file can fail anywhere inside torch
+    except Exception as err:  # a payload with a valid checksum that torch cannot read (forged, another format)
         raise ValueError(f"{path}: the checkpoint cannot be read ({type(err).__name__}: {err})") from None
 
 
