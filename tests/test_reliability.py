@@ -383,7 +383,11 @@ def test_kill_9_at_any_moment_loses_nothing_finished(tmp_path, reference, delay)
     _wait_for_checkpoint(path, proc)
     time.sleep(delay)
     proc.kill()
-    proc.wait(timeout=30)
+    code = proc.wait(timeout=30)
+    if code == 0:
+        pytest.skip("the run finished before the kill arrived")
+    assert code == -signal.SIGKILL, f"the run had stopped before the kill (exit code {code})"
+    assert path.with_suffix(".ckpt").exists() and not path.exists()  # killed mid-run, past a checkpoint
     subprocess.run([sys.executable, "-c", SCRIPT, str(path)], check=True)
     np.testing.assert_array_equal(RunResult.load(path).eval_returns, reference.eval_returns)
 
