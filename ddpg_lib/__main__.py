@@ -18,6 +18,7 @@ from ddpg_lib.core.config import PRESETS, TrainConfig, field_docs
 from ddpg_lib.core.tasks import SIMULATORS
 from ddpg_lib.experiments import GridIncomplete
 from ddpg_lib.experiments.quick import QUICK_RUN, quick_mode
+from ddpg_lib.run.run_files import RunFiles
 
 RUNS_DIR = Path("runs")  # where ``train`` writes by default, and where ``show`` looks up a run id
 
@@ -156,14 +157,14 @@ def _train(args: argparse.Namespace) -> int:
     if args.out.exists() and not args.out.is_dir():
         raise UsageError(f"--out: {args.out} is a file, not a folder")
     path = args.out / f"{run_id(config)}.json"
-    from ddpg_lib.experiments.locks import lock_owner, lock_path_for, run_lock
+    from ddpg_lib.experiments.locks import lock_owner, run_lock
 
     with run_lock(path) as mine:  # the per-run lock reproduce takes: one process trains a run at a time
         if not mine:
             owner = lock_owner(path)
             who = owner.describe() if owner is not None else "owner unknown"
             raise UsageError(f"{path} is being trained by another process ({who}): wait for it, or delete "
-                             f"{lock_path_for(path)} if that process is gone")
+                             f"{RunFiles(path).lock} if that process is gone")
         return _train_locked(args, config, path)
 
 
@@ -177,14 +178,14 @@ def _train_locked(args: argparse.Namespace, config: TrainConfig, path: Path) -> 
         print(f"{path} is already a finished run with this config: nothing to do")
         print(f"see it with: {show_command(path)}")
         return 0
-    from ddpg_lib.run.training import checkpoint_path_for, train  # torch and the simulator load here
+    from ddpg_lib.run.training import train  # torch and the simulator load here
 
     try:
         run = train(config, run_path=path, resume=args.resume, progress=not args.no_progress,
                     overwrite=args.overwrite)
     except KeyboardInterrupt as err:  # 128 + the signal, as a shell reports it: SIGINT 130, SIGTERM 143
         signum = getattr(err, "signum", signal.SIGINT)
-        print(f"\ninterrupted by {signal.Signals(signum).name}; checkpoint at {checkpoint_path_for(path)}; "
+        print(f"\ninterrupted by {signal.Signals(signum).name}; checkpoint at {RunFiles(path).checkpoint}; "
               "continue with the same command plus --resume", file=sys.stderr)
         return 128 + signum
     print(run.summary())

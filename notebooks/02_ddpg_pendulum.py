@@ -82,7 +82,8 @@ from ddpg_lib.lessons.pendulum import (
 )
 from ddpg_lib.lessons.render import animate
 from ddpg_lib.run.envs import env_dims
-from ddpg_lib.run.policy import actor_path_for, load_policy
+from ddpg_lib.run.policy import load_policy
+from ddpg_lib.run.run_files import RunFiles
 from ddpg_lib.run.training import TrainingLoop
 
 PENDULUM = task_env("pendulum")
@@ -226,7 +227,7 @@ plot_run(run);
 # rendered headless (every 8th frame):
 
 # %%
-policy = load_policy(actor_path_for(run_file))
+policy = load_policy(RunFiles(run_file).best_actor)
 animation, episode_return = animate(policy, PENDULUM, seed=1, max_steps=reduce_in_quick(1000, 40), every=8, fps=12,
                                     scale=1.0)
 if animation is not None:

@@ -407,22 +407,23 @@ def test_cli_cuda_without_cuda_is_one_line(tmp_path, capsys):
 
 # -- one run, one process --------------------------------------------------------------------------------
 def test_run_lock_is_exclusive_and_stale_locks_are_taken_over(tmp_path):
-    from ddpg_lib.experiments.locks import lock_path_for, run_lock
+    from ddpg_lib.experiments.locks import run_lock
+    from ddpg_lib.run.run_files import RunFiles
 
     run = tmp_path / "run.json"
     with run_lock(run) as first:
         with run_lock(run) as second:
             assert first and not second
-        assert lock_path_for(run).exists()
-    assert not lock_path_for(run).exists()
+        assert RunFiles(run).lock.exists()
+    assert not RunFiles(run).lock.exists()
     dead = subprocess.run([sys.executable, "-c", "import os; print(os.getpid())"], capture_output=True,
                           text=True).stdout.strip()
     import socket
 
-    lock_path_for(run).write_text(json.dumps({"host": socket.gethostname(), "pid": int(dead)}))
+    RunFiles(run).lock.write_text(json.dumps({"host": socket.gethostname(), "pid": int(dead)}))
     with run_lock(run) as taken:
         assert taken  # its owner is gone
-    lock_path_for(run).write_text("garbage")
+    RunFiles(run).lock.write_text("garbage")
     with run_lock(run) as taken:
         assert taken
 

@@ -1,7 +1,8 @@
 """Nothing silently wrong in files, round two: a run file is checked for what no run can hold, also behind a
 valid checksum; every committed run file carries its checksum; ``report`` skips and names whatever it cannot
 trust; a checkpoint is checked for what no run can reach before it is resumed; writes fail early and name
-their file; execution-only settings do not block ``--resume``."""
+their file; execution-only settings do not block ``--resume`` and do not make a finished run undone (one
+rule for both)."""
 
 from __future__ import annotations
 
@@ -19,7 +20,8 @@ import torch
 
 from ddpg_lib import RunResult, TrainConfig, train
 from ddpg_lib.__main__ import main
-from ddpg_lib.experiments import load_runs, run_path, write_outputs
+from ddpg_lib.core.config import EXECUTION_FIELDS, computation_differences
+from ddpg_lib.experiments import is_done, load_runs, run_path, write_outputs
 from ddpg_lib.run.checkpoint import check_training_state, load_checkpoint, save_checkpoint, updates_by
 from ddpg_lib.run.results import UncheckedRunFile, add_checksum, content_digest
 
@@ -457,17 +459,48 @@ def test_show_of_a_run_file_with_an_empty_config_is_one_line(good, capsys):
     assert err.startswith("error:") and good.name in err and "config lacks" in err and "\n" not in err
 
 
-@pytest.mark.parametrize("field,value", [("checkpoint_every", 50), ("checkpoint_every", 0), ("torch_threads", 2)])
-def test_execution_fields_do_not_block_resume(mid_run, tmp_path, field, value):
+# Each execution field, a changed value for the resume and another for the finished run.
+EXECUTION_CHANGES = [("checkpoint_every", 50, 51), ("checkpoint_every", 0, 7), ("torch_threads", 2, 3),
+                     ("device", "auto", "cpu")]
+
+
+def test_the_same_config_rule_ignores_the_execution_fields_alone():
+    assert {field for field, _, _ in EXECUTION_CHANGES} == set(EXECUTION_FIELDS)  # every one is tested below
+    base = TrainConfig()
+    for field, value, _ in EXECUTION_CHANGES:
+        assert computation_differences(base, dataclasses.replace(base, **{field: value})) == ""
+    changed = dataclasses.replace(base, gamma=0.9, checkpoint_every=5)
+    assert computation_differences(base, changed) == "gamma: 0.99 -> 0.9"
+    with pytest.raises(TypeError, match="new must be a TrainConfig"):
+        computation_differences(base, base.to_dict())
+
+
+@pytest.mark.parametrize("field,value,other", EXECUTION_CHANGES)
+def test_execution_fields_do_not_block_resume(mid_run, tmp_path, field, value, other):
+    if field == "device" and torch.cuda.is_available():
+        pytest.skip("device='auto' trains on CUDA here: the same run to float rounding, not bit for bit")
     config, ckpt, reference = mid_run
     (tmp_path / "run.ckpt").write_bytes(ckpt.read_bytes())
     changed = dataclasses.replace(config, **{field: value})
     resumed = train(changed, run_path=tmp_path / "run.json", resume=True, progress=False)
     np.testing.assert_array_equal(resumed.eval_returns, reference.eval_returns)
+    if field == "torch_threads":  # more threads sum the update's products in another order: equal to rounding
+        np.testing.assert_allclose(resumed.log["critic_loss"], reference.log["critic_loss"], rtol=1e-5)
+    else:  # the identical run
+        np.testing.assert_array_equal(resumed.log["critic_loss"], reference.log["critic_loss"])
     assert RunResult.load(tmp_path / "run.json").config[field] == value  # the run file says how it ended
-    again = train(dataclasses.replace(config, **{field: value + 1}), run_path=tmp_path / "run.json", resume=True,
-                  progress=False)  # a finished run: returned, whatever its checkpoint cadence was
-    assert again.best == resumed.best
+    again = train(dataclasses.replace(config, **{field: other}), run_path=tmp_path / "run.json", resume=True,
+                  progress=False)  # a finished run: returned, whatever its execution settings were
+    assert again.best == resumed.best and again.created == resumed.created
+
+
+@pytest.mark.parametrize("field,value,other", EXECUTION_CHANGES)
+def test_is_done_ignores_the_fields_resume_ignores(tmp_path, field, value, other):
+    config = TrainConfig(total_steps=6000)
+    fake_run(config).save(run_path(config, tmp_path))
+    assert is_done(dataclasses.replace(config, **{field: value}), tmp_path)
+    fake_run(dataclasses.replace(config, gamma=0.9)).save(run_path(config, tmp_path))  # computed another run
+    assert not is_done(dataclasses.replace(config, **{field: value}), tmp_path)
 
 
 def test_settings_that_change_the_computation_still_block_resume(mid_run, tmp_path):

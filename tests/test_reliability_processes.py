@@ -19,8 +19,9 @@ import pytest
 from ddpg_lib import RunResult, TrainConfig
 from ddpg_lib.__main__ import main
 from ddpg_lib.experiments import experiment_configs, run_configs, run_path
-from ddpg_lib.experiments.locks import lock_owner, lock_path_for, owner_is_running, run_lock
+from ddpg_lib.experiments.locks import lock_owner, owner_is_running, run_lock
 from ddpg_lib.experiments.running import RunsNotFinished
+from ddpg_lib.run.run_files import RunFiles
 
 
 def tiny_configs(count: int = 2, **kw) -> list[TrainConfig]:
@@ -29,8 +30,8 @@ def tiny_configs(count: int = 2, **kw) -> list[TrainConfig]:
 
 
 def _forge_lock(path: Path, **record) -> None:
-    lock_path_for(path).parent.mkdir(parents=True, exist_ok=True)
-    lock_path_for(path).write_text(json.dumps({"host": socket.gethostname(), **record}))
+    RunFiles(path).lock.parent.mkdir(parents=True, exist_ok=True)
+    RunFiles(path).lock.write_text(json.dumps({"host": socket.gethostname(), **record}))
 
 
 def _dead_pid() -> int:
@@ -43,7 +44,7 @@ def test_a_lock_records_host_pid_start_time_and_process(tmp_path):
     run = tmp_path / "run.json"
     before = time.time()
     with run_lock(run) as mine:
-        record = json.loads(lock_path_for(run).read_text())
+        record = json.loads(RunFiles(run).lock.read_text())
         owner = lock_owner(run)
     assert mine and record["host"] == socket.gethostname() and record["pid"] == os.getpid()
     assert before - 1 <= record["started"] <= time.time() + 1
@@ -74,10 +75,10 @@ def test_a_lock_this_host_cannot_vouch_for_is_left_alone(tmp_path):
     _forge_lock(run, pid=1)  # the older format: a live pid, nothing to tell its process by
     with run_lock(run) as mine:
         assert not mine
-    lock_path_for(run).write_text(json.dumps({"host": "elsewhere", "pid": 12, "started": time.time()}))
+    RunFiles(run).lock.write_text(json.dumps({"host": "elsewhere", "pid": 12, "started": time.time()}))
     with run_lock(run) as mine:
         assert not mine and not owner_is_running(lock_owner(run))
-    assert lock_path_for(run).exists()  # left as it was
+    assert RunFiles(run).lock.exists()  # left as it was
 
 
 # -- a grid that skips a locked run says so -----------------------------------------------------------------
@@ -91,12 +92,12 @@ def test_a_run_skipped_for_a_lock_is_named_and_the_grid_fails(tmp_path, record, 
     locked = run_path(configs[1], tmp_path)
     _forge_lock(locked, **record)
     if not words:
-        lock_path_for(locked).write_text(json.dumps({"host": "elsewhere", **record}))
+        RunFiles(locked).lock.write_text(json.dumps({"host": "elsewhere", **record}))
         words = ["host elsewhere", "pid 7"]
     with pytest.raises(RunsNotFinished, match="1 skipped, locked by another process") as caught:
         run_configs(configs, tmp_path, jobs=1, progress=False)
     message = str(caught.value)
-    assert locked.stem in message and str(lock_path_for(locked)) in message
+    assert locked.stem in message and str(RunFiles(locked).lock) in message
     assert all(word in message for word in words), message
     assert run_path(configs[0], tmp_path).exists() and not locked.exists()  # the other run was trained
 
@@ -127,7 +128,7 @@ def test_a_run_another_process_is_training_is_waited_for(tmp_path):
     proc = subprocess.Popen([sys.executable, "-c", holder, str(path)])
     try:
         deadline = time.monotonic() + 60
-        while not lock_path_for(path).exists() and time.monotonic() < deadline:
+        while not RunFiles(path).lock.exists() and time.monotonic() < deadline:
             time.sleep(0.05)
         run_configs([config], tmp_path, jobs=1, progress=False)  # returns once the other has finished it
         assert path.exists() and RunResult.load(path).status == "complete"
@@ -157,13 +158,13 @@ def test_cli_train_of_a_run_another_process_holds_is_one_line_and_trains_nothing
     err = capsys.readouterr().err.strip().splitlines()
     assert len(err) == 2 and all(line.startswith("error:") for line in err)
     assert "being trained by another process" in err[0] and f"pid {os.getpid()}" in err[0]
-    assert not path.exists() and not lock_path_for(path).exists()
+    assert not path.exists() and not RunFiles(path).lock.exists()
 
 
 def test_cli_train_releases_its_lock_when_done_and_when_interrupted(tmp_path, monkeypatch):
     path = _cli_run_path(tmp_path)
     assert main(["train", *QUICK, "--out", str(tmp_path)]) == 0
-    assert path.exists() and not lock_path_for(path).exists()
+    assert path.exists() and not RunFiles(path).lock.exists()
 
     import ddpg_lib.run.training as training
 
@@ -176,7 +177,7 @@ def test_cli_train_releases_its_lock_when_done_and_when_interrupted(tmp_path, mo
 
     monkeypatch.setattr(training.TrainingLoop, "advance", interrupted)
     assert main(["train", *QUICK, "--out", str(tmp_path), "--overwrite"]) == 130
-    assert not lock_path_for(path).exists()
+    assert not RunFiles(path).lock.exists()
 
 
 LONG = ["--total-steps", "20000", "--warmup-steps", "20000", "--eval-every", "10000", "--eval-episodes", "1",

@@ -156,13 +156,14 @@ def test_only_terminated_is_stored_as_done_truncation_bootstraps(monkeypatch):
 
 def test_best_actor_is_saved_and_reproduces_its_evaluation(tmp_path):
     from ddpg_lib import evaluate, make_env
-    from ddpg_lib.run.policy import actor_path_for, load_policy
+    from ddpg_lib.run.policy import load_policy
+    from ddpg_lib.run.run_files import RunFiles
     from ddpg_lib.run.seeding import SETUP_STREAM, episode_seed
 
     config = tiny(env_id="InvertedPendulum-v5", eval_every=60, eval_episodes=2)
     path = tmp_path / "run.json"
     run = train(config, run_path=path, progress=False)
-    policy = load_policy(actor_path_for(path))
+    policy = load_policy(RunFiles(path).best_actor)
     k = int(np.flatnonzero(run.eval_means == run.best)[-1])  # the latest of the best evaluations
     assert policy.info["step"] == run.eval_steps[k] and policy.info["eval_mean"] == run.best
     env = make_env(config.env_id, seed=episode_seed(config.seed, SETUP_STREAM, 0))

@@ -189,6 +189,22 @@ def with_preset(preset: str, **fields: Any) -> TrainConfig:
     return TrainConfig(**{**PRESETS[preset], **fields})
 
 
+EXECUTION_FIELDS = ("device", "torch_threads", "checkpoint_every")
+"""The fields that set how a run is executed, not what it computes: a finished run counts as done and a
+checkpoint resumes whatever their values (:func:`computation_differences`)."""
+
+
+def computation_differences(old: TrainConfig, new: TrainConfig) -> str:
+    """``field: old -> new`` for every field outside :data:`EXECUTION_FIELDS` that differs, or an empty
+    string where ``old`` and ``new`` compute the same run. The one "same config" rule: both whether a
+    finished run is done (``is_done``) and whether a checkpoint may be resumed use it."""
+    for name, value in (("old", old), ("new", new)):
+        if not isinstance(value, TrainConfig):
+            raise TypeError(f"{name} must be a TrainConfig, got {type(value).__name__}")
+    return ", ".join(f"{f}: {getattr(old, f)!r} -> {getattr(new, f)!r}" for f in old.to_dict()
+                     if f not in EXECUTION_FIELDS and getattr(old, f) != getattr(new, f))
+
+
 def field_docs() -> dict[str, str]:
     """The docstring under each field, read from the source (used for the CLI's ``--help``)."""
     import ast

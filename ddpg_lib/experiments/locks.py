@@ -1,8 +1,9 @@
 """One run, one process: a lock file beside each run file while it trains.
 
-``<run>.lock`` is created atomically (``O_CREAT | O_EXCL``) and records its owner: host name, process
-id, when it was taken and, on Linux, which process that pid was (boot and start time, so that a pid
-reused by another process is not mistaken for the owner). A second ``reproduce`` or ``train`` of the
+``<run>.lock`` (:attr:`RunFiles.lock <ddpg_lib.run.run_files.RunFiles.lock>`) is created atomically
+(``O_CREAT | O_EXCL``) and records its owner: host name, process id, when it was taken and, on Linux,
+which process that pid was (boot and start time, so that a pid reused by another process is not
+mistaken for the owner). A second ``reproduce`` or ``train`` of the
 same run finds the lock and leaves that run to its owner, so concurrent invocations split a grid
 instead of repeating it. A lock whose process is gone (killed, machine restarted, pid reused) is
 stale: it is detected on this host and taken over. A lock this host cannot vouch for either way (a
@@ -25,6 +26,8 @@ from datetime import datetime, timezone
 from pathlib import Path
 from typing import Any
 
+from ddpg_lib.run.run_files import RunFiles
+
 
 @dataclass(frozen=True)
 class LockOwner:
@@ -45,10 +48,6 @@ class LockOwner:
         return time.time() - self.started
 
 
-def lock_path_for(run_path: str | os.PathLike) -> Path:
-    return Path(run_path).with_suffix(".lock")
-
-
 @contextmanager
 def run_lock(run_path: str | os.PathLike) -> Iterator[bool]:
     """Yield True while this process holds the run's lock, False if another live process holds it.
@@ -57,7 +56,7 @@ def run_lock(run_path: str | os.PathLike) -> Iterator[bool]:
     instead of ending the process on the spot, so that the lock is released whatever stops the process
     short of SIGKILL (a training loop defers both signals to the end of its step on its own).
     """
-    path = lock_path_for(run_path)
+    path = RunFiles(run_path).lock
     path.parent.mkdir(parents=True, exist_ok=True)
     acquired = _try_create(path) or (_is_stale(path) and _take_over(path))
     try:
@@ -89,7 +88,7 @@ def _sigterm_raises() -> Iterator[None]:
 
 def lock_owner(run_path: str | os.PathLike) -> LockOwner | None:
     """The owner recorded in the run's lock, or None where there is no lock or it records none (garbage)."""
-    return _read_owner(lock_path_for(run_path))
+    return _read_owner(RunFiles(run_path).lock)
 
 
 def _read_owner(path: Path) -> LockOwner | None:

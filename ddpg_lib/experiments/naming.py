@@ -13,8 +13,9 @@ import os
 from pathlib import Path
 from typing import Any
 
-from ddpg_lib.core.config import PRESETS, TrainConfig, presets_of
+from ddpg_lib.core.config import EXECUTION_FIELDS, PRESETS, TrainConfig, presets_of
 from ddpg_lib.experiments.grids import Experiment
+from ddpg_lib.run.run_files import RunFiles
 
 # What each TrainConfig field is to a run's name and to its grid cell. Every field not listed is a
 # "setting": it changes what a run learns, is tagged in the run id where it differs from its default,
@@ -26,8 +27,9 @@ FIELD_ROLES: dict[str, str] = {
     "seed": "seed",
     # how long a run is and how it is measured: tagged where not default; not part of the cell
     "total_steps": "budget", "eval_every": "budget", "eval_episodes": "budget", "log_every": "budget",
-    # how a run is executed, not what it computes: in neither the run id, the cell, nor is_done's comparison
-    "checkpoint_every": "execution", "torch_threads": "execution", "device": "execution",
+    # how a run is executed, not what it computes (ddpg_lib.core.config.EXECUTION_FIELDS): in neither the
+    # run id nor the cell, and ignored where a finished run or a checkpoint is compared with a config
+    **dict.fromkeys(EXECUTION_FIELDS, "execution"),
 }
 
 
@@ -37,7 +39,6 @@ def fields_with(*roles: str) -> tuple[str, ...]:
 
 
 POSITIONAL_FIELDS = fields_with("grid", "seed")  # in every run id, never as a tag
-EXECUTION_FIELDS = fields_with("execution")  # in no run id
 BUDGET_FIELDS = fields_with("seed", "budget", "execution")  # runs differing only in these share a cell
 
 MAX_TAGS_LENGTH = 120  # longer tag lists are shortened to a digest: file names stay under 255 bytes
@@ -69,7 +70,7 @@ def run_id(config: TrainConfig) -> str:
 
 def run_path(config: TrainConfig, out_dir: str | os.PathLike) -> Path:
     """Where the run file of ``config`` lives in results folder ``out_dir``: ``runs/<run_id>.json``."""
-    return Path(out_dir) / "runs" / f"{run_id(config)}.json"
+    return RunFiles.in_results(out_dir, run_id(config)).run_file
 
 
 def cell_key(config: dict[str, Any]) -> tuple:

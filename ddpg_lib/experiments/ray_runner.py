@@ -21,6 +21,7 @@ from typing import Any
 
 from ddpg_lib.core.config import TrainConfig
 from ddpg_lib.run.results import RunResult
+from ddpg_lib.run.run_files import RunFiles
 
 
 @dataclass(frozen=True)
@@ -70,7 +71,7 @@ def run_on_ray(configs: Sequence[TrainConfig], paths: Sequence[Path], options: R
     for config, path in zip(configs, paths):
         checkpoint = None
         if options.checkpoint_dir is not None:
-            checkpoint = str(Path(options.checkpoint_dir) / path.with_suffix(".ckpt").name)
+            checkpoint = str(RunFiles(path).in_folder(options.checkpoint_dir).checkpoint)
         pending[task.remote(config.to_dict(), checkpoint)] = path
     failed: list[str] = []
     bar = progress_bar(total=len(pending), desc="runs on Ray", unit="run", disable=not progress)

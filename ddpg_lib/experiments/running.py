@@ -21,18 +21,21 @@ from contextlib import contextmanager
 from pathlib import Path
 from typing import Any
 
-from ddpg_lib.core.config import TrainConfig
+from ddpg_lib.core.config import TrainConfig, computation_differences
 from ddpg_lib.core.validation import choice
 from ddpg_lib.experiments.grids import EXPERIMENTS, experiment_configs, experiment_names
-from ddpg_lib.experiments.naming import EXECUTION_FIELDS, run_id, run_path
+from ddpg_lib.experiments.naming import run_id, run_path
 from ddpg_lib.experiments.quick import QUICK_BUDGET, QUICK_RESULTS, QUICK_SEEDS, quick_mode
 from ddpg_lib.experiments.ray_runner import RayOptions
 from ddpg_lib.experiments.reporting import load_runs, write_outputs
 from ddpg_lib.run.results import RunResult
+from ddpg_lib.run.run_files import RunFiles
 
 
 def is_done(config: TrainConfig, out_dir: str | os.PathLike) -> bool:
-    """True if a complete run file with exactly this config exists."""
+    """True if a complete run file exists that computed this config: the same values in every field but
+    the execution ones (:func:`~ddpg_lib.core.config.computation_differences`, the rule a resume follows
+    too); fields added since the file was written take their defaults, which reproduce what older code did."""
     path = run_path(config, out_dir)
     if not path.exists():
         return False
@@ -40,14 +43,7 @@ def is_done(config: TrainConfig, out_dir: str | os.PathLike) -> bool:
         run = RunResult.load(path)
     except (ValueError, KeyError, OSError):
         return False
-    return run.status == "complete" and _computed(run.config) == _computed(config.to_dict())
-
-
-def _computed(config: dict[str, Any]) -> dict[str, Any]:
-    """A config with every field (those added since the file was written take their defaults, which
-    reproduce what older code did) and without the fields that only set how a run is executed."""
-    full = TrainConfig.from_dict(config).to_dict()
-    return {k: v for k, v in full.items() if k not in EXECUTION_FIELDS}
+    return run.status == "complete" and not computation_differences(TrainConfig.from_dict(run.config), config)
 
 
 # "trained", "done" (finished by another process meanwhile), "locked" (another holds it); for a run in a
@@ -307,9 +303,7 @@ def _wait_for_owner(path: Path, longest: float) -> Any:
 
 def _describe_lock(path: Path, config: TrainConfig, owner: Any) -> str:
     """``<run id> (<owner>; what to do)`` for a run that another process locked and did not finish."""
-    from ddpg_lib.experiments.locks import lock_path_for
-
-    lock = lock_path_for(path)
+    lock = RunFiles(path).lock
     if owner is None:
         return f"{path.stem} (its owner released the lock before the run finished: run the grid again to resume it)"
     longest = _longest_run_seconds(config)

@@ -33,8 +33,9 @@ from ddpg_lib.experiments.naming import ALGO_LABELS, run_path, setting_label, sh
 from ddpg_lib.experiments.reporting import behaviour_counts, behaviour_rows, find_cell, group_runs, markdown_table
 from ddpg_lib.experiments.stats import probability_of_improvement, welch_p_value
 from ddpg_lib.run.evaluation import Evaluation
-from ddpg_lib.run.policy import actor_path_for, load_policy
+from ddpg_lib.run.policy import load_policy
 from ddpg_lib.run.results import RunResult
+from ddpg_lib.run.run_files import RunFiles
 
 Cells = Mapping[str, Sequence[RunResult]]
 VERSUS = ("ddpg", "ddpg_per")
@@ -202,7 +203,7 @@ def behaviour_summary(runs: Sequence[RunResult], env_id: str) -> str:
 
 def committed_actor(run: RunResult, results: str | os.PathLike) -> Path:
     """Where the best actor of a committed run lies (beside its run file), whether or not it exists."""
-    return actor_path_for(run_path(TrainConfig.from_dict(run.config), results))
+    return RunFiles(run_path(TrainConfig.from_dict(run.config), results)).best_actor
 
 
 def describe_run(run: RunResult) -> str:

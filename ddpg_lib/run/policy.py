@@ -1,7 +1,8 @@
 """Saving a trained actor on its own, and loading it back as a policy to evaluate or render.
 
 A run keeps the actor of its best evaluation beside its run file (``<run>.best_actor.pt``, about
-0.5 MB), so the notebooks can show the best Hopper policy without retraining it.
+0.5 MB: :attr:`RunFiles.best_actor <ddpg_lib.run.run_files.RunFiles.best_actor>`), so the notebooks can
+show the best Hopper policy without retraining it.
 """
 
 from __future__ import annotations
@@ -17,12 +18,6 @@ from numpy.typing import ArrayLike
 from ddpg_lib.core.action_scale import ActionScale
 from ddpg_lib.core.networks import Actor
 from ddpg_lib.run.files import atomic_torch_save
-
-
-def actor_path_for(run_path: str | os.PathLike) -> Path:
-    """``run.json`` -> ``run.best_actor.pt``."""
-    path = Path(run_path)
-    return path.with_name(path.stem + ".best_actor.pt")
 
 
 def save_actor(agent: Any, path: str | os.PathLike, **info: Any) -> None:

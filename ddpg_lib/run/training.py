@@ -34,24 +34,20 @@ import numpy as np
 import torch
 
 from ddpg_lib.core.agent import DDPG, UpdateStats
-from ddpg_lib.core.config import TrainConfig
+from ddpg_lib.core.config import TrainConfig, computation_differences
 from ddpg_lib.core.replay import LossAdjustedReplayBuffer, PrioritizedReplayBuffer, ReplayBuffer
 from ddpg_lib.core.schedules import parse_schedule
 from ddpg_lib.run.checkpoint import check_training_state, load_checkpoint, save_checkpoint
 from ddpg_lib.run.envs import env_dims, make_env
 from ddpg_lib.run.evaluation import evaluate_episodes
 from ddpg_lib.run.interrupts import DeferredInterrupt
-from ddpg_lib.run.policy import actor_path_for, save_actor
+from ddpg_lib.run.policy import save_actor
 from ddpg_lib.run.progress import progress_bar
 from ddpg_lib.run.results import RunResult
+from ddpg_lib.run.run_files import RunFiles, check_run_file
 from ddpg_lib.run.seeding import SETUP_STREAM, TRAIN_STREAM, GeneratorSeed, episode_seed, generator_seeds
 
 Callback = Callable[[int, DDPG, ReplayBuffer], None]
-
-
-def checkpoint_path_for(run_path: str | os.PathLike) -> Path:
-    """Checkpoints live beside their run file: ``run.json`` -> ``run.ckpt`` (git-ignored)."""
-    return Path(run_path).with_suffix(".ckpt")
 
 
 def make_buffer(config: TrainConfig, obs_dim: int, act_dim: int, seed: GeneratorSeed | None = None) -> ReplayBuffer:
@@ -243,7 +239,7 @@ class TrainingLoop:
                         where: str = "the checkpoint") -> TrainingLoop:
         """A loop that continues exactly where :meth:`to_checkpoint` left off (``config`` must match;
         ``where`` names the checkpoint in the error otherwise)."""
-        differs = config_differences(_checkpoint_config(state, where), config, ignore=_execution_fields())
+        differs = computation_differences(_checkpoint_config(state, where), config)
         if differs:
             raise ValueError(f"resume: {where} was made with a different config ({differs}); "
                              "use the same settings, or --overwrite to start afresh")
@@ -287,9 +283,11 @@ def train(config: TrainConfig, run_path: str | os.PathLike | None = None, resume
 
     Args:
         config: the run's settings; the defaults are the report's protocol.
-        run_path: where to write the run file at the end (JSON). Checkpoints go beside it, and so
-            does the actor of the best evaluation so far (``<run>.best_actor.pt``).
-        resume: continue from the checkpoint if there is one (without one the run starts afresh).
+        run_path: where to write the run file at the end (a ``.json`` path). Checkpoints go beside it,
+            and so does the actor of the best evaluation so far (:class:`~ddpg_lib.run.run_files.RunFiles`).
+        resume: True to continue from the checkpoint if there is one (without one the run starts
+            afresh); it may differ from this config in execution fields alone (``checkpoint_every``, ...:
+            :func:`~ddpg_lib.core.config.computation_differences`), else it is refused.
         progress: show a tqdm progress bar (notebook-aware).
         checkpoint_path: where checkpoints go (default: beside ``run_path``; none if both are None).
         callback: called as ``callback(step, agent, buffer)`` after every environment step (``step``
@@ -304,30 +302,36 @@ def train(config: TrainConfig, run_path: str | os.PathLike | None = None, resume
     checkpoint as it was. The folders of the run file and the checkpoint are checked to be writable
     before the run starts; a write that fails (a full disk, ``ulimit -f``) names the file it was writing.
     """
-    ckpt = _checkpoint_file(config, run_path, resume, checkpoint_path)
+    files, ckpt = _run_files(config, run_path, resume, checkpoint_path)
     if not overwrite:
-        finished = _existing_finished_run(config, run_path, resume)
+        finished = _finished_run_or_refusal(config, files, ckpt, resume)
         if finished is not None:
             return finished
-        if not resume and ckpt is not None and ckpt.exists():
-            raise FileExistsError(f"a checkpoint of an unfinished run exists at {ckpt}: resume=True "
-                                  "(--resume) continues it, overwrite=True (--overwrite) starts afresh")
-    best_actor = actor_path_for(run_path) if run_path is not None else None
-    for folder in {Path(p).parent for p in (run_path, ckpt) if p is not None}:
+    for folder in {path.parent for path in (files.run_file if files else None, ckpt) if path is not None}:
         check_writable(folder)  # before the run, not after it
-    if resume and ckpt is not None and ckpt.exists():
-        loop = TrainingLoop.from_checkpoint(load_checkpoint(ckpt), config, best_actor,
-                                           where=f"the checkpoint at {ckpt}")
-    else:
-        loop = TrainingLoop(config, best_actor)
+    loop = _start_loop(config, files, ckpt, resume)
     _run_loop(loop, ckpt, progress, callback)
     run = loop.finish()
-    if run_path is not None:
-        with naming_target(run_path):
-            run.save(run_path)
+    _save_run(run, files, ckpt)
+    return run
+
+
+def _start_loop(config: TrainConfig, files: RunFiles | None, ckpt: Path | None, resume: bool) -> TrainingLoop:
+    """The loop of a new run, or (``resume``, with a checkpoint at ``ckpt``) of the run it continues."""
+    best_actor = files.best_actor if files is not None else None
+    if resume and ckpt is not None and ckpt.exists():
+        return TrainingLoop.from_checkpoint(load_checkpoint(ckpt), config, best_actor,
+                                            where=f"the checkpoint at {ckpt}")
+    return TrainingLoop(config, best_actor)
+
+
+def _save_run(run: RunResult, files: RunFiles | None, ckpt: Path | None) -> None:
+    """Write the finished run's file (where it has one), then remove its checkpoint."""
+    if files is not None:
+        with naming_target(files.run_file):
+            run.save(files.run_file)
     if ckpt is not None and ckpt.exists():
         ckpt.unlink()
-    return run
 
 
 def _run_loop(loop: TrainingLoop, ckpt: Path | None, progress: bool, callback: Callback | None) -> None:
@@ -409,47 +413,47 @@ def _checkpoint_config(state: Any, where: str) -> TrainConfig:
                          "or train with --overwrite to start afresh") from None
 
 
-def _checkpoint_file(config: TrainConfig, run_path: str | os.PathLike | None, resume: bool,
-                     checkpoint_path: str | os.PathLike | None) -> Path | None:
-    """Check the arguments of :func:`train`; the checkpoint's path (None: no checkpoints)."""
+def _run_files(config: TrainConfig, run_path: str | os.PathLike | None, resume: bool,
+               checkpoint_path: str | os.PathLike | None) -> tuple[RunFiles | None, Path | None]:
+    """Check the arguments of :func:`train`; the run's files (None without ``run_path``) and where its
+    checkpoints go (``checkpoint_path``, else beside the run file; None: no checkpoints)."""
     if not isinstance(config, TrainConfig):
         raise TypeError(f"config must be a TrainConfig, got {type(config).__name__}")
     if not isinstance(resume, bool):
         raise TypeError(f"resume must be True or False, got {resume!r}; name a checkpoint file with "
                         "checkpoint_path=")
+    files = RunFiles(check_run_file(run_path, "run_path")) if run_path is not None else None
     if checkpoint_path is not None:
-        return Path(checkpoint_path)
-    return checkpoint_path_for(run_path) if run_path is not None else None
+        return files, Path(checkpoint_path)
+    return files, files.checkpoint if files is not None else None
 
 
-def config_differences(old: TrainConfig, new: TrainConfig, ignore: tuple[str, ...] = ()) -> str:
-    """``field: old -> new`` for every field but those in ``ignore`` that differs, or an empty string."""
-    return ", ".join(f"{f}: {getattr(old, f)!r} -> {getattr(new, f)!r}" for f in old.to_dict()
-                     if f not in ignore and getattr(old, f) != getattr(new, f))
+def _finished_run_or_refusal(config: TrainConfig, files: RunFiles | None, ckpt: Path | None,
+                             resume: bool) -> RunResult | None:
+    """What :func:`train` without ``overwrite`` finds: with ``resume``, the finished run file if it computed
+    this config (returned as it is); without, ``FileExistsError`` for a finished run file or a checkpoint.
+    None where there is nothing in the way of training."""
+    finished = _existing_finished_run(config, files, resume)
+    if finished is None and not resume and ckpt is not None and ckpt.exists():
+        raise FileExistsError(f"a checkpoint of an unfinished run exists at {ckpt}: resume=True "
+                              "(--resume) continues it, overwrite=True (--overwrite) starts afresh")
+    return finished
 
 
-def _execution_fields() -> tuple[str, ...]:
-    """The fields that set how a run is executed, not what it computes (``checkpoint_every``, ...): a
-    run may resume with other values of them."""
-    from ddpg_lib.experiments.naming import EXECUTION_FIELDS
-
-    return EXECUTION_FIELDS
-
-
-def _existing_finished_run(config: TrainConfig, run_path: str | os.PathLike | None,
-                           resume: bool | str | os.PathLike) -> RunResult | None:
-    """With ``resume``, the finished run at ``run_path`` if it has this config; without, refuse to
-    overwrite a finished run. None where there is no finished run file."""
-    if run_path is None or not Path(run_path).exists():
+def _existing_finished_run(config: TrainConfig, files: RunFiles | None, resume: bool) -> RunResult | None:
+    """With ``resume``, the finished run in ``files.run_file`` if it computed this config
+    (:func:`~ddpg_lib.core.config.computation_differences`); without, refuse to overwrite a finished run.
+    None where there is no finished run file."""
+    if files is None or not files.run_file.exists():
         return None
-    existing = RunResult.load(run_path)
+    existing = RunResult.load(files.run_file)
     if existing.status != "complete":
         return None
     if not resume:
-        raise FileExistsError(f"{run_path} holds a finished run; overwrite=True (--overwrite) trains it again")
-    differs = config_differences(TrainConfig.from_dict(existing.config), config, ignore=_execution_fields())
+        raise FileExistsError(f"{files.run_file} holds a finished run; overwrite=True (--overwrite) trains it again")
+    differs = computation_differences(TrainConfig.from_dict(existing.config), config)
     if differs:
-        raise ValueError(f"resume: {run_path} holds a finished run with another config ({differs}); "
+        raise ValueError(f"resume: {files.run_file} holds a finished run with another config ({differs}); "
                          "--overwrite replaces it")
     return existing
 
