@@ -1,7 +1,8 @@
 """Command line: ``python -m ddpg_lib {train,show,reproduce,report} ...``; ``--help`` on each.
 
 With ``DDPG_LIB_QUICK=1`` every command runs a shortened version (small step budgets, one seed),
-which is what CI executes.
+which is what CI executes. ``train`` and ``reproduce`` write run files in one layout,
+``OUT/runs/<run id>.json``, which ``report OUT`` reads.
 """
 
 from __future__ import annotations
@@ -13,14 +14,15 @@ import shlex
 import sys
 from collections.abc import Sequence
 from pathlib import Path
+from typing import Any
 
 from ddpg_lib.core.config import PRESETS, TrainConfig, field_docs
 from ddpg_lib.core.tasks import SIMULATORS
 from ddpg_lib.experiments import GridIncomplete
 from ddpg_lib.experiments.quick import QUICK_RUN, quick_mode
-from ddpg_lib.run.run_files import RunFiles
+from ddpg_lib.run.run_files import RUNS_FOLDER, RunFiles
 
-RUNS_DIR = Path("runs")  # where ``train`` writes by default, and where ``show`` looks up a run id
+RUNS_DIR = Path(RUNS_FOLDER)  # where ``train`` writes by default (``--out .``), and where ``show`` looks up a run id
 
 
 class UsageError(ValueError):
@@ -75,37 +77,56 @@ def _parse_seeds(text: str) -> list[int]:
 
 
 def build_parser() -> argparse.ArgumentParser:
-    from ddpg_lib.experiments import EXPERIMENTS
-
+    """The parser of every command (``train``, ``show``, ``reproduce``, ``report``)."""
     parser = argparse.ArgumentParser(prog="python -m ddpg_lib", description=__doc__,
                                      formatter_class=argparse.RawDescriptionHelpFormatter)
     sub = parser.add_subparsers(dest="command", required=True)
+    _add_train_parser(sub)
+    _add_show_parser(sub)
+    _add_reproduce_parser(sub)
+    p = sub.add_parser("report", help="rebuild tables and figures from existing run files")
+    p.add_argument("out", type=Path, nargs="?", default=Path("results"),
+                   help="results folder, with its run files in OUT/runs/ (default: results)")
+    return parser
 
+
+def _add_train_parser(sub: Any) -> None:
+    """``train``: every config field as a flag, ``--preset``, where the run file goes, resume or overwrite."""
     p = sub.add_parser("train", help="train one run and write its run file",
-                       description="Train DDPG or DDPG+PER with the report's protocol; writes one JSON "
-                                   "run file (and a checkpoint beside it while running).")
+                       description="Train DDPG or DDPG+PER with the report's protocol; writes one JSON run file, "
+                                   f"OUT/{RUNS_DIR}/<run id>.json, as reproduce does (and a checkpoint beside it "
+                                   "while running).")
     _add_config_flags(p)
     p.add_argument("--preset", choices=sorted(PRESETS), default=None,
                    help="start from a named set of field values (td3-repo: the report's likely code path, "
                         "see the README); flags given explicitly win")
-    p.add_argument("--out", type=Path, default=RUNS_DIR, help=f"folder for the run file (default: {RUNS_DIR})")
+    p.add_argument("--out", type=Path, default=Path("."),
+                   help=f"results folder: the run file goes to OUT/{RUNS_DIR}/<run id>.json, where report OUT "
+                        f"finds it (default: ., so {RUNS_DIR}/<run id>.json)")
     p.add_argument("--resume", action="store_true", help="continue from the checkpoint beside the run file")
     p.add_argument("--overwrite", action="store_true",
                    help="train afresh even if a finished run file or a checkpoint exists (they are replaced)")
     p.add_argument("--no-progress", action="store_true", help="no progress bar")
 
+
+def _add_show_parser(sub: Any) -> None:
+    """``show``: a run file, a run id or a folder, and where its plot goes."""
     p = sub.add_parser("show", help="summarise a run file and save its learning curve as PNG")
     p.add_argument("run_file", type=Path,
                    help=f"a run file; a run id (the file's name without .json, looked up in {RUNS_DIR}/); "
-                        "or a folder, for its newest run file")
+                        f"or a folder, for its newest run file (in its {RUNS_DIR}/ if it has one)")
     p.add_argument("--png", type=Path, default=None, help="where to save the plot (default: beside the file)")
 
-    names = sorted(EXPERIMENTS) + ["all"]
+
+def _add_reproduce_parser(sub: Any) -> None:
+    """``reproduce``: an experiment, its seeds and budget, where it runs (processes or Ray) and writes."""
+    from ddpg_lib.experiments import EXPERIMENTS
+
     p = sub.add_parser("reproduce", help="rerun one of the report's experiments",
                        description="Experiments: " + "; ".join(f"{e.name}: {e.description}"
                                                                for e in EXPERIMENTS.values())
                        + "; all: table1 and figure1 (figure2 shares table1's runs).")
-    p.add_argument("name", choices=names)
+    p.add_argument("name", choices=sorted(EXPERIMENTS) + ["all"])
     p.add_argument("--seeds", type=_parse_seeds, default=None, help="e.g. 0,1,2 (default) or 0-9")
     p.add_argument("--total-steps", type=int, default=None, help="steps per run (default: 100000)")
     p.add_argument("--jobs", type=int, default=None, help="runs in parallel (default: number of cores)")
@@ -123,10 +144,6 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--retries", type=int, default=2, help="with --ray: retries of a failed run (default: 2)")
     p.add_argument("--gpus-per-run", type=float, default=0.0, help="with --ray: GPU share of each run")
 
-    p = sub.add_parser("report", help="rebuild tables and figures from existing run files")
-    p.add_argument("out", type=Path, nargs="?", default=Path("results"), help="results folder")
-    return parser
-
 
 def show_command(run_file: Path) -> str:
     """The command line that shows ``run_file``, quoted for a POSIX shell (``train`` prints it)."""
@@ -135,9 +152,11 @@ def show_command(run_file: Path) -> str:
 
 def resolve_run_file(spec: Path, runs_dir: Path = RUNS_DIR) -> Path:
     """The run file ``show`` reads for ``spec``: a run file as given; for a folder, its newest ``*.json``
-    (by modification time); for a run id, ``<spec>.json``, or ``runs_dir/<spec>.json`` if it has no folder."""
+    (by modification time; in its ``runs/`` if it has one, as ``train --out`` writes); for a run id,
+    ``<spec>.json``, or ``runs_dir/<spec>.json`` if it has no folder."""
     if spec.is_dir():
-        files = sorted(spec.glob("*.json"), key=lambda f: (f.stat().st_mtime, f.name))
+        folder = spec / RUNS_FOLDER if (spec / RUNS_FOLDER).is_dir() else spec
+        files = sorted(folder.glob("*.json"), key=lambda f: (f.stat().st_mtime, f.name))
         if not files:
             raise UsageError(f"run_file: no run files (*.json) in the folder {spec}")
         return files[-1]
@@ -156,24 +175,25 @@ def _train(args: argparse.Namespace) -> int:
     config = _config_from_args(args)
     if args.out.exists() and not args.out.is_dir():
         raise UsageError(f"--out: {args.out} is a file, not a folder")
-    path = args.out / f"{run_id(config)}.json"
+    files = RunFiles.in_results(args.out, run_id(config))  # the layout reproduce writes
     from ddpg_lib.experiments.locks import lock_owner, run_lock
 
-    with run_lock(path) as mine:  # the per-run lock reproduce takes: one process trains a run at a time
+    with run_lock(files.run_file) as mine:  # the per-run lock reproduce takes: one process trains a run at a time
         if not mine:
-            owner = lock_owner(path)
+            owner = lock_owner(files.run_file)
             who = owner.describe() if owner is not None else "owner unknown"
-            raise UsageError(f"{path} is being trained by another process ({who}): wait for it, or delete "
-                             f"{RunFiles(path).lock} if that process is gone")
-        return _train_locked(args, config, path)
+            raise UsageError(f"{files.run_file} is being trained by another process ({who}): wait for it, or "
+                             f"delete {files.lock} if that process is gone")
+        return _train_locked(args, config, files)
 
 
-def _train_locked(args: argparse.Namespace, config: TrainConfig, path: Path) -> int:
-    """``train`` of ``config`` into ``path`` while holding its lock; Ctrl-C exits 130, SIGTERM 143."""
+def _train_locked(args: argparse.Namespace, config: TrainConfig, files: RunFiles) -> int:
+    """``train`` of ``config`` into ``files`` while holding its lock; Ctrl-C exits 130, SIGTERM 143."""
     import signal
 
     from ddpg_lib.run.results import RunResult
 
+    path = files.run_file
     if args.resume and not args.overwrite and path.exists() and RunResult.load(path).status == "complete":
         print(f"{path} is already a finished run with this config: nothing to do")
         print(f"see it with: {show_command(path)}")
@@ -185,7 +205,7 @@ def _train_locked(args: argparse.Namespace, config: TrainConfig, path: Path) -> 
                     overwrite=args.overwrite)
     except KeyboardInterrupt as err:  # 128 + the signal, as a shell reports it: SIGINT 130, SIGTERM 143
         signum = getattr(err, "signum", signal.SIGINT)
-        print(f"\ninterrupted by {signal.Signals(signum).name}; checkpoint at {RunFiles(path).checkpoint}; "
+        print(f"\ninterrupted by {signal.Signals(signum).name}; checkpoint at {files.checkpoint}; "
               "continue with the same command plus --resume", file=sys.stderr)
         return 128 + signum
     print(run.summary())

@@ -61,7 +61,7 @@ def test_unparseable_values_are_argparse_errors(capsys):
 def test_train_then_show(tmp_path, capsys, monkeypatch):
     monkeypatch.delenv("DDPG_LIB_QUICK", raising=False)  # the file name lists the non-default fields
     assert main(["train", "--env-id", "HopperBulletEnv-v0", "--algo", "ddpg_per", "--out", str(tmp_path), *TINY]) == 0
-    files = list(tmp_path.glob("*.json"))
+    files = list(tmp_path.glob("runs/*.json"))  # <out>/runs/<run id>.json, as reproduce writes
     assert [f.name for f in files] == ["HopperBulletEnv-v0__ddpg_per__beta-constant_0__total_steps-120__eval_every-60"
                                        "__eval_episodes-1__buffer_size-500__warmup_steps-40__log_every-60__seed0.json"]
     data = json.loads(files[0].read_text())
@@ -77,7 +77,7 @@ def test_quick_mode_shortens_the_default_run(tmp_path, monkeypatch):
     monkeypatch.setenv("DDPG_LIB_QUICK", "1")
     assert main(["train", "--env-id", "InvertedPendulum-v5", "--total-steps", "200", "--out", str(tmp_path),
                  "--no-progress"]) == 0
-    data = json.loads(next(tmp_path.glob("*.json")).read_text())
+    data = json.loads(next(tmp_path.glob("runs/*.json")).read_text())
     assert data["config"]["eval_episodes"] == 2 and data["config"]["total_steps"] == 200
 
 
@@ -113,11 +113,13 @@ def test_show_takes_a_run_file_a_run_id_or_a_folder(tmp_path, capsys, monkeypatc
     older, newer = _committed_runs(tmp_path / "runs", ["InvertedPendulumBulletEnv-v0__ddpg__seed1.json",
                                                        "InvertedPendulumBulletEnv-v0__ddpg__seed0.json"])
     monkeypatch.chdir(tmp_path)
-    for spec, shown in ((str(older), older), ("runs", newer), (older.stem, older), (f"runs/{newer.stem}", newer)):
+    for spec, shown in ((str(older), older), ("runs", newer), (older.stem, older), (f"runs/{newer.stem}", newer),
+                        (".", newer), (str(tmp_path), newer)):  # a results folder: the newest in its runs/
         assert main(["show", spec, "--png", str(tmp_path / "curve.png")]) == 0
         out = capsys.readouterr().out
         assert "best mean return" in out
-        assert str(shown) == spec or f"run file: {shown.relative_to(tmp_path)}" in out
+        named = shown if Path(spec).is_absolute() else shown.relative_to(tmp_path)
+        assert str(shown) == spec or f"run file: {named}" in out
 
 
 def test_show_names_an_empty_folder(tmp_path, capsys):

@@ -222,7 +222,19 @@ def test_report_skips_and_names_a_corrupt_file_among_good_ones(finished, tmp_pat
     (tmp_path / "runs" / "broken.json").write_text("{")
     assert len(load_runs(tmp_path)) == 3
     assert "broken.json" in capsys.readouterr().err
-    assert len(load_runs(tmp_path / "runs")) == 3  # the folder of run files itself works too
+    with pytest.raises(ValueError, match=f"holds run files itself.*pass the results folder above it \\({tmp_path}\\)"):
+        load_runs(tmp_path / "runs")  # one layout: the folder of run files is not a results folder
+
+
+def test_run_files_outside_the_runs_folder_are_refused_naming_the_fix(finished, tmp_path):
+    _, run_file, _ = finished
+    (tmp_path / "loose.json").write_bytes(run_file.read_bytes())
+    with pytest.raises(ValueError, match=f"holds run files itself.*move them into {tmp_path / 'runs'}"):
+        load_runs(tmp_path)
+    (tmp_path / "runs").mkdir()
+    (tmp_path / "loose.json").rename(tmp_path / "runs" / "loose.json")
+    assert len(load_runs(tmp_path)) == 1
+    assert load_runs(tmp_path / "nothing") == []  # no run files at all: nothing to load, no error
 
 
 def test_a_finished_run_is_not_overwritten_without_consent(finished, tmp_path):
@@ -310,15 +322,18 @@ def test_cli_overwrite_and_resume_of_a_finished_run(tmp_path, capsys):
     assert main(["train", *QUICK, *out, "--resume"]) == 0
     assert "nothing to do" in capsys.readouterr().out
     assert main(["train", *QUICK, *out, "--overwrite"]) == 0
-    assert len(list(tmp_path.glob("*.json"))) == 1
+    assert len(list(tmp_path.glob("runs/*.json"))) == 1
 
 
 def test_cli_resume_from_garbage_checkpoint_is_one_line(tmp_path, capsys):
     from ddpg_lib.__main__ import _config_from_args, build_parser
     from ddpg_lib.experiments import run_id
+    from ddpg_lib.run.run_files import RunFiles
 
     config = _config_from_args(build_parser().parse_args(["train", *QUICK]))  # as the CLI builds it (quick mode too)
-    (tmp_path / f"{run_id(config)}.ckpt").write_bytes(b"{not a header\n" + b"\x00" * 64)
+    ckpt = RunFiles.in_results(tmp_path, run_id(config)).checkpoint
+    ckpt.parent.mkdir()
+    ckpt.write_bytes(b"{not a header\n" + b"\x00" * 64)
     _one_line_error(capsys, ["train", *QUICK, "--out", str(tmp_path), "--resume"], "checkpoint", ".ckpt")
 
 
@@ -395,8 +410,9 @@ def test_kill_9_at_any_moment_loses_nothing_finished(tmp_path, reference, delay)
 def test_report_of_the_train_output_folder(tmp_path, capsys, monkeypatch):
     monkeypatch.setenv("DDPG_LIB_QUICK", "1")  # short runs count as cells, as in quick mode
     budget_only = ["--total-steps", "240", "--eval-every", "120", "--eval-episodes", "1", "--warmup-steps", "10000"]
-    assert main(["train", *budget_only, "--no-progress", "--out", str(tmp_path / "runs")]) == 0
-    written = report(tmp_path / "runs")
+    assert main(["train", *budget_only, "--no-progress", "--out", str(tmp_path)]) == 0
+    assert len(list(tmp_path.glob("runs/*.json"))) == 1  # the layout reproduce writes and report reads
+    written = report(tmp_path)
     assert written and all(p.is_dir() for p in written)
 
 

@@ -11,6 +11,7 @@ import errno
 import json
 import os
 import re
+import shutil
 import sys
 from pathlib import Path
 
@@ -125,8 +126,10 @@ def test_a_run_file_without_its_checksum_is_named_not_trusted(good, capsys):
     assert str(good) in str(caught[0].message) and run.best == pytest.approx(300.0)
     with pytest.raises(ValueError, match="no sha256 checksum"):
         RunResult.load(good, require_checksum=True)
+    (good.parent / "runs").mkdir()
+    in_results = shutil.copy(good, good.parent / "runs" / good.name)
     assert load_runs(good.parent) == []  # report does not trust it
-    assert str(good) in capsys.readouterr().err
+    assert str(in_results) in capsys.readouterr().err
     assert main(["show", str(good), "--png", str(good.parent / "x.png")]) == 0
     err = capsys.readouterr().err.strip()
     assert err.startswith("warning:") and "no sha256 checksum" in err and "\n" not in err

@@ -146,7 +146,8 @@ def _cli_run_path(out: Path) -> Path:
     from ddpg_lib.__main__ import _config_from_args, build_parser
     from ddpg_lib.experiments import run_id
 
-    return out / f"{run_id(_config_from_args(build_parser().parse_args(['train', *QUICK])))}.json"
+    config = _config_from_args(build_parser().parse_args(["train", *QUICK]))
+    return RunFiles.in_results(out, run_id(config)).run_file  # where train --out writes
 
 
 def test_cli_train_of_a_run_another_process_holds_is_one_line_and_trains_nothing(tmp_path, capsys):
@@ -193,9 +194,9 @@ def test_a_second_train_of_a_run_in_progress_is_refused_and_sigterm_exits_143(tm
     second = None
     try:
         deadline = time.monotonic() + 120
-        while not list(tmp_path.glob("*.ckpt")) and time.monotonic() < deadline and first.poll() is None:
+        while not list(tmp_path.glob("runs/*.ckpt")) and time.monotonic() < deadline and first.poll() is None:
             time.sleep(0.05)  # training, past its first checkpoint
-        assert first.poll() is None and list(tmp_path.glob("*.lock"))
+        assert first.poll() is None and list(tmp_path.glob("runs/*.lock"))
         second = subprocess.Popen([sys.executable, "-c", code, str(tmp_path), *LONG, "--overwrite"],
                                   stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
         _, refused = second.communicate(timeout=120)
@@ -204,7 +205,7 @@ def test_a_second_train_of_a_run_in_progress_is_refused_and_sigterm_exits_143(tm
         first.send_signal(signal.SIGTERM)
         _, err = first.communicate(timeout=120)
         assert first.returncode == 143 and "interrupted by SIGTERM" in err and "--resume" in err
-        assert list(tmp_path.glob("*.ckpt")) and not list(tmp_path.glob("*.lock"))
+        assert list(tmp_path.glob("runs/*.ckpt")) and not list(tmp_path.glob("runs/*.lock"))
     finally:
         for proc in (first, second):  # a process the old code left training: ours, stopped by its pid
             if proc is not None and proc.poll() is None:

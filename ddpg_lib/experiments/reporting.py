@@ -23,22 +23,38 @@ from ddpg_lib.experiments.grids import DEFAULT_SEEDS, EXPERIMENTS, Experiment, g
 from ddpg_lib.experiments.naming import ALGO_LABELS, cell_key, cell_label, setting_label, short_env
 from ddpg_lib.experiments.quick import quick_mode
 from ddpg_lib.run.results import RunResult
+from ddpg_lib.run.run_files import RUNS_FOLDER
 
 Groups = list[tuple[TrainConfig, list[RunResult]]]
 
 
 def load_runs(out_dir: str | os.PathLike) -> list[RunResult]:
-    """Every complete run file under ``<out_dir>/runs`` (or in ``out_dir`` itself where it has no
-    ``runs/``, as ``train``'s output folder). Whatever cannot be trusted is skipped and named on stderr,
-    one line each, while the others are loaded: a damaged or invalid file, one without its checksum, a
-    folder or a dangling link named ``*.json``, a file that cannot be read."""
+    """Every complete run file of results folder ``out_dir``, in ``<out_dir>/runs/`` (the layout ``train``
+    and ``reproduce`` write); none where it has no ``runs/``. Whatever cannot be trusted is skipped and
+    named on stderr, one line each, while the others are loaded: a damaged or invalid file, one without
+    its checksum, a folder or a dangling link named ``*.json``, a file that cannot be read. ``ValueError``
+    for a folder that holds run files itself instead of in ``runs/``, saying what to pass or move."""
     runs = []
-    folder = Path(out_dir, "runs") if Path(out_dir, "runs").is_dir() else Path(out_dir)  # or run files themselves
+    folder = Path(out_dir, RUNS_FOLDER)
+    if not folder.is_dir():
+        _refuse_loose_run_files(Path(out_dir))
+        return runs
     for path in sorted(folder.glob("*.json")):
         run = _load_or_name(path)
         if run is not None and run.status == "complete":
             runs.append(run)
     return runs
+
+
+def _refuse_loose_run_files(out_dir: Path) -> None:
+    """``ValueError`` if ``out_dir`` (a results folder without ``runs/``) holds ``*.json`` files itself:
+    a folder of run files passed in place of the results folder above it, or files outside the layout."""
+    if not any(out_dir.glob("*.json")):
+        return
+    fix = (f"pass the results folder above it ({out_dir.resolve().parent})" if out_dir.resolve().name == RUNS_FOLDER
+           else f"move them into {out_dir / RUNS_FOLDER}")
+    raise ValueError(f"{out_dir} holds run files itself, not in {RUNS_FOLDER}/: a results folder keeps them in "
+                     f"<out>/{RUNS_FOLDER}/<run id>.json (as train and reproduce write them); {fix}")
 
 
 def _load_or_name(path: Path) -> RunResult | None:
@@ -299,7 +315,7 @@ def report(out_dir: str | os.PathLike = "results") -> list[Path]:
     """Rebuild every experiment's tables and figures from the run files in ``out_dir`` alone."""
     runs = load_runs(out_dir)
     if not runs:
-        raise ValueError(f"no complete run files in {Path(out_dir) / 'runs'} or {Path(out_dir)}")
+        raise ValueError(f"no complete run files in {Path(out_dir) / RUNS_FOLDER}")
     written = [write_outputs(name, out_dir, runs) for name in EXPERIMENTS]
     written.append(write_behaviour_table(out_dir, runs))
     written.append(write_cross_simulator_table(out_dir, runs))
