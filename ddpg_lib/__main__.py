@@ -1,8 +1,8 @@
 """Command line: ``python -m ddpg_lib {train,show,reproduce,report} ...``; ``--help`` on each.
 
 With ``DDPG_LIB_QUICK=1`` every command runs a shortened version (small step budgets, one seed),
-which is what CI executes. ``train`` and ``reproduce`` write run files in one layout,
-``OUT/runs/<run id>.json``, which ``report OUT`` reads.
+which is what CI executes; a value given explicitly (a flag) still wins. ``train`` and ``reproduce``
+write run files in one layout, ``OUT/runs/<run id>.json``, which ``report OUT`` reads.
 """
 
 from __future__ import annotations
@@ -16,13 +16,16 @@ from collections.abc import Sequence
 from pathlib import Path
 from typing import Any
 
-from ddpg_lib.core.config import PRESETS, TrainConfig, field_docs
+from ddpg_lib.core.config import PRESETS, TrainConfig, field_docs, with_preset
 from ddpg_lib.core.tasks import SIMULATORS
 from ddpg_lib.experiments import GridIncomplete
-from ddpg_lib.experiments.quick import QUICK_RUN, quick_mode
+from ddpg_lib.experiments.quick import QUICK_RUN, quick_values
 from ddpg_lib.run.run_files import RUNS_FOLDER, RunFiles
 
 RUNS_DIR = Path(RUNS_FOLDER)  # where ``train`` writes by default (``--out .``), and where ``show`` looks up a run id
+QUICK_PRECEDENCE = ("The config: the defaults, then --preset, then in quick mode (DDPG_LIB_QUICK=1) the quick run's "
+                    f"values ({', '.join(f'{k} {v}' for k, v in QUICK_RUN.items())}), then every flag given "
+                    "explicitly.")
 
 
 class UsageError(ValueError):
@@ -50,14 +53,12 @@ def _add_config_flags(parser: argparse.ArgumentParser) -> None:
 
 
 def _config_from_args(args: argparse.Namespace) -> TrainConfig:
-    """Defaults, then the quick-mode budget, then the preset, then every flag given explicitly."""
-    values = {f.name: getattr(args, f.name) for f in dataclasses.fields(TrainConfig)
-              if getattr(args, f.name) is not None}
-    values = {**PRESETS.get(args.preset or "", {}), **values}
-    if quick_mode():
-        values = {**QUICK_RUN, **values}
+    """The defaults, then ``--preset``, then (in quick mode) :data:`~ddpg_lib.experiments.quick.QUICK_RUN`,
+    then every flag given explicitly (:func:`~ddpg_lib.experiments.quick.quick_values`)."""
+    explicit = {f.name: getattr(args, f.name) for f in dataclasses.fields(TrainConfig)
+                if getattr(args, f.name) is not None}
     try:
-        return TrainConfig(**values)
+        return with_preset(args.preset, **quick_values(explicit=explicit))
     except (ValueError, TypeError) as err:
         raise UsageError(str(err)) from None
 
@@ -92,7 +93,7 @@ def build_parser() -> argparse.ArgumentParser:
 
 def _add_train_parser(sub: Any) -> None:
     """``train``: every config field as a flag, ``--preset``, where the run file goes, resume or overwrite."""
-    p = sub.add_parser("train", help="train one run and write its run file",
+    p = sub.add_parser("train", help="train one run and write its run file", epilog=QUICK_PRECEDENCE,
                        description="Train DDPG or DDPG+PER with the report's protocol; writes one JSON run file, "
                                    f"OUT/{RUNS_DIR}/<run id>.json, as reproduce does (and a checkpoint beside it "
                                    "while running).")
@@ -125,7 +126,9 @@ def _add_reproduce_parser(sub: Any) -> None:
     p = sub.add_parser("reproduce", help="rerun one of the report's experiments",
                        description="Experiments: " + "; ".join(f"{e.name}: {e.description}"
                                                                for e in EXPERIMENTS.values())
-                       + "; all: table1 and figure1 (figure2 shares table1's runs).")
+                       + "; all: table1 and figure1 (figure2 shares table1's runs). In quick mode "
+                       "(DDPG_LIB_QUICK=1) only the budget changes, with seed 0 alone, in results_quick/; "
+                       "--seeds, --total-steps and --out, where given, win.")
     p.add_argument("name", choices=sorted(EXPERIMENTS) + ["all"])
     p.add_argument("--seeds", type=_parse_seeds, default=None, help="e.g. 0,1,2 (default) or 0-9")
     p.add_argument("--total-steps", type=int, default=None, help="steps per run (default: 100000)")

@@ -12,6 +12,7 @@ from pathlib import Path
 
 import pytest
 
+from ddpg_lib import TrainConfig
 from ddpg_lib.__main__ import main
 
 RESULTS = Path(__file__).resolve().parent.parent / "results"
@@ -79,6 +80,38 @@ def test_quick_mode_shortens_the_default_run(tmp_path, monkeypatch):
                  "--no-progress"]) == 0
     data = json.loads(next(tmp_path.glob("runs/*.json")).read_text())
     assert data["config"]["eval_episodes"] == 2 and data["config"]["total_steps"] == 200
+
+
+def _cli_config(*flags: str):
+    from ddpg_lib.__main__ import _config_from_args, build_parser
+
+    return _config_from_args(build_parser().parse_args(["train", *flags]))
+
+
+def test_quick_mode_precedence_is_defaults_preset_quick_then_explicit_flags(monkeypatch):
+    """The one rule of ``ddpg_lib.experiments.quick``: the quick values replace the planned ones (defaults,
+    preset, a lesson's sizes) and every value given explicitly wins over them, also one equal to a default."""
+    from ddpg_lib.core.config import with_preset
+    from ddpg_lib.experiments.quick import QUICK_RUN, quick_run
+
+    monkeypatch.setenv("DDPG_LIB_QUICK", "1")
+    config = _cli_config("--preset", "td3-repo", "--total-steps", "200", "--warmup-steps", "10000")
+    assert config == with_preset("td3-repo", **{**QUICK_RUN, "total_steps": 200, "warmup_steps": 10_000})
+    assert config.final_init == "torch" and config.eval_episodes == QUICK_RUN["eval_episodes"]
+    assert not _cli_config("--preset", "td3-repo", "--eval-repeat-starts", "false").eval_repeat_starts
+    assert quick_run(total_steps=30_000, warmup_steps=10_000, seed=4) == {**QUICK_RUN, "seed": 4}
+    monkeypatch.setenv("DDPG_LIB_QUICK", "0")
+    assert _cli_config("--preset", "td3-repo") == with_preset("td3-repo")
+    assert _cli_config("--total-steps", "200") == TrainConfig(total_steps=200)
+    assert quick_run(total_steps=30_000) == {"total_steps": 30_000}
+
+
+def test_train_help_states_the_quick_mode_precedence():
+    out = subprocess.run([sys.executable, "-m", "ddpg_lib", "train", "--help"], capture_output=True, text=True,
+                         check=True).stdout
+    text = " ".join(out.split())
+    assert "the defaults, then --preset, then in quick mode (DDPG_LIB_QUICK=1)" in text
+    assert "then every flag given explicitly" in text and "OUT/runs/<run id>.json" in text
 
 
 @pytest.mark.parametrize("quick", ["0", "1"])

@@ -94,6 +94,19 @@ def test_skip_existing_and_resume_interrupted(tmp_path, monkeypatch):
     run_configs(configs, tmp_path, jobs=2, progress=False)
 
 
+def test_reproduce_follows_the_quick_mode_precedence(monkeypatch):
+    """Quick mode's seeds, budget and folder replace the full grid's; the arguments given win over them."""
+    from ddpg_lib.experiments.quick import QUICK_BUDGET
+
+    monkeypatch.setenv("DDPG_LIB_QUICK", "1")
+    assert running_module._grid_settings(None, 300, None) == ([0], {**QUICK_BUDGET, "total_steps": 300},
+                                                             "results_quick")
+    assert running_module._grid_settings([1, 2], None, "mine") == ([1, 2], dict(QUICK_BUDGET), "mine")
+    monkeypatch.setenv("DDPG_LIB_QUICK", "0")
+    assert running_module._grid_settings(None, None, None) == (None, {}, "results")
+    assert running_module._grid_settings([3], 500, "mine") == ([3], {"total_steps": 500}, "mine")
+
+
 def fake_run(config: TrainConfig, means: list[float]) -> RunResult:
     """A complete run whose evaluation means are ``means`` (episodes spread +-1 around each)."""
     run = RunResult(config=config.to_dict(), status="complete")

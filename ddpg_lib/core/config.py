@@ -183,8 +183,11 @@ def presets_of(config: TrainConfig) -> list[str]:
     return [name for name, values in PRESETS.items() if all(getattr(config, k) == v for k, v in values.items())]
 
 
-def with_preset(preset: str, **fields: Any) -> TrainConfig:
-    """``TrainConfig`` with the preset's values, then ``fields`` on top (explicit fields win)."""
+def with_preset(preset: str | None, **fields: Any) -> TrainConfig:
+    """``TrainConfig`` with the preset's values, then ``fields`` on top (explicit fields win); no
+    preset for ``None``."""
+    if preset is None:
+        return TrainConfig(**fields)
     choice("preset", preset, tuple(PRESETS))
     return TrainConfig(**{**PRESETS[preset], **fields})
 

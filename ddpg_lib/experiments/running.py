@@ -25,7 +25,7 @@ from ddpg_lib.core.config import TrainConfig, computation_differences
 from ddpg_lib.core.validation import choice
 from ddpg_lib.experiments.grids import EXPERIMENTS, experiment_configs, experiment_names
 from ddpg_lib.experiments.naming import run_id, run_path
-from ddpg_lib.experiments.quick import QUICK_BUDGET, QUICK_RESULTS, QUICK_SEEDS, quick_mode
+from ddpg_lib.experiments.quick import QUICK_BUDGET, QUICK_RESULTS, QUICK_SEEDS, quick_values
 from ddpg_lib.experiments.ray_runner import RayOptions
 from ddpg_lib.experiments.reporting import load_runs, write_outputs
 from ddpg_lib.run.results import RunResult
@@ -324,28 +324,46 @@ def reproduce(name: str, seeds: Sequence[int] | None = None, total_steps: int | 
     ``simulator="mujoco"`` runs the experiment's MuJoCo twin (``<name>_mujoco``: the same grid on
     ``InvertedPendulum-v5`` and ``Hopper-v5``); ``env_id`` keeps only the runs on that one of its tasks
     (e.g. more Hopper seeds). In quick mode (``DDPG_LIB_QUICK=1``) only the budget fields change
-    (:data:`ddpg_lib.experiments.quick.QUICK_BUDGET`), with seed 0 alone, in ``results_quick/``
-    (see :mod:`ddpg_lib.experiments.quick`).
+    (:data:`ddpg_lib.experiments.quick.QUICK_BUDGET`), with seed 0 alone, in ``results_quick/``;
+    ``seeds``, ``total_steps`` and ``out_dir``, where given, win (see :mod:`ddpg_lib.experiments.quick`).
 
     Ctrl-C and SIGTERM reach the runs in progress, which checkpoint first; then Ctrl-C raises
     ``KeyboardInterrupt`` (:func:`grid_interrupted`) after writing the tables, and SIGTERM exits at once
     with code 143 (128 + 15). Either way a message names the runs to resume: run the same grid again.
     """
     names = experiment_names(name, simulator)
-    overrides: dict[str, Any] = {}
-    if quick_mode():
-        overrides = dict(QUICK_BUDGET)
-        seeds = seeds if seeds is not None else list(QUICK_SEEDS)
-        out_dir = out_dir if out_dir is not None else QUICK_RESULTS
-    if total_steps is not None:
-        overrides["total_steps"] = total_steps
-    out_dir = out_dir if out_dir is not None else "results"
+    seeds, overrides, out_dir = _grid_settings(seeds, total_steps, out_dir)
+    configs = _grid_configs(names, seeds, overrides, env_id)
+    sharing = [e.name for e in EXPERIMENTS.values() if e.runs_of in names and e.name not in names]
+    return _run_then_tabulate(configs, (*names, *sharing), out_dir, jobs, progress, ray)
+
+
+def _grid_settings(seeds: Sequence[int] | None, total_steps: int | None,
+                   out_dir: str | os.PathLike | None) -> tuple[Sequence[int] | None, dict[str, Any], str | os.PathLike]:
+    """:func:`reproduce`'s seeds (None: the experiment's own), budget overrides and results folder: the
+    full grid's, then quick mode's over them, then the arguments given over both
+    (:func:`~ddpg_lib.experiments.quick.quick_values`)."""
+    given = {"seeds": seeds, "total_steps": total_steps, "out_dir": out_dir}
+    values = quick_values({"seeds": None, "out_dir": "results"}, {k: v for k, v in given.items() if v is not None},
+                          quick={"seeds": list(QUICK_SEEDS), "out_dir": QUICK_RESULTS, **QUICK_BUDGET})
+    seeds, out_dir = values.pop("seeds"), values.pop("out_dir")
+    return seeds, values, out_dir
+
+
+def _grid_configs(names: Sequence[str], seeds: Sequence[int] | None, overrides: dict[str, Any],
+                  env_id: str | None) -> list[TrainConfig]:
+    """The configs of experiments ``names`` with ``overrides``; only those on ``env_id`` if given."""
     configs = [c for n in names for c in experiment_configs(n, seeds, **overrides)]
     if env_id is not None:
-        tasks = sorted({c.env_id for c in configs})
-        choice("env_id", env_id, tasks)
+        choice("env_id", env_id, sorted({c.env_id for c in configs}))
         configs = [c for c in configs if c.env_id == env_id]
-    sharing = [e.name for e in EXPERIMENTS.values() if e.runs_of in names and e.name not in names]
+    return configs
+
+
+def _run_then_tabulate(configs: Sequence[TrainConfig], tables: Sequence[str], out_dir: str | os.PathLike,
+                       jobs: int | None, progress: bool, ray: RayOptions | None) -> list[Path]:
+    """:func:`run_configs`, then the tables and figures of experiments ``tables`` (also when runs failed or
+    Ctrl-C stopped the grid; not after SIGTERM, which exits at once with code 143)."""
     try:
         paths = run_configs(configs, out_dir, jobs=jobs, progress=progress, ray=ray)
     except KeyboardInterrupt as err:
@@ -353,12 +371,12 @@ def reproduce(name: str, seeds: Sequence[int] | None = None, total_steps: int | 
             print(f"\n{err}", file=sys.stderr)
         if getattr(err, "signum", signal.SIGINT) == signal.SIGTERM:  # exit now, as asked: grace periods are short
             raise SystemExit(128 + signal.SIGTERM) from None
-        _write_tables((*names, *sharing), out_dir)
+        _write_tables(tables, out_dir)
         raise
     except BaseException:
-        _write_tables((*names, *sharing), out_dir)  # the tables show every finished run, also when some failed
+        _write_tables(tables, out_dir)  # the tables show every finished run, also when some failed
         raise
-    _write_tables((*names, *sharing), out_dir)
+    _write_tables(tables, out_dir)
     return paths
 
 
