@@ -307,7 +307,7 @@ def train(config: TrainConfig, run_path: str | os.PathLike | None = None, resume
         finished = _finished_run_or_refusal(config, files, ckpt, resume)
         if finished is not None:
             return finished
-    for folder in {path.parent for path in (files.run_file if files else None, ckpt) if path is not None}:
+    for folder in {path.parent for path in (files.run_file if files is not None else None, ckpt) if path is not None}:
         check_writable(folder)  # before the run, not after it
     loop = _start_loop(config, files, ckpt, resume)
     _run_loop(loop, ckpt, progress, callback)
