@@ -173,6 +173,22 @@ def test_damaged_checkpoints_are_refused_never_resumed(finished, tmp_path, damag
     assert not (tmp_path / "run.json").exists()
 
 
+def test_a_checkpoint_without_the_header_is_refused_naming_the_fix(finished, tmp_path):
+    """A bare ``torch.save`` file, as checkpoints were before they had a checksum: refused, not loaded unchecked."""
+    import io
+
+    config, _, ckpt = finished
+    payload = ckpt.read_bytes().partition(b"\n")[2]  # a whole training state, without the header line
+    assert payload[:2] == b"PK" and "agent" in torch.load(io.BytesIO(payload), weights_only=False)
+    old = tmp_path / "run.ckpt"
+    old.write_bytes(payload)
+    with pytest.raises(ValueError, match="without the .* header .* no longer reads: delete it, or train with --overwr"):
+        load_checkpoint(old)
+    with pytest.raises(ValueError, match=str(old)):
+        train(config, run_path=tmp_path / "run.json", resume=True, progress=False)
+    assert old.read_bytes() == payload and not (tmp_path / "run.json").exists()  # left as it was
+
+
 @pytest.mark.parametrize("damage", sorted(DAMAGES))
 def test_damaged_run_files_are_named(finished, tmp_path, damage):
     _, run_file, _ = finished
@@ -206,7 +222,19 @@ def test_report_skips_and_names_a_corrupt_file_among_good_ones(finished, tmp_pat
     (tmp_path / "runs" / "broken.json").write_text("{")
     assert len(load_runs(tmp_path)) == 3
     assert "broken.json" in capsys.readouterr().err
-    assert len(load_runs(tmp_path / "runs")) == 3  # the folder of run files itself works too
+    with pytest.raises(ValueError, match=f"holds run files itself.*pass the results folder above it \\({tmp_path}\\)"):
+        load_runs(tmp_path / "runs")  # one layout: the folder of run files is not a results folder
+
+
+def test_run_files_outside_the_runs_folder_are_refused_naming_the_fix(finished, tmp_path):
+    _, run_file, _ = finished
+    (tmp_path / "loose.json").write_bytes(run_file.read_bytes())
+    with pytest.raises(ValueError, match=f"holds run files itself.*move them into {tmp_path / 'runs'}"):
+        load_runs(tmp_path)
+    (tmp_path / "runs").mkdir()
+    (tmp_path / "loose.json").rename(tmp_path / "runs" / "loose.json")
+    assert len(load_runs(tmp_path)) == 1
+    assert load_runs(tmp_path / "nothing") == []  # no run files at all: nothing to load, no error
 
 
 def test_a_finished_run_is_not_overwritten_without_consent(finished, tmp_path):
@@ -294,15 +322,18 @@ def test_cli_overwrite_and_resume_of_a_finished_run(tmp_path, capsys):
     assert main(["train", *QUICK, *out, "--resume"]) == 0
     assert "nothing to do" in capsys.readouterr().out
     assert main(["train", *QUICK, *out, "--overwrite"]) == 0
-    assert len(list(tmp_path.glob("*.json"))) == 1
+    assert len(list(tmp_path.glob("runs/*.json"))) == 1
 
 
 def test_cli_resume_from_garbage_checkpoint_is_one_line(tmp_path, capsys):
     from ddpg_lib.__main__ import _config_from_args, build_parser
     from ddpg_lib.experiments import run_id
+    from ddpg_lib.run.run_files import RunFiles
 
     config = _config_from_args(build_parser().parse_args(["train", *QUICK]))  # as the CLI builds it (quick mode too)
-    (tmp_path / f"{run_id(config)}.ckpt").write_bytes(b"{not a header\n" + b"\x00" * 64)
+    ckpt = RunFiles.in_results(tmp_path, run_id(config)).checkpoint
+    ckpt.parent.mkdir()
+    ckpt.write_bytes(b"{not a header\n" + b"\x00" * 64)
     _one_line_error(capsys, ["train", *QUICK, "--out", str(tmp_path), "--resume"], "checkpoint", ".ckpt")
 
 
@@ -367,7 +398,11 @@ def test_kill_9_at_any_moment_loses_nothing_finished(tmp_path, reference, delay)
     _wait_for_checkpoint(path, proc)
     time.sleep(delay)
     proc.kill()
-    proc.wait(timeout=30)
+    code = proc.wait(timeout=30)
+    if code == 0:
+        pytest.skip("the run finished before the kill arrived")
+    assert code == -signal.SIGKILL, f"the run had stopped before the kill (exit code {code})"
+    assert path.with_suffix(".ckpt").exists() and not path.exists()  # killed mid-run, past a checkpoint
     subprocess.run([sys.executable, "-c", SCRIPT, str(path)], check=True)
     np.testing.assert_array_equal(RunResult.load(path).eval_returns, reference.eval_returns)
 
@@ -375,8 +410,9 @@ def test_kill_9_at_any_moment_loses_nothing_finished(tmp_path, reference, delay)
 def test_report_of_the_train_output_folder(tmp_path, capsys, monkeypatch):
     monkeypatch.setenv("DDPG_LIB_QUICK", "1")  # short runs count as cells, as in quick mode
     budget_only = ["--total-steps", "240", "--eval-every", "120", "--eval-episodes", "1", "--warmup-steps", "10000"]
-    assert main(["train", *budget_only, "--no-progress", "--out", str(tmp_path / "runs")]) == 0
-    written = report(tmp_path / "runs")
+    assert main(["train", *budget_only, "--no-progress", "--out", str(tmp_path)]) == 0
+    assert len(list(tmp_path.glob("runs/*.json"))) == 1  # the layout reproduce writes and report reads
+    written = report(tmp_path)
     assert written and all(p.is_dir() for p in written)
 
 
@@ -387,22 +423,23 @@ def test_cli_cuda_without_cuda_is_one_line(tmp_path, capsys):
 
 # -- one run, one process --------------------------------------------------------------------------------
 def test_run_lock_is_exclusive_and_stale_locks_are_taken_over(tmp_path):
-    from ddpg_lib.experiments.locks import lock_path_for, run_lock
+    from ddpg_lib.experiments.locks import run_lock
+    from ddpg_lib.run.run_files import RunFiles
 
     run = tmp_path / "run.json"
     with run_lock(run) as first:
         with run_lock(run) as second:
             assert first and not second
-        assert lock_path_for(run).exists()
-    assert not lock_path_for(run).exists()
+        assert RunFiles(run).lock.exists()
+    assert not RunFiles(run).lock.exists()
     dead = subprocess.run([sys.executable, "-c", "import os; print(os.getpid())"], capture_output=True,
                           text=True).stdout.strip()
     import socket
 
-    lock_path_for(run).write_text(json.dumps({"host": socket.gethostname(), "pid": int(dead)}))
+    RunFiles(run).lock.write_text(json.dumps({"host": socket.gethostname(), "pid": int(dead)}))
     with run_lock(run) as taken:
         assert taken  # its owner is gone
-    lock_path_for(run).write_text("garbage")
+    RunFiles(run).lock.write_text("garbage")
     with run_lock(run) as taken:
         assert taken
 
