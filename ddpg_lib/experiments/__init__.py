@@ -11,6 +11,7 @@ resumes from its checkpoint, and runs shared by several experiments (identical c
 - :mod:`~ddpg_lib.experiments.reporting`: tables and figures from run files, and :func:`report`.
 """
 
+from ddpg_lib.experiments.cells import Groups, group_runs, load_runs, markdown_table
 from ddpg_lib.experiments.grids import (
     ALL,
     DEFAULT_SEEDS,
@@ -41,17 +42,7 @@ from ddpg_lib.experiments.naming import (
     short_env,
     variant_label,
 )
-from ddpg_lib.experiments.reporting import (
-    Groups,
-    behaviour_counts,
-    behaviour_rows,
-    group_runs,
-    load_runs,
-    markdown_table,
-    report,
-    table_rows,
-    write_outputs,
-)
+from ddpg_lib.experiments.reporting import behaviour_counts, behaviour_rows, report, table_rows, write_outputs
 from ddpg_lib.experiments.running import GridIncomplete, is_done, reproduce, run_configs, run_one
 
 __all__ = [

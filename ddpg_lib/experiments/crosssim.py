@@ -16,8 +16,8 @@ from pathlib import Path
 import numpy as np
 
 from ddpg_lib.core.tasks import REPORT_TASKS, on_simulator
+from ddpg_lib.experiments.cells import find_cell, markdown_table
 from ddpg_lib.experiments.grids import DEFAULT_SEEDS, MUJOCO_SUFFIX, get_experiment
-from ddpg_lib.experiments.reporting import find_cell, markdown_table
 from ddpg_lib.run.results import RunResult
 
 NOT_RUN = "not run"

@@ -23,11 +23,12 @@ from typing import Any
 
 from ddpg_lib.core.config import TrainConfig, computation_differences
 from ddpg_lib.core.validation import choice
+from ddpg_lib.experiments.cells import load_runs
 from ddpg_lib.experiments.grids import EXPERIMENTS, experiment_configs, experiment_names
 from ddpg_lib.experiments.naming import run_file_path, run_id
 from ddpg_lib.experiments.quick import QUICK_BUDGET, QUICK_RESULTS, QUICK_SEEDS, quick_values
 from ddpg_lib.experiments.ray_runner import RayOptions
-from ddpg_lib.experiments.reporting import load_runs, write_outputs
+from ddpg_lib.experiments.reporting import write_outputs
 from ddpg_lib.run.results import RunResult
 from ddpg_lib.run.run_files import RunFiles
 

@@ -13,9 +13,10 @@ import matplotlib.pyplot as plt
 import numpy as np
 
 from ddpg_lib.experiments.aggregate import p_text, scores
+from ddpg_lib.experiments.cells import find_cell, group_runs, markdown_table
 from ddpg_lib.experiments.grids import Experiment
 from ddpg_lib.experiments.naming import ALGO_LABELS, short_env
-from ddpg_lib.experiments.reporting import behaviour_rows, find_cell, group_runs, markdown_table
+from ddpg_lib.experiments.reporting import behaviour_rows
 from ddpg_lib.experiments.stats import probability_of_improvement, welch_p_value
 from ddpg_lib.run.results import RunResult
 

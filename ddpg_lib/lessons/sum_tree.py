@@ -18,7 +18,7 @@ from matplotlib.axes import Axes
 from matplotlib.figure import Figure
 
 from ddpg_lib.core.sum_tree import SumTree, _find_kernel, _update_kernel
-from ddpg_lib.experiments.reporting import markdown_table
+from ddpg_lib.experiments.cells import markdown_table
 
 # -- the tree drawn -----------------------------------------------------------------------
 
