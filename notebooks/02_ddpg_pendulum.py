@@ -64,6 +64,7 @@ from pathlib import Path
 from IPython.display import Markdown, display
 
 from ddpg_lib import DDPG, Actor, Critic, TrainConfig, make_env, train
+from ddpg_lib.core.agent import critic_parameter_groups
 from ddpg_lib.core.config import PRESETS
 from ddpg_lib.core.reference import textbook_update
 from ddpg_lib.experiments import load_runs
@@ -80,7 +81,6 @@ from ddpg_lib.lessons.pendulum import (
     plot_training_logs,
     protocol_line,
     seed_lines,
-    source_between,
     wall_time_line,
 )
 from ddpg_lib.lessons.render import animate
@@ -195,10 +195,11 @@ print(protocol_line(config))
 # (`critic_weight_decay`). Applied to *every* parameter (Adam's `weight_decay`, as sfujim/TD3's DDPG.py
 # does), it also pulls the output layer's bias towards 0. On the pendulum a good policy earns 1 per step,
 # so its values approach $1/(1-\gamma)$ (printed above), and the decay adds a steady pull on the bias that
-# the TD errors must keep undoing: $Q$ is biased low throughout. Our agent decays the weight matrices only:
+# the TD errors must keep undoing: $Q$ is biased low throughout. Our agent decays the weight matrices only
+# (the parameter groups that `DDPG.__init__` hands to the critic's Adam):
 
 # %%
-print(source_between(DDPG.__init__, "L2 weight decay", "self.critic_opt ="))
+print(inspect.getsource(critic_parameter_groups))
 
 # %% [markdown]
 # **Why truncation still bootstraps.** Episodes stop at a time limit. That is a limit of the

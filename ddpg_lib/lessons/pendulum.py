@@ -13,7 +13,6 @@ evaluation at or above that. It is *perfect* at 1000 (every evaluation episode b
 
 from __future__ import annotations
 
-import inspect
 from collections.abc import Mapping, Sequence
 from dataclasses import dataclass, field
 from typing import Any
@@ -50,14 +49,6 @@ def _minutes(seconds: Sequence[float]) -> str:
     """``7.5`` or ``7.5–8.5`` minutes, from seconds."""
     lo, hi = min(seconds) / 60, max(seconds) / 60
     return f"{lo:.1f}" if round(lo, 1) == round(hi, 1) else f"{lo:.1f}–{hi:.1f}"
-
-
-def source_between(obj: Any, first: str, last: str) -> str:
-    """The source lines of ``obj`` from the first one containing ``first`` to the next containing ``last``."""
-    lines = inspect.getsource(obj).splitlines()
-    start = next(k for k, line in enumerate(lines) if first in line)
-    end = next(k for k in range(start, len(lines)) if last in lines[k])
-    return "\n".join(lines[start:end + 1])
 
 
 def protocol_line(config: TrainConfig) -> str:
