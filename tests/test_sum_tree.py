@@ -295,3 +295,13 @@ def test_bad_input_leaves_tree_unchanged():
     np.testing.assert_array_equal(tree._tree, before)
     with pytest.raises(ValueError, match="all zero"):
         SumTree(3).find([0.0])
+
+
+def test_kernel_arguments_are_the_heap_and_leaf_offset_the_kernels_walk():
+    tree = SumTree(5)
+    tree.update(np.arange(5), np.array([1.0, 2.0, 3.0, 4.0, 0.5]))
+    heap, offset = tree.kernel_arguments()
+    assert offset == 8 and heap.shape == (16, 2)
+    assert (heap[1, 0], heap[1, 1]) == (tree.total, tree.min) == (10.5, 0.5)
+    np.testing.assert_array_equal(heap[offset:offset + 5, 0], tree.leaves())
+    np.testing.assert_array_equal(_find_kernel(heap, offset, np.array([0.5, 9.9])), tree.find([0.5, 9.9]))

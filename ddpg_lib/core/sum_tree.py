@@ -157,6 +157,11 @@ class SumTree:
         values = self._tree[idx + self._size, 0]
         return float(values[0]) if np.ndim(indices) == 0 else values.reshape(np.shape(indices))
 
+    def kernel_arguments(self) -> tuple[np.ndarray, int]:
+        """What the compiled kernels take: the heap of ``(sum, min)`` rows (the root at row 1) and the leaf
+        offset (the smallest power of two >= capacity). For timing the kernels alone; not to be written to."""
+        return self._tree, self._size
+
     def leaves(self) -> np.ndarray:
         """A copy of all ``capacity`` leaf values."""
         return self._tree[self._size:self._size + self.capacity, 0].copy()

@@ -195,7 +195,7 @@ def operation_costs(n: int, batch_size: int = 64, calls: int = 100, repeats: int
     priorities = rng.exponential(1.0, size=n)
     tree = SumTree(n)
     tree.update(np.arange(n), priorities)
-    row: dict[str, float] = {"N": n, "tree MiB": tree._tree.nbytes / 2**20}
+    row: dict[str, float] = {"N": n, "tree MiB": tree.kernel_arguments()[0].nbytes / 2**20}
     for name, (call, inputs) in timed_operations(tree, priorities, rng, batch_size, calls, repeats).items():
         call(*inputs[0][0])  # compile (numba) before timing
         row[name] = per_call_us(call, inputs)
@@ -206,7 +206,7 @@ def timed_operations(tree: SumTree, priorities: np.ndarray, rng: np.random.Gener
                      calls: int, repeats: int) -> dict[str, tuple[Callable[..., Any], list[list[tuple[Any, ...]]]]]:
     """Each operation :func:`operation_costs` times, with its inputs: ``repeats`` passes of ``calls``
     argument tuples (fewer for the naive sample at large N, which reads every priority)."""
-    nodes, size, n = tree._tree, tree._size, len(priorities)
+    (nodes, size), n = tree.kernel_arguments(), len(priorities)
     naive_calls = max(3, min(calls, 2_000_000 // n))
     fractions = rng.random((repeats, calls, batch_size))
     sums = fractions * tree.total
