@@ -338,7 +338,8 @@ display(Markdown(one_at_a_time_report(onebyone_ddpg, runs, threshold=1000, goal=
 #   flatters every method.
 # - A critic's mean $Q$ above $1/(1-\gamma)$ is overestimation, the failure TD3 was designed against.
 # - A preset that changes several details at once cannot say which of them matters; the one-at-a-time
-#   grids can, one algorithm at a time.
+#   grids can, one algorithm at a time. They need not agree: a detail that frees DDPG + PER from its
+#   trap (lesson 3) can cost DDPG its 1000, and the verdicts above say which details do what to each.
 #
 # ## Exercises
 #
