@@ -86,6 +86,39 @@ def test_the_loop_leaves_the_callers_torch_rng_and_threads_as_they_were():
     assert torch.get_num_threads() == threads
 
 
+def test_a_resume_whose_episode_replay_fails_closes_the_loop(monkeypatch):
+    """A checkpoint whose unfinished episode cannot be replayed leaves nothing open: the loop is closed
+    (its environments, and the caller's thread count is theirs again) before the error propagates."""
+    import torch
+
+    config = tiny(torch_threads=1)
+    loop = train_module.TrainingLoop(config)
+    for _ in range(100):
+        loop.advance()
+    state = loop.to_checkpoint()
+    loop.close()
+    threads = torch.get_num_threads()
+    torch.set_num_threads(2)
+    closed, close = [], train_module.TrainingLoop.close
+
+    def recording_close(self):
+        closed.append(self)
+        close(self)
+
+    monkeypatch.setattr(train_module.TrainingLoop, "close", recording_close)
+
+    def refuse(*args):
+        raise ValueError("the episode's observations differ")
+
+    monkeypatch.setattr(train_module, "_replay_episode", refuse)
+    try:
+        with pytest.raises(ValueError, match="observations differ"):
+            train_module.TrainingLoop.from_checkpoint(state, config)
+        assert len(closed) == 1 and torch.get_num_threads() == 2
+    finally:
+        torch.set_num_threads(threads)
+
+
 @pytest.mark.parametrize("algo, stop_at", [("ddpg", 131), ("ddpg_per", 197), ("ddpg_lap", 163), ("ddpg_pal", 150)])
 def test_interrupted_and_resumed_equals_uninterrupted(tmp_path, algo, stop_at):
     schedule = "linear:0:1" if algo in ("ddpg", "ddpg_per") else "constant:0"

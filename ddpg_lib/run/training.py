@@ -258,7 +258,11 @@ class TrainingLoop:
             loop.close()
             raise ValueError(f"resume: {where} holds a state no run of this config can reach ({err}); refusing "
                              "to resume from it: delete it, or train with --overwrite to start afresh") from None
-        loop.obs = _replay_episode(loop.env, config.seed, loop.episode, loop.episode_actions, state["obs"])
+        try:
+            loop.obs = _replay_episode(loop.env, config.seed, loop.episode, loop.episode_actions, state["obs"])
+        except BaseException:
+            loop.close()  # the environments, and the caller's thread count
+            raise
         loop.start_clock()
         return loop
 
