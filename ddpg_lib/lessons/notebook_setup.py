@@ -26,13 +26,14 @@ import time
 from pathlib import Path
 
 from ddpg_lib.core.tasks import MUJOCO_EQUIVALENT, REPORT_TASKS
+from ddpg_lib.core.tasks import SIMULATORS as TASK_SIMULATORS
 from ddpg_lib.run.files import atomic_write_text
 
 # The GitHub repository, ``owner/name``: the setup cell clones it, the "Open in Colab" badges link
 # to it. A fork changes it everywhere with ``python -m ddpg_lib.lessons.notebook_setup set-repo OWNER/NAME``.
 REPO_SLUG = "ddpg-per/ddpg-per"
 SIMULATOR_ENV = "DDPG_LIB_SIMULATOR"
-SIMULATORS = ("auto", "pybullet", "mujoco")
+SIMULATORS = ("auto", *TASK_SIMULATORS)  # auto: PyBullet where it installs, else MuJoCo
 # How long a source build of pybullet takes (Python >= 3.12 has no wheel): minutes, see the README.
 PYBULLET_BUILD_MINUTES = "several"
 
