@@ -15,6 +15,7 @@ import time
 import numpy as np
 import pytest
 import torch
+from holding import holding_env, wait_until_held
 
 from ddpg_lib import DDPG, Batch, PrioritizedReplayBuffer, ReplayBuffer, RunResult, TrainConfig, train
 from ddpg_lib.__main__ import main
@@ -376,13 +377,12 @@ def _wait_for_checkpoint(path, proc, timeout=60.0):
 
 @pytest.mark.slow
 def test_sigterm_writes_a_checkpoint_and_the_run_resumes_exactly(tmp_path, reference):
-    path = tmp_path / "run.json"
-    proc = _start(path)
-    _wait_for_checkpoint(path, proc)
+    path, held = tmp_path / "run.json", tmp_path / "held"
+    proc = subprocess.Popen([sys.executable, "-c", SCRIPT, str(path)], stdout=subprocess.DEVNULL,
+                            stderr=subprocess.DEVNULL, env=holding_env(dict(os.environ), held, 300))
+    wait_until_held(held, 1, proc)  # past its checkpoint at step 300, waiting for the signal
     proc.send_signal(signal.SIGTERM)
-    code = proc.wait(timeout=60)
-    if code == 0:
-        pytest.skip("the run finished before the signal arrived")
+    code = proc.wait(timeout=120)
     assert code == 130 and path.with_suffix(".ckpt").exists() and not path.exists()
     subprocess.run([sys.executable, "-c", SCRIPT, str(path)], check=True)
     np.testing.assert_array_equal(RunResult.load(path).eval_returns, reference.eval_returns)

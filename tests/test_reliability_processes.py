@@ -15,6 +15,7 @@ import time
 from pathlib import Path
 
 import pytest
+from holding import holding_env, wait_until_held
 
 from ddpg_lib import RunResult, TrainConfig
 from ddpg_lib.__main__ import main
@@ -189,14 +190,13 @@ LONG = ["--total-steps", "20000", "--warmup-steps", "20000", "--eval-every", "10
 def test_a_second_train_of_a_run_in_progress_is_refused_and_sigterm_exits_143(tmp_path):
     code = ("import sys\nfrom ddpg_lib.__main__ import main\n"
             "sys.exit(main(['train', *sys.argv[2:], '--out', sys.argv[1]]))")
+    held = tmp_path / "held"
     first = subprocess.Popen([sys.executable, "-c", code, str(tmp_path), *LONG], stdout=subprocess.PIPE,
-                             stderr=subprocess.PIPE, text=True)
+                             stderr=subprocess.PIPE, text=True, env=holding_env(dict(os.environ), held, 1000))
     second = None
     try:
-        deadline = time.monotonic() + 120
-        while not list(tmp_path.glob("runs/*.ckpt")) and time.monotonic() < deadline and first.poll() is None:
-            time.sleep(0.05)  # training, past its first checkpoint
-        assert first.poll() is None and list(tmp_path.glob("runs/*.lock"))
+        assert wait_until_held(held, 1, first) == [first.pid]  # training, past its first checkpoint
+        assert list(tmp_path.glob("runs/*.ckpt")) and list(tmp_path.glob("runs/*.lock"))
         second = subprocess.Popen([sys.executable, "-c", code, str(tmp_path), *LONG, "--overwrite"],
                                   stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
         _, refused = second.communicate(timeout=120)
@@ -245,17 +245,17 @@ def _owners(runs: Path) -> list[int]:
 # SIGINT: Python's exit for an unhandled Ctrl-C, killed by SIGINT (a shell reports 130, as for train)
 def test_a_signal_to_reproduce_reaches_its_runs_which_checkpoint_and_resume(tmp_path, sig, code, jobs):
     env = {**os.environ, "DDPG_LIB_QUICK": "1"}
-    proc = subprocess.Popen([sys.executable, "-c", GRID, str(tmp_path), jobs], env=env, stdout=subprocess.PIPE,
+    held = tmp_path / "held"
+    holding = holding_env(env, held, 1500)  # past the first checkpoint
+    proc = subprocess.Popen([sys.executable, "-c", GRID, str(tmp_path), jobs], env=holding, stdout=subprocess.PIPE,
                             stderr=subprocess.PIPE, text=True)
     runs, owners = tmp_path / "runs", []
     try:
-        deadline = time.monotonic() + 120
-        while len(list(runs.glob("*.ckpt"))) < int(jobs) and time.monotonic() < deadline and proc.poll() is None:
-            time.sleep(0.1)
+        held_pids = wait_until_held(held, int(jobs), proc)
         owners = _owners(runs)
-        assert owners and proc.poll() is None, "no run was in progress to interrupt"
+        assert sorted(owners) == held_pids  # the runs holding the locks are the ones held
         proc.send_signal(sig)  # to the grid's process alone, as a scheduler or `kill PID` sends it
-        _, err = proc.communicate(timeout=120)
+        _, err = proc.communicate(timeout=300)
         assert proc.returncode == code, err
         assert f"interrupted by {signal.Signals(sig).name}" in err and "run the same command again" in err
         assert not any(_alive(pid) for pid in owners)  # every run stopped with the grid, none runs on unseen
