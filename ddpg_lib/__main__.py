@@ -100,7 +100,7 @@ def _add_train_parser(sub: Any) -> None:
     _add_config_flags(p)
     p.add_argument("--preset", choices=sorted(PRESETS), default=None,
                    help="start from a named set of field values (td3-repo: the report's likely code path, "
-                        "see the README); flags given explicitly win")
+                        "see the book's td3-repo page); flags given explicitly win")
     p.add_argument("--out", type=Path, default=Path("."),
                    help=f"results folder: the run file goes to OUT/{RUNS_DIR}/<run id>.json, where report OUT "
                         f"finds it (default: ., so {RUNS_DIR}/<run id>.json)")
@@ -116,7 +116,8 @@ def _add_show_parser(sub: Any) -> None:
     p.add_argument("run_file", type=Path,
                    help=f"a run file; a run id (the file's name without .json, looked up in {RUNS_DIR}/); "
                         f"or a folder, for its newest run file (in its {RUNS_DIR}/ if it has one)")
-    p.add_argument("--png", type=Path, default=None, help="where to save the plot (default: beside the file)")
+    p.add_argument("--png", type=Path, default=None,
+                   help="where to save the plot (default: <run id>.png in the current folder)")
 
 
 def _add_reproduce_parser(sub: Any) -> None:
@@ -201,6 +202,8 @@ def _train_locked(args: argparse.Namespace, config: TrainConfig, files: RunFiles
         print(f"{path} is already a finished run with this config: nothing to do")
         print(f"see it with: {show_command(path)}")
         return 0
+    if args.resume and not args.overwrite and not files.checkpoint.exists():
+        print(f"--resume: no checkpoint at {files.checkpoint}; starting afresh", file=sys.stderr)
     from ddpg_lib.run.training import train  # torch and the simulator load here
 
     try:
@@ -235,7 +238,7 @@ def _show(args: argparse.Namespace) -> int:
     if run_file != args.run_file:
         print(f"run file: {run_file}")
     print(run.summary())
-    png = args.png or run_file.with_suffix(".png")
+    png = args.png or Path(run_file.stem + ".png")  # where the user is, never inside the results
     if not png.parent.is_dir():
         raise UsageError(f"--png: no such folder {png.parent}")
     plot_run(run).savefig(png, dpi=110, bbox_inches="tight")

@@ -61,6 +61,9 @@ def test_unparseable_values_are_argparse_errors(capsys):
 
 def test_train_then_show(tmp_path, capsys, monkeypatch):
     monkeypatch.delenv("DDPG_LIB_QUICK", raising=False)  # the file name lists the non-default fields
+    here = tmp_path / "here"  # the user's working folder
+    here.mkdir()
+    monkeypatch.chdir(here)
     assert main(["train", "--env-id", "HopperBulletEnv-v0", "--algo", "ddpg_per", "--out", str(tmp_path), *TINY]) == 0
     files = list(tmp_path.glob("runs/*.json"))  # <out>/runs/<run id>.json, as reproduce writes
     assert [f.name for f in files] == ["HopperBulletEnv-v0__ddpg_per__beta-constant_0__total_steps-120__eval_every-60"
@@ -70,8 +73,9 @@ def test_train_then_show(tmp_path, capsys, monkeypatch):
     assert main(["show", str(files[0])]) == 0
     out = capsys.readouterr().out
     assert "best mean return" in out
-    png = files[0].with_suffix(".png")
-    assert png.exists() and png.read_bytes()[:4] == b"\x89PNG"
+    png = here / files[0].with_suffix(".png").name  # where the user is, not beside the run file
+    assert png.exists() and png.read_bytes()[:4] == b"\x89PNG" and f"learning curve: {png.name}" in out
+    assert not list(files[0].parent.glob("*.png"))  # runs/ left as it was
 
 
 def test_quick_mode_shortens_the_default_run(tmp_path, monkeypatch):
@@ -127,7 +131,7 @@ def test_train_prints_the_show_command_to_run_next(tmp_path, capsys, monkeypatch
     assert Path(command[4]).is_file() and Path(command[4]).parent == Path("runs")
     assert main(command[3:]) == 0
     assert "best mean return" in capsys.readouterr().out
-    assert Path(command[4]).with_suffix(".png").is_file()
+    assert Path(Path(command[4]).stem + ".png").is_file() and not Path(command[4]).with_suffix(".png").exists()
 
 
 def _committed_runs(folder: Path, names: list[str]) -> list[Path]:
@@ -175,3 +179,31 @@ def test_help_and_argument_errors_import_no_torch_or_simulator(argv):
     result = subprocess.run([sys.executable, "-c", probe], capture_output=True, text=True, check=True)
     last = result.stdout.strip().splitlines()[-1]
     assert last == f"exit {0 if '--help' in argv else 2} heavy []", result.stderr
+
+
+def test_show_of_a_committed_run_leaves_the_results_folder_untouched(tmp_path, capsys, monkeypatch):
+    """``show`` on a file in the repository's results/runs/ writes its PNG where the user is."""
+    run = RESULTS / "runs" / "InvertedPendulumBulletEnv-v0__ddpg__seed0.json"
+    monkeypatch.chdir(tmp_path)
+    assert main(["show", str(run)]) == 0
+    assert (tmp_path / f"{run.stem}.png").is_file() and not run.with_suffix(".png").exists()
+
+
+def test_resume_without_a_checkpoint_says_it_starts_afresh(tmp_path, capsys):
+    assert main(["train", *TINY, "--out", str(tmp_path), "--resume"]) == 0
+    err = capsys.readouterr().err
+    assert "--resume: no checkpoint at " in err and "starting afresh" in err
+
+
+def test_train_help_is_plain_text_that_points_to_the_book():
+    out = subprocess.run([sys.executable, "-m", "ddpg_lib", "train", "--help"], capture_output=True, text=True,
+                         check=True).stdout
+    assert "README" not in out and "``" not in out and ":func:`" not in out and ":class:`" not in out
+    assert "book's Protocol page" in " ".join(out.split())
+
+
+def test_a_mujoco_id_without_mujoco_is_one_line_naming_the_extra(tmp_path, capsys, monkeypatch):
+    monkeypatch.setitem(sys.modules, "mujoco", None)  # import mujoco raises ImportError
+    assert main(["train", "--env-id", "InvertedPendulum-v5", *TINY, "--out", str(tmp_path)]) == 2
+    err = capsys.readouterr().err
+    assert err.count("\n") == 1 and 'pip install -e ".[mujoco]"' in err and "InvertedPendulum-v5" in err

@@ -513,3 +513,27 @@ def test_settings_that_change_the_computation_still_block_resume(mid_run, tmp_pa
         train(dataclasses.replace(config, gamma=0.9, checkpoint_every=50), run_path=tmp_path / "run.json",
               resume=True, progress=False)
 
+
+
+def test_temporaries_of_a_writer_killed_mid_write_are_removed_at_the_next_start(tmp_path):
+    """kill -9 during a checkpoint write leaves ``.run.ckpt.PID.*.tmp`` behind; the next train of the run
+    removes those of dead writers (and of the older naming, without a pid) and keeps a live writer's."""
+    import subprocess
+    import sys
+
+    from ddpg_lib.run.files import remove_orphaned_temporaries
+
+    run = tmp_path / "run.json"
+    dead = int(subprocess.run([sys.executable, "-c", "import os; print(os.getpid())"], capture_output=True,
+                              text=True).stdout)
+    orphans = [tmp_path / f".run.ckpt.{dead}.k2j4x9.tmp", tmp_path / ".run.ckpt.a8b1c2d3.tmp",
+               tmp_path / f".run.json.{dead}.q1w2e3.tmp", tmp_path / f".run.best_actor.pt.{dead}.z9y8.tmp"]
+    live = tmp_path / f".run.ckpt.{os.getpid()}.r5t6y7.tmp"
+    other = tmp_path / f".other.ckpt.{dead}.u8i9o0.tmp"
+    for f in (*orphans, live, other):
+        f.write_bytes(b"half a checkpoint")
+    train(tiny(), run_path=run, progress=False)
+    assert not any(f.exists() for f in orphans)
+    assert live.exists() and other.exists()  # a writer still running, and another run's file, are left alone
+    assert remove_orphaned_temporaries(run.with_suffix(".ckpt")) == []
+    assert sorted(p.name for p in tmp_path.iterdir() if p.name.endswith(".tmp")) == sorted([live.name, other.name])

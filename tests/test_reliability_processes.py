@@ -268,3 +268,30 @@ def test_a_signal_to_reproduce_reaches_its_runs_which_checkpoint_and_resume(tmp_
         for pid in owners + [proc.pid]:  # a run the old code left running: ours, stopped by its pid
             if _alive(pid):
                 os.kill(pid, signal.SIGKILL)
+
+
+@pytest.mark.slow
+def test_a_signal_that_lands_while_a_run_starts_still_reaches_that_run(tmp_path, monkeypatch):
+    """The grid lists a run's process only once it has started: a signal handled in between must still be
+    forwarded to it, or the grid waits for the whole run and leaves it training."""
+    import multiprocessing.context
+
+    from ddpg_lib.experiments import running
+
+    config = TrainConfig(env_id="InvertedPendulumBulletEnv-v0", total_steps=50_000, warmup_steps=50_000,
+                         eval_every=50_000, eval_episodes=1, buffer_size=500, checkpoint_every=500)
+    workers = running._Workers(2, tmp_path, bar=type("Bar", (), {"update": lambda self, n: None})())
+    started = multiprocessing.context.SpawnProcess.start
+    pids = []
+
+    def start_then_signal(process):
+        started(process)
+        pids.append(process.pid)
+        workers._forward(signal.SIGTERM, None)  # as if SIGTERM arrived here, before the process is listed
+
+    monkeypatch.setattr(multiprocessing.context.SpawnProcess, "start", start_then_signal)
+    with pytest.raises(KeyboardInterrupt) as stopped:
+        workers.run([config])
+    assert getattr(stopped.value, "signum", None) == signal.SIGTERM
+    assert len(pids) == 1 and not _alive(pids[0])
+    assert not run_file_path(config, tmp_path).exists()  # stopped, not trained to the end

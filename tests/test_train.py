@@ -8,6 +8,7 @@ import shutil
 import gymnasium as gym
 import numpy as np
 import pytest
+import torch
 
 from ddpg_lib import RunResult, TrainConfig, train
 
@@ -223,6 +224,11 @@ def test_best_actor_is_saved_and_reproduces_its_evaluation(tmp_path):
     np.testing.assert_allclose(again, run.eval_returns[k])
     with pytest.raises(ValueError, match="exploration"):
         policy.act(np.zeros(4), explore=True)
+    state = torch.load(RunFiles(path).best_actor, weights_only=True)
+    next(iter(state["actor"].values())).view(-1)[0] = float("nan")
+    torch.save(state, tmp_path / "nan_actor.pt")
+    with pytest.raises(ValueError, match="nan_actor.pt: the saved actor holds NaN"):
+        load_policy(tmp_path / "nan_actor.pt")
 
 
 @pytest.mark.parametrize("where", ["update", "evaluate"])

@@ -8,7 +8,14 @@ import numpy as np
 import pytest
 
 from ddpg_lib.lessons.render import frames_to_gif, is_blank, rollout_frames
-from ddpg_lib.lessons.widgets import alpha_widget, beta_widget, is_weights, sampling_probabilities, schedule_widget
+from ddpg_lib.lessons.widgets import (
+    alpha_widget,
+    beta_widget,
+    figure_png,
+    is_weights,
+    sampling_probabilities,
+    schedule_widget,
+)
 
 
 @pytest.mark.parametrize("make", [lambda: alpha_widget(np.arange(1.0, 11.0)),
@@ -34,6 +41,21 @@ def test_probability_and_weight_formulas():
     np.testing.assert_allclose(is_weights(p, 0.0), 1.0)
     w = is_weights(p, 1.0)
     np.testing.assert_allclose(w, p.min() / p)  # (N P)^-1 normalised by its max
+
+
+@pytest.mark.parametrize("alpha", [-2.0, 10.5, float("nan")])
+def test_a_slider_picture_of_an_alpha_out_of_range_is_refused_naming_alpha(alpha):
+    plot = alpha_widget(np.arange(1.0, 11.0))
+    with pytest.raises(ValueError, match=r"alpha must be"):
+        figure_png(plot.draw, alpha=alpha)
+    with pytest.raises(ValueError, match=r"alpha must be"):
+        sampling_probabilities(np.arange(3.0), alpha)
+
+
+@pytest.mark.parametrize("beta", [-0.5, 1.5, float("inf")])
+def test_importance_weights_refuse_a_beta_outside_0_1(beta):
+    with pytest.raises(ValueError, match=r"beta must be"):
+        is_weights(np.full(4, 0.25), beta)
 
 
 class ConstantPolicy:

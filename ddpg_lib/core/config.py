@@ -7,6 +7,7 @@ report; the CLI (``python -m ddpg_lib train --help``) exposes every field as a f
 from __future__ import annotations
 
 import dataclasses
+import re
 from dataclasses import dataclass
 from typing import Any
 
@@ -65,7 +66,7 @@ class TrainConfig:
     """Adam learning rate of the critic."""
     critic_weight_decay: float = 1e-2
     """L2 weight decay of the critic's weight matrices (added to the gradient, as in the DDPG paper;
-    biases are not decayed, see the README)."""
+    biases are not decayed, see the book's Protocol page)."""
     noise: str = "gaussian"
     """Exploration noise: ``gaussian`` (the report's N(0, noise_std)) or ``ou`` (Ornstein-Uhlenbeck)."""
     noise_std: float = 0.1
@@ -90,7 +91,7 @@ class TrainConfig:
     """Updates begin once the buffer holds this many transitions (default: one batch)."""
     warmup_steps: int = 10_000
     """Act uniformly at random, without updates, for the first this many steps (not stated by the
-    report; chosen by the committed Hopper ablation, see the README)."""
+    report; chosen by the committed Hopper ablation, see the book's Ablation page)."""
     batch_norm: bool = False
     """Batch normalisation as in the DDPG paper's low-dimensional setup (not in the report)."""
     final_init: str = "small"
@@ -111,10 +112,10 @@ class TrainConfig:
     independent_rngs: bool = False
     """Give the agent (warm-up actions, exploration noise) and the replay buffer (sampling) independent
     random streams, spawned from ``SeedSequence(seed)``. Off by default: every committed run seeded
-    both with ``default_rng(seed)``, one stream read at two offsets (see the README)."""
+    both with ``default_rng(seed)``, one stream read at two offsets (see the book's Protocol page)."""
     device: str = "cpu"
     """``cpu`` (default: at batch 64 with 400-300 networks a GPU's launch overhead outweighs its speed,
-    see the README), ``cuda``, or ``auto`` (CUDA when available, else CPU)."""
+    see the book's Performance page), ``cuda``, or ``auto`` (CUDA when available, else CPU)."""
     compile_update: bool = False
     """Train with the update's forward and backward passes compiled by TorchInductor (the training loop
     wraps the agent in ``ddpg_lib.core.compiled.CompiledUpdate``): faster updates on a CPU after a first
@@ -200,8 +201,16 @@ def computation_differences(old: TrainConfig, new: TrainConfig) -> str:
                      if f not in EXECUTION_FIELDS and getattr(old, f) != getattr(new, f))
 
 
+def plain_text(rst: str) -> str:
+    """``x`` -> x, :func:`~a.b` -> b, :func:`a.b` -> a.b: a docstring as a terminal shows it."""
+    text = re.sub(r":[a-z]+:`~[\w.]*?([\w]+)`", r"\1", rst)
+    text = re.sub(r":[a-z]+:`([^`]+)`", r"\1", text)
+    return text.replace("``", "")
+
+
 def field_docs() -> dict[str, str]:
-    """The docstring under each field, read from the source (used for the CLI's ``--help``)."""
+    """The docstring under each field, read from the source, as plain text (the CLI's ``--help``):
+    reStructuredText's ``literal`` and :role:`target` markup become the bare names."""
     import ast
     import inspect
     import textwrap
@@ -211,5 +220,5 @@ def field_docs() -> dict[str, str]:
     body = tree.body[0].body  # type: ignore[attr-defined]
     for node, nxt in zip(body, body[1:]):
         if isinstance(node, ast.AnnAssign) and isinstance(nxt, ast.Expr) and isinstance(nxt.value, ast.Constant):
-            docs[node.target.id] = str(nxt.value.value)  # type: ignore[union-attr]
+            docs[node.target.id] = plain_text(str(nxt.value.value))  # type: ignore[union-attr]
     return docs

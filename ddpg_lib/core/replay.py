@@ -57,6 +57,8 @@ def sampling_probabilities(td_errors: ArrayLike, alpha: float, eps: float = 1e-6
     ``alpha = 0`` is uniform, ``alpha = 1`` proportional to ``|delta|``. The buffer keeps the
     numerators ``p_i^alpha`` in its sum tree and the denominator is the tree's total.
     """
+    alpha = number("alpha", alpha, ge=0.0, le=10.0)  # TrainConfig's range: 0 uniform, 1 proportional
+    eps = number("eps", eps, ge=0.0)
     p = (np.abs(np.asarray(td_errors, dtype=np.float64)) + eps) ** alpha
     return p / p.sum()
 
@@ -84,6 +86,7 @@ def is_weights(probs: ArrayLike, beta: float) -> np.ndarray:
     gets from :meth:`SumTree.sample_stratified <ddpg_lib.core.sum_tree.SumTree.sample_stratified>`, from the
     tree's minimum.
     """
+    beta = number("beta", beta, ge=0.0, le=1.0)
     probs = np.asarray(probs, dtype=np.float64)
     w = (probs.size * probs) ** -beta
     return w / w.max()

@@ -228,6 +228,8 @@ class _Workers:
         process = mp.get_context("spawn").Process(target=_run_child, args=((config, self.out_dir),))
         process.start()
         self.running[run_id(config)] = process
+        if self.signum is not None:  # the signal landed while the process started, before it was listed
+            self._signal(process, self.signum)
 
     def _exited(self) -> list[tuple[str, int]]:
         """(run id, exit code) of the processes that exit within a second."""
@@ -243,11 +245,15 @@ class _Workers:
 
     def _forward(self, signum: int, frame: Any) -> None:
         self.signum = self.signum or signum
-        for process in self.running.values():
-            try:
-                os.kill(process.pid, signum)
-            except ProcessLookupError:
-                pass
+        for process in list(self.running.values()):
+            self._signal(process, signum)
+
+    @staticmethod
+    def _signal(process: Any, signum: int) -> None:
+        try:
+            os.kill(process.pid, signum)
+        except ProcessLookupError:
+            pass
 
 
 @contextmanager

@@ -65,6 +65,14 @@ def _register_pybullet(env_id: str) -> None:
             f"Or use {alternative}, which installs from wheels on every Python.") from err
 
 
+def _require_mujoco(env_id: str) -> None:
+    try:
+        import mujoco  # noqa: F401
+    except ImportError as err:
+        raise ImportError(f'{env_id} needs MuJoCo: pip install -e ".[mujoco]" from this repository '
+                          f'(or pip install "gymnasium[mujoco]")') from err
+
+
 def make_env(env_id: str, seed: int | None = None, render_mode: str | None = None) -> gym.Env:
     """Create ``env_id`` with its 1000-step time limit; with ``seed``, seed its reset and action space.
 
@@ -78,6 +86,8 @@ def make_env(env_id: str, seed: int | None = None, render_mode: str | None = Non
     check_env_id(env_id)
     if env_id in PYBULLET_IDS:
         _register_pybullet(env_id)
+    elif env_id in MUJOCO_IDS:
+        _require_mujoco(env_id)
     with quiet_c_output():  # PyBullet connects to its physics server at the first reset
         env = gym.make(env_id, render_mode=render_mode)
         if seed is not None:

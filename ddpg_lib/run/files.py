@@ -3,6 +3,7 @@ resumed run) never sees half a file. Run files, checkpoints and saved actors all
 
 from __future__ import annotations
 
+import glob
 import io
 import os
 import tempfile
@@ -15,7 +16,7 @@ def atomic_write_bytes(path: str | os.PathLike, payload: bytes) -> None:
     gets the usual permissions (``0o666`` less the umask), not ``mkstemp``'s private ``0o600``."""
     path = Path(path)
     path.parent.mkdir(parents=True, exist_ok=True)
-    fd, tmp = tempfile.mkstemp(dir=path.parent, prefix=f".{path.name}.", suffix=".tmp")
+    fd, tmp = tempfile.mkstemp(dir=path.parent, prefix=f".{path.name}.{os.getpid()}.", suffix=".tmp")
     try:
         with os.fdopen(fd, "wb") as f:
             f.write(payload)
@@ -25,6 +26,31 @@ def atomic_write_bytes(path: str | os.PathLike, payload: bytes) -> None:
         if os.path.exists(tmp):
             os.unlink(tmp)
         raise
+
+
+def remove_orphaned_temporaries(path: str | os.PathLike) -> list[Path]:
+    """Remove the temporary files that writers of ``path`` killed mid-write (``kill -9``, a lost machine)
+    left beside it: ``.NAME.PID.*.tmp`` of a process no longer running, and ``.NAME.*.tmp`` without a pid
+    (the naming before the pid was added). A live writer's file stays. Returns what was removed."""
+    path = Path(path)
+    removed = []
+    for tmp in path.parent.glob(f".{glob.escape(path.name)}.*.tmp"):
+        writer = tmp.name[len(path.name) + 2:-len(".tmp")].split(".")
+        if len(writer) == 2 and writer[0].isdigit() and _is_running(int(writer[0])):
+            continue
+        tmp.unlink(missing_ok=True)
+        removed.append(tmp)
+    return removed
+
+
+def _is_running(pid: int) -> bool:
+    try:
+        os.kill(pid, 0)
+    except ProcessLookupError:
+        return False
+    except PermissionError:  # another user's process
+        return True
+    return True
 
 
 def atomic_write_text(path: str | os.PathLike, text: str) -> None:

@@ -51,4 +51,7 @@ def load_policy(path: str | os.PathLike) -> Policy:
     path = Path(path)
     if not path.exists():
         raise FileNotFoundError(f"no saved actor at {path}")
-    return Policy(torch.load(path, weights_only=True))
+    state = torch.load(path, weights_only=True)
+    if not all(torch.isfinite(t).all() for t in state["actor"].values()):
+        raise ValueError(f"{path}: the saved actor holds NaN or infinite weights; it is no policy to run")
+    return Policy(state)

@@ -42,6 +42,7 @@ from ddpg_lib.core.schedules import parse_schedule
 from ddpg_lib.run.checkpoint import check_training_state, load_checkpoint, save_checkpoint
 from ddpg_lib.run.envs import env_dims, make_env
 from ddpg_lib.run.evaluation import evaluate_episodes
+from ddpg_lib.run.files import remove_orphaned_temporaries
 from ddpg_lib.run.interrupts import DeferredInterrupt
 from ddpg_lib.run.policy import save_actor
 from ddpg_lib.run.progress import progress_bar
@@ -321,6 +322,9 @@ def train(config: TrainConfig, run_path: str | os.PathLike | None = None, resume
         finished = _finished_run_or_refusal(config, files, ckpt, resume)
         if finished is not None:
             return finished
+    written = ([files.run_file, files.best_actor] if files is not None else []) + [ckpt]
+    for path in (p for p in written if p is not None):
+        remove_orphaned_temporaries(path)  # what a writer killed mid-write left beside it
     for folder in {path.parent for path in (files.run_file if files is not None else None, ckpt) if path is not None}:
         check_writable(folder)  # before the run, not after it
     loop = _start_loop(config, files, ckpt, resume)
