@@ -61,3 +61,35 @@ def test_trains_default_output_folder_is_ignored_and_the_committed_runs_are_not(
 
     assert ignored("runs/InvertedPendulumBulletEnv-v0__ddpg__seed0.json")
     assert not ignored("results/runs/InvertedPendulumBulletEnv-v0__ddpg__seed0.json")
+
+
+BUILD_WITH_DEPRECATIONS_AS_ERRORS = """
+import sys, warnings
+from setuptools.warnings import SetuptoolsDeprecationWarning
+warnings.simplefilter("error", SetuptoolsDeprecationWarning)
+from setuptools import build_meta
+print(build_meta.build_wheel(sys.argv[1]))
+"""
+
+
+def test_the_package_builds_with_setuptools_deprecations_as_errors(tmp_path):
+    """The license is an SPDX string (PEP 639): setuptools ends support for the TOML-table form on
+    2027-02-18, and every lesson's setup cell installs this repository. The wheel is built from a copy
+    of the sources, with setuptools' deprecation warnings turned into errors."""
+    import zipfile
+
+    source = tmp_path / "source"
+    source.mkdir()
+    for name in ("pyproject.toml", "README.md", "LICENSE"):
+        shutil.copy(ROOT / name, source / name)
+    shutil.copytree(ROOT / "ddpg_lib", source / "ddpg_lib", ignore=shutil.ignore_patterns("__pycache__"))
+    (tmp_path / "dist").mkdir()
+    built = subprocess.run([sys.executable, "-c", BUILD_WITH_DEPRECATIONS_AS_ERRORS, str(tmp_path / "dist")],
+                           cwd=source, capture_output=True, text=True)
+    assert built.returncode == 0, built.stderr[-3000:]
+    wheel = tmp_path / "dist" / built.stdout.strip().splitlines()[-1]
+    with zipfile.ZipFile(wheel) as archive:
+        metadata = next(n for n in archive.namelist() if n.endswith(".dist-info/METADATA"))
+        text = archive.read(metadata).decode()
+        assert "License-Expression: MIT" in text
+        assert any(n.endswith(".dist-info/licenses/LICENSE") for n in archive.namelist())
