@@ -14,9 +14,13 @@ What Colab does, and this simulation with it:
 * quick mode (``DDPG_LIB_QUICK=1``).
 
 A second pass makes pybullet unimportable, so the lessons that need a simulator take their MuJoCo
-path. Slow (a virtual environment, installs, eight notebook runs: several minutes), so it runs only
-with ``DDPG_LIB_COLAB_SIM=1``, which ``.ci/run`` sets: ``DDPG_LIB_COLAB_SIM=1 DDPG_LIB_QUICK=1
-python -m pytest tests/test_colab_simulation.py -q``. Per-cell wall times (the install times the
+path. A third runs every lesson on CPython 3.13, Colab's own Python, where PyBullet truly has no wheel
+and no blocker is needed: with ``DDPG_LIB_COLAB_PYTHON313`` naming that interpreter (``.ci/run`` makes
+one from Debian 13's packages, ``.ci/python313.sh``); its virtual environment takes torch 2.13.0 from
+the package index, the CUDA build Colab has, which runs on the CPU. Slow (virtual environments,
+installs, twenty notebook runs: many minutes), so it runs only with ``DDPG_LIB_COLAB_SIM=1``, which
+``.ci/run`` sets: ``DDPG_LIB_COLAB_SIM=1 DDPG_LIB_QUICK=1 python -m pytest tests/test_colab_simulation.py
+-q``. Per-cell wall times (the install times the
 README quotes) are printed with ``-s``.
 """
 
@@ -41,7 +45,7 @@ WITH_RESULTS = [name for name in LESSONS if "committed_experiment(" in (ROOT / "
 SHOWN = "Committed results shown: {}"
 # What Colab has before any cell runs (ipywidgets: Colab has long shipped 7.7.x).
 COLAB_PACKAGES = ["numpy", "scipy", "matplotlib", "ipywidgets==7.7.*", "ipykernel", "nbclient", "nbformat",
-                  "tqdm", "numba", "pillow"]
+                  "tqdm", "numba", "pandas", "pillow"]
 
 pytestmark = [pytest.mark.slow,
               pytest.mark.skipif(os.environ.get("DDPG_LIB_COLAB_SIM") != "1",
@@ -55,13 +59,21 @@ def test_every_lesson_is_simulated():
     assert WITH_SIMULATOR == WITH_RESULTS  # a lesson shows the results of the simulator it asks for
 
 
-@pytest.fixture(scope="module")
-def colab(tmp_path_factory):
-    """A virtual environment with Colab's packages, a bare clone of HEAD and the stub's startup file."""
-    base = tmp_path_factory.mktemp("colab")
+PYTHON313 = os.environ.get("DDPG_LIB_COLAB_PYTHON313")
+
+
+def make_colab(base: Path, interpreter: str) -> dict:
+    """A virtual environment of ``interpreter`` with Colab's packages, a bare clone of HEAD and the stub's
+    startup file. pip comes from the package index, not from the interpreter's ensurepip (Debian's
+    points at wheels of the system's own, older Python)."""
     venv = base / "venv"
-    subprocess.run([sys.executable, "-m", "venv", str(venv)], check=True)
+    subprocess.run([interpreter, "-m", "venv", "--without-pip", str(venv)], check=True)
     python = venv / "bin" / "python"
+    wheels = base / "pip_wheel"
+    subprocess.run([sys.executable, "-m", "pip", "download", "--quiet", "--no-deps", "-d", str(wheels), "pip"],
+                   check=True)
+    pip_wheel = str(next(wheels.glob("pip-*.whl")))
+    subprocess.run([str(python), f"{pip_wheel}/pip", "install", "--quiet", "--no-index", pip_wheel], check=True)
     pip = [str(python), "-m", "pip", "install", "--quiet", "--disable-pip-version-check"]
     subprocess.run([*pip, "torch==2.13.0"], check=True)
     subprocess.run([*pip, *COLAB_PACKAGES], check=True)
@@ -75,8 +87,26 @@ def colab(tmp_path_factory):
     return dict(base=base, python=python, bare=bare, ipython_dir=ipython_dir, store=store)
 
 
+@pytest.fixture(scope="module")
+def colab(tmp_path_factory):
+    """Colab on this Python (3.11: both simulators install from wheels)."""
+    return make_colab(tmp_path_factory.mktemp("colab"), sys.executable)
+
+
+@pytest.fixture(scope="module")
+def colab313(tmp_path_factory):
+    """Colab on its own Python, 3.13."""
+    if not PYTHON313:
+        pytest.skip("set DDPG_LIB_COLAB_PYTHON313 to a CPython 3.13 (.ci/python313.sh makes one; .ci/run does)")
+    version = subprocess.run([PYTHON313, "-c", "import sys; print(sys.version_info[:2])"], capture_output=True,
+                             text=True, check=True).stdout.strip()
+    assert version == "(3, 13)", f"DDPG_LIB_COLAB_PYTHON313 is Python {version}"
+    return make_colab(tmp_path_factory.mktemp("colab313"), PYTHON313)
+
+
 def run_like_colab(colab: dict, lesson: str, no_pybullet: bool) -> dict:
     name = f"{lesson}{'_mujoco' if no_pybullet else ''}"
+    print(f"\n{name} on {colab['python']}")
     workdir = colab["base"] / f"content_{name}"
     workdir.mkdir()
     notebook = colab["store"] / f"{lesson}.ipynb"
@@ -118,7 +148,21 @@ def test_lesson_runs_as_in_colab(colab, lesson):
 @pytest.mark.parametrize("lesson", WITH_SIMULATOR)
 def test_lesson_runs_as_in_colab_without_pybullet(colab, lesson):
     result = run_like_colab(colab, lesson, no_pybullet=True)
+    assert_mujoco_path(outputs_text(result["executed"]))
+
+
+@pytest.mark.parametrize("lesson", LESSONS)
+def test_lesson_runs_as_in_colab_on_its_python_313(colab313, lesson):
+    """Colab's interpreter: no PyBullet wheel, no blocker; the MuJoCo path is the only one."""
+    result = run_like_colab(colab313, lesson, no_pybullet=False)
     text = outputs_text(result["executed"])
+    assert "Traceback" not in text
+    if lesson in WITH_SIMULATOR:
+        assert_mujoco_path(text)
+        assert "has no PyBullet wheel" in text
+
+
+def assert_mujoco_path(text: str) -> None:
     assert "Using MuJoCo" in text
     assert "Traceback" not in text
     # Colab's path: the committed MuJoCo runs, or, for an experiment whose MuJoCo runs are not committed
