@@ -35,7 +35,8 @@ def test_help_lists_every_config_field_with_its_doc():
 
 
 @pytest.mark.parametrize("args, words", [
-    (["train", "--env-id", "Nope-v0"], ["env_id", "supported"]),
+    (["train", "--env-id", "Nope-v0"], ["env_id", "gymnasium has no environment"]),
+    (["train", "--env-id", "CartPole-v1", "--total-steps", "100"], ["CartPole-v1", "continuous actions"]),
     (["train", "--total-steps", "-5"], ["total_steps", "[1, "]),
     (["train", "--beta-schedule", "linear:0"], ["beta_schedule", "linear:B0:B1"]),
     (["train", "--algo", "td3"], ["algo", "ddpg_per"]),
@@ -168,13 +169,16 @@ def test_show_names_an_empty_folder(tmp_path, capsys):
 @pytest.mark.parametrize("argv", [["--help"], ["train", "--help"], ["show", "--help"], ["train", "--algo", "td3"],
                                   ["train", "--env-id", "Nope-v0"]])
 def test_help_and_argument_errors_import_no_torch_or_simulator(argv):
-    """``--help`` and a bad value answer before torch, gymnasium, the simulators or numba load."""
+    """``--help`` and a bad value answer before torch, gymnasium, the simulators or numba load; an unknown
+    env id only reads gymnasium's registry (which imports gymnasium, but no simulator and no torch)."""
+    heavy = ["torch", "pybullet", "pybullet_envs_gymnasium", "mujoco", "numba"]
+    if "--env-id" not in argv:
+        heavy.append("gymnasium")
     probe = ("import runpy, sys\n"
              f"sys.argv = ['ddpg_lib', *{argv!r}]\n"
              "try:\n    runpy.run_module('ddpg_lib', run_name='__main__', alter_sys=True)\n"
              "except SystemExit as exit_:\n    code = exit_.code\n"
-             "heavy = [m for m in ('torch', 'gymnasium', 'pybullet', 'pybullet_envs_gymnasium', 'mujoco', 'numba') "
-             "if m in sys.modules]\n"
+             f"heavy = [m for m in {heavy!r} if m in sys.modules]\n"
              "print('exit', code, 'heavy', heavy)\n")
     result = subprocess.run([sys.executable, "-c", probe], capture_output=True, text=True, check=True)
     last = result.stdout.strip().splitlines()[-1]
@@ -207,3 +211,10 @@ def test_a_mujoco_id_without_mujoco_is_one_line_naming_the_extra(tmp_path, capsy
     assert main(["train", "--env-id", "InvertedPendulum-v5", *TINY, "--out", str(tmp_path)]) == 2
     err = capsys.readouterr().err
     assert err.count("\n") == 1 and 'pip install -e ".[mujoco]"' in err and "InvertedPendulum-v5" in err
+
+
+def test_any_gymnasium_task_with_box_actions_trains_from_the_cli(tmp_path, capsys):
+    """Classic control, no simulator package: the task table describes tasks, it is no gate."""
+    assert main(["train", "--env-id", "Pendulum-v1", *TINY, "--out", str(tmp_path)]) == 0
+    run = json.loads(next(tmp_path.glob("runs/Pendulum-v1__*.json")).read_text())
+    assert run["status"] == "complete" and run["simulator"] == "other" and len(run["eval_steps"]) == 2

@@ -41,11 +41,23 @@ def test_seeding_covers_reset_and_action_space(env_id):
     assert not np.array_equal(a1, a3)
 
 
-def test_unknown_env_lists_supported_ids():
-    with pytest.raises(ValueError, match="supported") as err:
-        make_env("CartPole-v1")
+def test_an_id_gymnasium_cannot_make_is_refused_naming_it_and_the_known_ones():
+    with pytest.raises(ValueError, match="'Nope-v0': gymnasium has no environment") as err:
+        make_env("Nope-v0")
     assert "HopperBulletEnv-v0" in str(err.value) and "Hopper-v5" in str(err.value)
     assert len(SUPPORTED_IDS) == len(set(SUPPORTED_IDS))
+    with pytest.raises(TypeError, match="env_id must be a gymnasium id"):
+        TrainConfig(env_id=7)
+
+
+def test_a_discrete_action_space_is_refused_naming_the_task():
+    with pytest.raises(ValueError, match=r"continuous actions.*'CartPole-v1' has Discrete\(2\)"):
+        env_dims(make_env("CartPole-v1"))
+
+
+def test_a_classic_control_task_is_made_without_a_simulator_package():
+    env = make_env("Pendulum-v1", seed=0)
+    assert env_dims(env) == (3, 1) and env.spec.max_episode_steps == 200
 
 
 def test_defaults_are_the_protocol():

@@ -13,7 +13,8 @@ from ddpg_lib.experiments.grids import MUJOCO_SUFFIX, mujoco_twin
 
 
 @pytest.mark.parametrize(("env_id", "simulator"), [("HopperBulletEnv-v0", "pybullet"), ("Hopper-v5", "mujoco"),
-                                                   ("InvertedPendulum-v5", "mujoco")])
+                                                   ("InvertedPendulum-v5", "mujoco"), ("Hopper-v4", "mujoco"),
+                                                   ("Pendulum-v1", "other"), ("LunarLanderContinuous-v3", "other")])
 def test_simulator_of_names_the_simulator(env_id, simulator):
     assert simulator_of(env_id) == simulator
 

@@ -1,4 +1,5 @@
-"""The task ids this library runs, which simulator runs each, and each report task's MuJoCo twin.
+"""The tasks this library knows, which simulator runs each, and each report task's MuJoCo twin; any other
+task gymnasium can make trains too.
 
 Plain data and checks, without importing a simulator, so that a config can be checked (and the CLI
 answer ``--help``) before gymnasium, PyBullet or MuJoCo load. :func:`ddpg_lib.run.envs.make_env` builds them.
@@ -37,10 +38,21 @@ MUJOCO_EQUIVALENT = {"InvertedPendulumBulletEnv-v0": "InvertedPendulum-v5", "Hop
 SIMULATORS = ("pybullet", "mujoco")
 
 
+def _base(env_id: str) -> str:
+    """``Hopper-v5`` -> ``Hopper``: the task without its version."""
+    return env_id.rsplit("-v", 1)[0]
+
+
+MUJOCO_TASKS = {_base(i) for i in MUJOCO_IDS}
+
+
 def simulator_of(env_id: str) -> str:
-    """``pybullet`` or ``mujoco``: the simulator that runs ``env_id`` (a ValueError for an unknown id)."""
+    """``pybullet``, ``mujoco`` (any version of a MuJoCo task, ``Hopper-v4`` too), or ``other`` for every
+    other task gymnasium can make (classic control such as ``Pendulum-v1``, Box2D, a third-party id)."""
     check_env_id(env_id)
-    return "pybullet" if env_id in PYBULLET_IDS else "mujoco"
+    if env_id in PYBULLET_IDS or env_id.endswith("BulletEnv-v0"):
+        return "pybullet"
+    return "mujoco" if _base(env_id) in MUJOCO_TASKS else "other"
 
 
 def on_simulator(env_id: str, simulator: str) -> str:
@@ -56,10 +68,19 @@ def on_simulator(env_id: str, simulator: str) -> str:
 
 
 def check_env_id(env_id: str) -> None:
-    """Raise ``ValueError`` listing the supported ids if ``env_id`` is not one of them."""
-    if env_id not in SUPPORTED_IDS:
-        raise ValueError(f"unknown env_id {env_id!r}; supported: PyBullet {list(PYBULLET_IDS)}, "
-                         f"MuJoCo {list(MUJOCO_IDS)}")
+    """Raise unless gymnasium can make ``env_id``: the tasks above are known without importing anything;
+    any other id must be in gymnasium's registry (``Pendulum-v1``), or name the module that registers it
+    (``module:Task-v0``, gymnasium's own form). The list above describes tasks; it is no gate."""
+    if not isinstance(env_id, str) or not env_id:
+        raise TypeError(f"env_id must be a gymnasium id (a string such as 'Hopper-v5'), got {env_id!r}")
+    if env_id in SUPPORTED_IDS or ":" in env_id:
+        return
+    from gymnasium.envs.registration import registry  # gymnasium alone: no simulator loads here
+
+    if env_id not in registry:
+        raise ValueError(f"env_id {env_id!r}: gymnasium has no environment of that id (known here: PyBullet "
+                         f"{list(PYBULLET_IDS)}, MuJoCo {list(MUJOCO_IDS)}, and gymnasium's registry, e.g. "
+                         "Pendulum-v1)")
 
 
 # The report's two tasks by their short names, as the lessons ask for them.

@@ -84,12 +84,16 @@ def make_env(env_id: str, seed: int | None = None, render_mode: str | None = Non
     passes an explicit seed to every reset instead, which makes each episode reproducible alone.
     """
     check_env_id(env_id)
-    if env_id in PYBULLET_IDS:
+    simulator = simulator_of(env_id)
+    if simulator == "pybullet":
         _register_pybullet(env_id)
-    elif env_id in MUJOCO_IDS:
+    elif simulator == "mujoco":
         _require_mujoco(env_id)
     with quiet_c_output():  # PyBullet connects to its physics server at the first reset
-        env = gym.make(env_id, render_mode=render_mode)
+        try:
+            env = gym.make(env_id, render_mode=render_mode)
+        except gym.error.Error as err:  # an id gymnasium knows of but cannot make here (a missing module, ...)
+            raise ValueError(f"env_id {env_id!r}: gymnasium cannot make it ({err})") from None
         if seed is not None:
             env.reset(seed=seed)
     if seed is not None:
@@ -100,8 +104,11 @@ def make_env(env_id: str, seed: int | None = None, render_mode: str | None = Non
 def env_dims(env: gym.Env) -> tuple[int, int]:
     """(obs_dim, act_dim) of a flat Box-observation, Box-action environment."""
     obs_space, act_space = env.observation_space, env.action_space
-    if not isinstance(act_space, gym.spaces.Box) or not isinstance(obs_space, gym.spaces.Box):
-        raise ValueError("DDPG needs Box observation and action spaces")
+    task = f"env_id {env.spec.id!r}" if env.spec is not None else "the environment"
+    if not isinstance(act_space, gym.spaces.Box):
+        raise ValueError(f"DDPG needs continuous actions (a Box action space); {task} has {act_space}")
+    if not isinstance(obs_space, gym.spaces.Box) or len(obs_space.shape) != 1:
+        raise ValueError(f"DDPG here needs flat observations (a 1-d Box); {task} has {obs_space}")
     return int(obs_space.shape[0]), int(act_space.shape[0])
 
 
