@@ -272,3 +272,14 @@ def test_update_stats_are_the_batch_losses():
     assert stats.mean_q == pytest.approx(q.mean().item(), rel=1e-6)
     assert stats.critic_loss == pytest.approx(float(np.mean(stats.td_errors.astype(np.float64) ** 2)), rel=1e-5)
     assert isinstance(stats.actor_loss, float) and np.isfinite(stats.actor_loss)
+
+
+def test_the_agent_counts_its_own_updates_and_a_loaded_agent_keeps_the_count():
+    agent, rng = make_agent(), np.random.default_rng(0)
+    assert agent.updates == 0
+    for _ in range(7):
+        agent.update(make_batch(rng))
+    assert agent.updates == 7
+    other = make_agent()
+    other.load_state_dict(copy.deepcopy(agent.state_dict()))
+    assert other.updates == 7

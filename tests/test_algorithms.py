@@ -19,7 +19,6 @@ from ddpg_lib.core.losses import squared_td_loss
 from ddpg_lib.core.replay import PriorityRule
 from ddpg_lib.experiments import ALGO_LABELS, PENDULUM, Experiment, cell_label, group_runs, markdown_table, run_id
 from ddpg_lib.experiments.reporting import table_rows
-from ddpg_lib.run.checkpoint import updates_by
 from ddpg_lib.run.training import make_buffer
 
 OBS, ACT = 3, 1
@@ -115,7 +114,7 @@ def test_a_registered_toy_algorithm_trains_and_is_named_labelled_and_gridded(toy
     assert run.status == "complete" and run.config["algo"] == "ddpg_toy"
     (buffer,) = seen["buffers"]  # the run sampled from the toy's buffer, with the toy's rule ...
     assert buffer.rule == TOY_RULE and len(buffer) == 300
-    assert len(seen["min_weights"]) == updates_by(config, 300)  # ... and updated with its loss, every step
+    assert len(seen["min_weights"]) == 300 - 100  # ... and updated with its loss, every step after the warm-up
     assert seen["min_weights"][0] == 1.0 and min(seen["min_weights"]) < 1.0  # IS weights, beta rising from 0
     assert run.log["beta"][-1] == pytest.approx(299 / 300)
 

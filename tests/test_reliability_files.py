@@ -23,7 +23,7 @@ from ddpg_lib import RunResult, TrainConfig, train
 from ddpg_lib.__main__ import main
 from ddpg_lib.core.config import EXECUTION_FIELDS, computation_differences
 from ddpg_lib.experiments import is_done, load_runs, run_file_path, write_outputs
-from ddpg_lib.run.checkpoint import check_training_state, load_checkpoint, save_checkpoint, updates_by
+from ddpg_lib.run.checkpoint import check_training_state, load_checkpoint, save_checkpoint
 from ddpg_lib.run.results import UncheckedRunFile, add_checksum, content_digest
 
 REPO = Path(__file__).resolve().parent.parent
@@ -341,9 +341,11 @@ BAD_STATES = {
     "actor weight of another shape": (_first_weight("actor", lambda t: t[:, :1].clone()), "size mismatch"),
     "nan in adam's moments": (_optimiser_state("critic_opt", "exp_avg", _nan_at_0), "critic_opt"),
     "adam step count off": (_optimiser_state("actor_opt", "step", lambda t: t + 5), "actor_opt"),
+    "actor stepped more than the critic": (lambda s: [v["step"].add_(5) for v in
+                                                     s["agent"]["actor_opt"]["state"].values()], "actor_opt"),
     "step -300": (_edit_state("step", lambda s: -300), "step"),
     "step beyond total_steps": (_edit_state("step", lambda s: 10_000), "step"),
-    "step moved back": (_edit_state("step", lambda s: s - 20), "due by this step"),
+    "step moved back": (_edit_state("step", lambda s: s - 20), "store at most"),
     "buffer size off": (_edit_state("buffer/size", lambda n: n - 1), "buffer"),
     "nan observation in the buffer": (_edit_state("buffer/obs", lambda a: np.where(a == a.flat[0], np.nan, a)),
                                       "buffer"),
@@ -406,14 +408,36 @@ def test_checkpoints_of_real_runs_pass_the_check(tmp_path, fields):
     obs_dim, act_dim = (15, 3) if config.env_id == HOPPER else (5, 1)
     check_training_state(state, config, obs_dim, act_dim)
     steps = [int(t.item()) for t in [v["step"] for v in state["agent"]["critic_opt"]["state"].values()]]
-    assert set(steps) == {updates_by(config, 130)} or (not steps and updates_by(config, 130) == 0)
+    assert set(steps) == {_updates_by(config, 130)} or (not steps and _updates_by(config, 130) == 0)
 
 
-@pytest.mark.parametrize("step,expected", [(0, 0), (80, 0), (81, 1), (130, 50), (240, 160)])
-def test_updates_by_counts_one_update_per_step_after_the_warm_up(step, expected):
-    assert updates_by(tiny(), step) == expected
-    assert updates_by(tiny(updates_during_warmup=True, learning_starts=64), step) == max(0, step - 63)
-    assert updates_by(tiny(learning_starts=600), step) == 0  # more than the buffer holds: never
+def _updates_by(config: TrainConfig, step: int) -> int:
+    """The loop's cadence, written out for the test: one update per step from the first step t (0-based)
+    after the warm-up (or from the start) at which the buffer holds learning_starts transitions."""
+    if config.learning_starts > config.buffer_size:
+        return 0
+    first = max(0 if config.updates_during_warmup else config.warmup_steps, config.learning_starts - 1)
+    return max(0, step - first)
+
+
+@pytest.mark.parametrize("at", [100, 150])
+def test_a_loop_with_another_cadence_resumes_its_own_checkpoints_exactly(tmp_path, monkeypatch, at):
+    """Two updates per step (a toy cadence, as TD3-style loops vary it): the check reads the counts each part
+    saved, so the checkpoint resumes, and the resumed run equals the one never stopped."""
+    import ddpg_lib.run.training as training
+
+    learn = training.TrainingLoop.learn
+    monkeypatch.setattr(training.TrainingLoop, "learn", lambda self: (learn(self), learn(self)))
+    config = tiny(algo="ddpg_per")
+    reference = train(config, progress=False)
+    ckpt = _mid_run_checkpoint(tmp_path, config, at=at)
+    state = load_checkpoint(ckpt)
+    check_training_state(state, config, 5, 1)
+    steps = {int(v["step"].item()) for v in state["agent"]["critic_opt"]["state"].values()}
+    assert steps == {2 * _updates_by(config, at)}  # twice the default cadence's count
+    resumed = train(config, run_path=tmp_path / "run.json", checkpoint_path=ckpt, resume=True, progress=False)
+    np.testing.assert_array_equal(resumed.eval_returns, reference.eval_returns)
+    np.testing.assert_array_equal(resumed.log["critic_loss"], reference.log["critic_loss"])
 
 
 # -- writes fail early and name their file --------------------------------------------------------------

@@ -193,6 +193,12 @@ class DDPG:
             for target_buf, buf in zip(self._target_buffers, self._online_buffers):
                 target_buf.copy_(buf)
 
+    @property
+    def updates(self) -> int:
+        """How many updates the agent has made: its critic optimiser's step count (every update steps it)."""
+        state = self.critic_opt.state.get(self.critic_step.params[0], {})
+        return int(state["step"].item()) if "step" in state else 0
+
     # -- persistence -------------------------------------------------------------------------------
     def state_dict(self) -> dict[str, Any]:
         return {

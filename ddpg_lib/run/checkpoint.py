@@ -69,25 +69,18 @@ OPTIMISERS = ("actor_opt", "critic_opt")
 def check_training_state(state: dict[str, Any], config: Any, obs_dim: int, act_dim: int) -> None:
     """Raise ``ValueError`` naming the part of a training checkpoint that no run with ``config`` (a
     :class:`~ddpg_lib.core.config.TrainConfig`) on a task of these sizes can have reached: counters out of
-    range, non-finite network or optimiser values, an optimiser that took another number of steps than
-    ``step`` implies, a buffer whose size or contents disagree with ``step``, evaluations and log rows
-    other than those due by ``step``. A checksum proves a file whole; this proves it a possible state."""
+    range, non-finite network or optimiser values, optimiser step counts that disagree with each other, a
+    buffer whose own counts disagree (or that holds more transitions than ``step`` steps can have stored),
+    evaluations and log rows other than those due by ``step``. Each part is checked against the counts it
+    saved, not against a re-derived cadence of updates, so a loop that updates on another schedule (a
+    delayed actor, two updates a step) resumes. A checksum proves a file whole; this proves it a possible
+    state."""
     if not isinstance(state, dict):
         raise ValueError(f"the checkpoint holds {type(state).__name__}, not a training state")
     step = _check_counters(state, config, obs_dim, act_dim)
-    _check_agent(state.get("agent"), updates_by(config, step))
+    _check_agent(state.get("agent"))
     _check_buffer(state.get("buffer"), config.buffer_size, step)
     _check_run(state.get("run"), config, step)
-
-
-def updates_by(config: Any, step: int) -> int:
-    """How many updates a run with ``config`` has made in its first ``step`` steps: one per step from the
-    first step ``t`` (0-based) after the warm-up (or from the start, with ``updates_during_warmup``) at
-    which the buffer holds ``learning_starts`` transitions (``t + 1`` of them, up to its capacity)."""
-    if config.learning_starts > config.buffer_size:
-        return 0
-    first = max(0 if config.updates_during_warmup else config.warmup_steps, config.learning_starts - 1)
-    return max(0, step - first)
 
 
 def _integer(name: str, value: Any, low: int, high: int) -> int:
@@ -123,9 +116,9 @@ def _check_counters(state: dict[str, Any], config: Any, obs_dim: int, act_dim: i
     return step
 
 
-def _check_agent(agent: Any, updates: int) -> None:
-    """Finite parameters and buffers in all four networks; each optimiser's state finite and its step
-    count ``updates`` for every parameter (no state at all before the first update)."""
+def _check_agent(agent: Any) -> None:
+    """Finite parameters and buffers in all four networks; each optimiser's state finite, with one step
+    count for all its parameters (Adam steps them together), the actor's no more than the critic's."""
     import torch
 
     if not isinstance(agent, dict):
@@ -134,18 +127,27 @@ def _check_agent(agent: Any, updates: int) -> None:
         for key, tensor in _items(agent, name):
             if not torch.is_tensor(tensor) or not torch.isfinite(tensor).all():
                 raise ValueError(f"agent.{name}[{key!r}] holds NaN or infinite values (or is not a tensor)")
-    for name in OPTIMISERS:
-        per_param = _items(agent, name, "state")
-        if updates and not per_param:
-            raise ValueError(f"agent.{name} has no state, but {updates} updates were due by this step")
-        for index, values in per_param:
-            for key, tensor in values.items():
-                value = tensor if torch.is_tensor(tensor) else torch.as_tensor(tensor)
-                if key == "step" and value.item() != updates:
-                    raise ValueError(f"agent.{name} took {value.item():g} steps for parameter {index}, but "
-                                     f"{updates} updates were due by this step")
-                if not torch.isfinite(value).all():
-                    raise ValueError(f"agent.{name} state[{index}][{key!r}] holds NaN or infinite values")
+    counts = {name: _optimiser_steps(agent, name) for name in OPTIMISERS}
+    if counts["actor_opt"] > counts["critic_opt"]:
+        raise ValueError(f"agent.actor_opt took {counts['actor_opt']} steps, more than the critic's "
+                         f"{counts['critic_opt']}: every update steps the critic")
+
+
+def _optimiser_steps(agent: dict[str, Any], name: str) -> int:
+    """The one step count of optimiser ``name`` (0 before its first step); its state must be finite."""
+    import torch
+
+    steps = set()
+    for index, values in _items(agent, name, "state"):
+        for key, tensor in values.items():
+            value = tensor if torch.is_tensor(tensor) else torch.as_tensor(tensor)
+            if not torch.isfinite(value).all():
+                raise ValueError(f"agent.{name} state[{index}][{key!r}] holds NaN or infinite values")
+            if key == "step":
+                steps.add(value.item())
+    if len(steps) > 1 or any(s < 0 or s != int(s) for s in steps):
+        raise ValueError(f"agent.{name} took {sorted(steps)} steps for its parameters: Adam steps them together")
+    return int(steps.pop()) if steps else 0
 
 
 def _items(container: dict[str, Any], name: str, inner: str | None = None) -> list[tuple[Any, Any]]:
@@ -159,15 +161,17 @@ def _items(container: dict[str, Any], name: str, inner: str | None = None) -> li
 
 
 def _check_buffer(buffer: Any, capacity: int, step: int) -> None:
-    """One transition stored per step: ``size = min(step, capacity)`` and ``next = step % capacity``;
-    stored values and priorities finite (priorities >= 0)."""
+    """The buffer's own counts agree (``size`` transitions, the next slot ``next``: ``next == size`` until it
+    is full, then ``size == capacity``), it holds no more transitions than ``step`` steps can have stored,
+    and its stored values and priorities are finite (priorities >= 0)."""
     if not isinstance(buffer, dict):
         raise ValueError("buffer must be a dict")
     size, slot = buffer.get("size"), buffer.get("next")
-    if (size, slot) != (min(step, capacity), step % capacity):
-        expected = (min(step, capacity), step % capacity)
-        raise ValueError(f"buffer holds {size!r} transitions with next slot {slot!r}, but after step {step} a buffer "
-                         f"of capacity {capacity} holds {expected[0]} with next slot {expected[1]}")
+    if not all(isinstance(n, int) and not isinstance(n, bool) for n in (size, slot)):
+        raise ValueError(f"buffer size and next slot must be integers, got {size!r} and {slot!r}")
+    if not (0 <= slot < capacity and 0 <= size <= min(step, capacity) and (slot == size or size == capacity)):
+        raise ValueError(f"buffer holds {size} transitions with next slot {slot}: a buffer of capacity {capacity} "
+                         f"fills its slots in order, and {step} steps store at most {step} transitions")
     for name in ("obs", "action", "reward", "next_obs", "terminated", "priorities"):
         if name in buffer:
             _finite(f"buffer[{name!r}]", buffer[name])
