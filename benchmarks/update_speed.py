@@ -96,7 +96,7 @@ def batches(count: int) -> list[Batch]:
 
 def agent(device: str = "cpu", **config: object) -> DDPG:
     torch.manual_seed(0)
-    return DDPG(OBS, ACT, -np.ones(ACT), np.ones(ACT), TrainConfig(device=device, **config))
+    return DDPG(OBS, ACT, -np.ones(ACT), np.ones(ACT), TrainConfig(device=device, **config).agent_config())
 
 
 def jax_update() -> Update | None:

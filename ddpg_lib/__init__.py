@@ -17,9 +17,10 @@ __version__ = "0.1.0"
 
 # Each public name and the module that defines it.
 _EXPORTS = {
+    "AgentConfig": "ddpg_lib.core.agent_config",
     "Algorithm": "ddpg_lib.core.algorithms",
     "DDPG": "ddpg_lib.core.agent",
-    "TrainConfig": "ddpg_lib.core.config",
+    "TrainConfig": "ddpg_lib.run.config",
     "make_env": "ddpg_lib.run.envs",
     "evaluate": "ddpg_lib.run.evaluation",
     "Actor": "ddpg_lib.core.networks",
@@ -34,17 +35,18 @@ _EXPORTS = {
     "train": "ddpg_lib.run.training",
 }
 
-__all__ = ["DDPG", "Actor", "Algorithm", "Batch", "Critic", "LossAdjustedReplayBuffer", "PrioritizedReplayBuffer",
-           "ReplayBuffer", "RunResult", "SumTree", "TrainConfig", "__version__", "evaluate", "make_env",
-           "register_algorithm", "train"]
+__all__ = ["DDPG", "Actor", "AgentConfig", "Algorithm", "Batch", "Critic", "LossAdjustedReplayBuffer",
+           "PrioritizedReplayBuffer", "ReplayBuffer", "RunResult", "SumTree", "TrainConfig", "__version__",
+           "evaluate", "make_env", "register_algorithm", "train"]
 
 if TYPE_CHECKING:  # for type checkers and IDEs: the names as plain imports
     from ddpg_lib.core.agent import DDPG
+    from ddpg_lib.core.agent_config import AgentConfig
     from ddpg_lib.core.algorithms import Algorithm, register_algorithm
-    from ddpg_lib.core.config import TrainConfig
     from ddpg_lib.core.networks import Actor, Critic
     from ddpg_lib.core.replay import Batch, LossAdjustedReplayBuffer, PrioritizedReplayBuffer, ReplayBuffer
     from ddpg_lib.core.sum_tree import SumTree
+    from ddpg_lib.run.config import TrainConfig
     from ddpg_lib.run.envs import make_env
     from ddpg_lib.run.evaluation import evaluate
     from ddpg_lib.run.results import RunResult

@@ -16,11 +16,11 @@ from collections.abc import Sequence
 from pathlib import Path
 from typing import Any
 
-from ddpg_lib.core.config import PRESETS, TrainConfig, field_docs, with_preset
-from ddpg_lib.core.tasks import SIMULATORS
 from ddpg_lib.experiments import GridIncomplete
 from ddpg_lib.experiments.quick import QUICK_RUN, quick_values
+from ddpg_lib.run.config import PRESETS, TrainConfig, field_docs, with_preset
 from ddpg_lib.run.run_files import RUNS_FOLDER, RunFiles
+from ddpg_lib.run.tasks import SIMULATORS
 
 RUNS_DIR = Path(RUNS_FOLDER)  # where ``train`` writes by default (``--out .``), and where ``show`` looks up a run id
 QUICK_PRECEDENCE = ("The config: the defaults, then --preset, then in quick mode (DDPG_LIB_QUICK=1) the quick run's "

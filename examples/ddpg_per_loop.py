@@ -1,7 +1,7 @@
 """DDPG with prioritized experience replay in one loop, over ``ddpg_lib.core`` alone.
 
 The pseudocode of lessons 02 and 03 (Lillicrap et al., 2016, Algorithm 1; Schaul et al., 2015,
-Algorithm 1), with the report's hyperparameters (``TrainConfig``'s defaults): act, store, sample by
+Algorithm 1), with the report's hyperparameters: act, store, sample by
 priority, update, reprioritise. The library's ``train`` adds checkpoints, exact resume, per-episode
 seeds and run files around the same pieces; this file is the place to start reading.
 
@@ -18,9 +18,14 @@ import numpy as np
 import torch
 
 from ddpg_lib.core.agent import DDPG
-from ddpg_lib.core.config import TrainConfig
+from ddpg_lib.core.agent_config import AgentConfig
 from ddpg_lib.core.replay import PrioritizedReplayBuffer
 from ddpg_lib.core.schedules import parse_schedule
+
+# The report's protocol beside the agent's own settings (AgentConfig's defaults: gamma 0.99, tau 0.001,
+# Adam 1e-4 / 1e-3 with L2 1e-2 on the critic's weights, Gaussian noise 0.1).
+BATCH_SIZE, BUFFER_SIZE = 64, 1_000_000
+ALPHA, EPS, BETA_SCHEDULE = 0.6, 1e-6, "constant:0"  # PER: p_i = |delta_i| + eps, P(i) ~ p_i^alpha, beta(t)
 
 
 def evaluate(agent: DDPG, env: gym.Env, episodes: int, seed: int) -> float:
@@ -41,40 +46,39 @@ def main(argv: list[str] | None = None) -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--env-id", default="InvertedPendulum-v5")
     parser.add_argument("--seed", type=int, default=0)
-    for name in ("total_steps", "warmup_steps", "eval_every", "eval_episodes"):
-        parser.add_argument("--" + name.replace("_", "-"), type=int, default=getattr(TrainConfig, name))
+    parser.add_argument("--total-steps", type=int, default=100_000)
+    parser.add_argument("--warmup-steps", type=int, default=10_000)  # random actions, no updates
+    parser.add_argument("--eval-every", type=int, default=2_000)
+    parser.add_argument("--eval-episodes", type=int, default=10)
     args = parser.parse_args(argv)
-    config = TrainConfig(env_id=args.env_id, algo="ddpg_per", seed=args.seed, total_steps=args.total_steps,
-                         warmup_steps=args.warmup_steps, eval_every=args.eval_every, eval_episodes=args.eval_episodes)
-    torch.set_num_threads(config.torch_threads)  # 400-300 networks at batch 64: one thread is fastest
-    torch.manual_seed(config.seed)  # the networks' initial weights
-    env, eval_env = gym.make(config.env_id), gym.make(config.env_id)
+    torch.set_num_threads(1)  # 400-300 networks at batch 64: one thread is fastest
+    torch.manual_seed(args.seed)  # the networks' initial weights
+    env, eval_env = gym.make(args.env_id), gym.make(args.env_id)
     obs_dim, act_dim = env.observation_space.shape[0], env.action_space.shape[0]
-    agent = DDPG(obs_dim, act_dim, env.action_space.low, env.action_space.high, config)
-    buffer = PrioritizedReplayBuffer(config.buffer_size, obs_dim, act_dim, alpha=config.alpha, eps=config.eps,
-                                     seed=config.seed)
-    beta = parse_schedule(config.beta_schedule)  # beta(t): how much of the sampling bias to undo
+    agent = DDPG(obs_dim, act_dim, env.action_space.low, env.action_space.high, AgentConfig(), seed=args.seed)
+    buffer = PrioritizedReplayBuffer(BUFFER_SIZE, obs_dim, act_dim, alpha=ALPHA, eps=EPS, seed=args.seed)
+    beta = parse_schedule(BETA_SCHEDULE)  # beta(t): how much of the sampling bias to undo
 
-    obs, _ = env.reset(seed=config.seed)
-    for step in range(config.total_steps):
+    obs, _ = env.reset(seed=args.seed)
+    for step in range(args.total_steps):
         # act: uniformly at random during the warm-up, then mu(s) + Gaussian noise
-        action = agent.random_action() if step < config.warmup_steps else agent.act(obs)
+        action = agent.random_action() if step < args.warmup_steps else agent.act(obs)
         next_obs, reward, terminated, truncated, _ = env.step(action)
         # store with the largest priority so far; only a true terminal state stops the bootstrap
         buffer.add(obs, action, float(reward), next_obs, terminated)
         obs = next_obs if not (terminated or truncated) else env.reset()[0]
 
-        if step >= config.warmup_steps:
+        if step >= args.warmup_steps:
             # sample i with P(i) = p_i^alpha / sum_k p_k^alpha; w_i = (N P(i))^-beta / max_j w_j
-            batch = buffer.sample(config.batch_size, beta=beta(step, config.total_steps))
+            batch = buffer.sample(BATCH_SIZE, beta=beta(step, args.total_steps))
             # y = r + gamma (1 - terminated) Q'(s', mu'(s')); critic on w * delta^2; actor on -Q(s, mu(s));
             # theta' <- tau theta + (1 - tau) theta'
             stats = agent.update(batch)
             # new priorities p_i = |delta_i| + eps for the sampled transitions
             buffer.update_priorities(batch.indices, stats.td_errors)
 
-        if (step + 1) % config.eval_every == 0:
-            mean = evaluate(agent, eval_env, config.eval_episodes, seed=10_000 + step)
+        if (step + 1) % args.eval_every == 0:
+            mean = evaluate(agent, eval_env, args.eval_episodes, seed=10_000 + step)
             print(f"step {step + 1:>7}  evaluation return {mean:8.1f}  buffer {len(buffer)}", flush=True)
 
 

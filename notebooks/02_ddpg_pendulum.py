@@ -65,7 +65,6 @@ from IPython.display import Markdown, display
 
 from ddpg_lib import DDPG, Actor, Critic, TrainConfig, make_env, train
 from ddpg_lib.core.agent import critic_parameter_groups
-from ddpg_lib.core.config import PRESETS
 from ddpg_lib.core.reference import textbook_update
 from ddpg_lib.experiments import load_runs
 from ddpg_lib.experiments.plotting import plot_run, plot_seeds
@@ -84,6 +83,7 @@ from ddpg_lib.lessons.pendulum import (
     wall_time_line,
 )
 from ddpg_lib.lessons.render import animate
+from ddpg_lib.run.config import PRESETS
 from ddpg_lib.run.envs import env_dims
 from ddpg_lib.run.policy import load_policy
 from ddpg_lib.run.run_files import RunFiles
@@ -249,8 +249,8 @@ if animation is not None:
 # %%
 RERUN = False
 if RERUN:
-    from ddpg_lib.core.tasks import simulator_of
     from ddpg_lib.experiments import reproduce
+    from ddpg_lib.run.tasks import simulator_of
 
     reproduce("table1", simulator=simulator_of(PENDULUM), env_id=PENDULUM, out_dir="my_results")
 runs = load_runs("my_results" if RERUN else find_results_dir())
@@ -430,7 +430,7 @@ def check_target(target_fn):
     rng = np.random.default_rng(0)
     torch.manual_seed(0)
     low, high = env.action_space.low, env.action_space.high
-    agent = DDPG(OBS_DIM, ACT_DIM, low, high, TrainConfig())
+    agent = DDPG(OBS_DIM, ACT_DIM, low, high)  # the report's AgentConfig()
     buffer = ReplayBuffer(256, OBS_DIM, ACT_DIM, seed=0)
     for k in range(256):  # random transitions, every tenth terminal
         buffer.add(rng.standard_normal(OBS_DIM), rng.uniform(low, high), rng.standard_normal(),

@@ -249,8 +249,8 @@ display(Markdown(top_priority_table(snap, pole_lean(PENDULUM, snap["obs"]), last
 # %%
 RERUN = False
 if RERUN:
-    from ddpg_lib.core.tasks import simulator_of
     from ddpg_lib.experiments import reproduce
+    from ddpg_lib.run.tasks import simulator_of
 
     for name in ("table1", "alpha0"):
         reproduce(name, simulator=simulator_of(PENDULUM), env_id=PENDULUM, out_dir="my_results")

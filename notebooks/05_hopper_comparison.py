@@ -60,7 +60,6 @@ prepare_notebook()
 import numpy as np
 from IPython.display import Markdown, display
 
-from ddpg_lib.core.tasks import simulator_of
 from ddpg_lib.experiments import load_runs, markdown_table
 from ddpg_lib.experiments.aggregate import iqm_rows, plot_performance_profiles, seed_rows
 from ddpg_lib.experiments.plotting import plot_seeds
@@ -69,6 +68,7 @@ from ddpg_lib.lessons import hopper as lesson
 from ddpg_lib.lessons.committed import committed_experiment, committed_experiment_if_run
 from ddpg_lib.lessons.notebook_setup import task_env
 from ddpg_lib.lessons.paths import find_results_dir
+from ddpg_lib.run.tasks import simulator_of
 
 HOPPER_ENV = task_env("hopper")
 results = find_results_dir()

@@ -68,7 +68,6 @@ from IPython.display import Markdown, display
 from ddpg_lib import LossAdjustedReplayBuffer, TrainConfig, train
 from ddpg_lib.core.losses import huber_loss, pal_loss
 from ddpg_lib.core.replay import PriorityRule, is_weights, lap_priorities, sampling_probabilities
-from ddpg_lib.core.tasks import simulator_of
 from ddpg_lib.experiments import load_runs
 from ddpg_lib.experiments.plotting import plot_seeds
 from ddpg_lib.experiments.quick import quick_run, reduce_in_quick
@@ -76,6 +75,7 @@ from ddpg_lib.lessons import lap as lesson
 from ddpg_lib.lessons.committed import committed_experiment
 from ddpg_lib.lessons.notebook_setup import task_env
 from ddpg_lib.lessons.paths import find_results_dir
+from ddpg_lib.run.tasks import simulator_of
 
 PENDULUM = task_env("pendulum")
 

@@ -59,7 +59,7 @@ UNDER_PINS = {"pinned": {}, "pinned, numpy without x86-64-v3": {"NPY_DISABLE_CPU
 
 def golden_config(case: str):
     from ddpg_lib import TrainConfig
-    from ddpg_lib.core.config import with_preset
+    from ddpg_lib.run.config import with_preset
 
     fields = dict(CASES[case])
     preset = fields.pop("preset", None)

@@ -9,7 +9,8 @@ import numpy as np
 import pytest
 import torch
 
-from ddpg_lib import DDPG, Actor, Batch, Critic, TrainConfig
+from ddpg_lib import DDPG, Actor, Batch, Critic
+from ddpg_lib.core.agent_config import AgentConfig
 from ddpg_lib.core.reference import textbook_update
 
 OBS, ACT, B = 15, 3, 64
@@ -31,7 +32,7 @@ def make_batch(rng: np.random.Generator, n: int = B, terminated: float | None = 
 
 def make_agent(low=-1.0, high=1.0, **cfg) -> DDPG:
     torch.manual_seed(0)
-    return DDPG(OBS, ACT, np.full(ACT, low), np.full(ACT, high), TrainConfig(device="cpu", **cfg))
+    return DDPG(OBS, ACT, np.full(ACT, low), np.full(ACT, high), AgentConfig(device="cpu", **cfg))
 
 
 def linear_layers(module: torch.nn.Module) -> list[torch.nn.Linear]:
@@ -210,13 +211,13 @@ def test_batch_norm_option_builds_and_updates():
 
 
 def test_device_auto_and_cpu():
-    auto = DDPG(OBS, ACT, -np.ones(ACT), np.ones(ACT), TrainConfig(device="auto"))
+    auto = DDPG(OBS, ACT, -np.ones(ACT), np.ones(ACT), AgentConfig(device="auto"))
     assert auto.device.type == ("cuda" if torch.cuda.is_available() else "cpu")
     assert next(auto.actor.parameters()).device.type == auto.device.type
     assert make_agent().device.type == "cpu"
     if not torch.cuda.is_available():
         with pytest.raises(ValueError, match="CUDA"):
-            DDPG(OBS, ACT, -np.ones(ACT), np.ones(ACT), TrainConfig(device="cuda"))
+            DDPG(OBS, ACT, -np.ones(ACT), np.ones(ACT), AgentConfig(device="cuda"))
 
 
 def test_bad_action_bounds():

@@ -5,7 +5,6 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from ddpg_lib.core.config import TrainConfig
 from ddpg_lib.experiments.aggregate import (
     iqm,
     iqm_interval,
@@ -17,6 +16,7 @@ from ddpg_lib.experiments.aggregate import (
     seed_rows,
     stratified_resamples,
 )
+from ddpg_lib.run.config import TrainConfig
 from ddpg_lib.run.results import RunResult
 
 

@@ -58,8 +58,8 @@ def _hopper_run(seed: int, lengths: list[list[int]], distances: list[list[float]
 
 
 def test_behaviour_table_classifies_each_runs_best_evaluation(tmp_path):
-    from ddpg_lib.core.config import with_preset
     from ddpg_lib.experiments.reporting import behaviour_counts, behaviour_rows, write_behaviour_table
+    from ddpg_lib.run.config import with_preset
 
     standing = _hopper_run(0, [[100, 100], [1000, 1000]], [[2.0, 2.0], [0.4, 0.5]])  # best: the 2nd evaluation
     hopping = _hopper_run(1, [[400, 600]], [[1.5, 1.2]], algo="ddpg_per")

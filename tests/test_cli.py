@@ -96,8 +96,8 @@ def _cli_config(*flags: str):
 def test_quick_mode_precedence_is_defaults_preset_quick_then_explicit_flags(monkeypatch):
     """The one rule of ``ddpg_lib.experiments.quick``: the quick values replace the planned ones (defaults,
     preset, a lesson's sizes) and every value given explicitly wins over them, also one equal to a default."""
-    from ddpg_lib.core.config import with_preset
     from ddpg_lib.experiments.quick import QUICK_RUN, quick_run
+    from ddpg_lib.run.config import with_preset
 
     monkeypatch.setenv("DDPG_LIB_QUICK", "1")
     config = _cli_config("--preset", "td3-repo", "--total-steps", "200", "--warmup-steps", "10000")

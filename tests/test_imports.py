@@ -23,7 +23,7 @@ def test_public_names_are_listed_and_import():
     from ddpg_lib.run.training import train as training_train
 
     assert DDPG is agent_ddpg and train is training_train
-    assert SumTree.__module__ == "ddpg_lib.core.sum_tree" and TrainConfig.__module__ == "ddpg_lib.core.config"
+    assert SumTree.__module__ == "ddpg_lib.core.sum_tree" and TrainConfig.__module__ == "ddpg_lib.run.config"
     assert {name: getattr(ddpg_lib, name) for name in ddpg_lib.__all__}  # every listed name resolves
 
 

@@ -278,8 +278,9 @@ def test_agent_update_uses_the_loss_of_its_algorithm():
     for algo, expected in (("ddpg_lap", lambda d: huber_loss(d, 1.0)), ("ddpg_pal", lambda d: pal_loss(d, 0.4, 1.0)),
                            ("ddpg", lambda d: d.pow(2).mean())):
         torch.manual_seed(0)
-        agent = DDPG(OBS, ACT, -np.ones(ACT), np.ones(ACT), TrainConfig(algo=algo))
-        buf = make_buffer(agent.config, OBS, ACT, seed=0)
+        config = TrainConfig(algo=algo)
+        agent = DDPG(OBS, ACT, -np.ones(ACT), np.ones(ACT), config.agent_config())
+        buf = make_buffer(config, OBS, ACT, seed=0)
         for _ in range(64):
             buf.add(rng.standard_normal(OBS), rng.uniform(-1, 1, ACT), 50.0 * rng.standard_normal(),
                     rng.standard_normal(OBS), False)

@@ -5,9 +5,9 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from ddpg_lib.core.config import TrainConfig
 from ddpg_lib.experiments import get_experiment
 from ddpg_lib.lessons import lap as lesson
+from ddpg_lib.run.config import TrainConfig
 from ddpg_lib.run.results import RunResult
 
 PENDULUM, HOPPER = "InvertedPendulumBulletEnv-v0", "HopperBulletEnv-v0"

@@ -13,8 +13,9 @@ from torch.nn import functional as F
 from ddpg_lib import DDPG, Batch, PrioritizedReplayBuffer, TrainConfig, train
 from ddpg_lib.__main__ import _config_from_args as config_from_args
 from ddpg_lib.__main__ import build_parser
-from ddpg_lib.core.config import PRESETS, with_preset
+from ddpg_lib.core.agent_config import AgentConfig
 from ddpg_lib.experiments import EXPERIMENTS, TD3_REPO_TRAINING, run_id
+from ddpg_lib.run.config import PRESETS, with_preset
 
 OBS, ACT, B = 5, 1, 64
 
@@ -93,8 +94,8 @@ def random_batches(n: int) -> list[dict]:
 
 def our_losses(config: TrainConfig, batches: list[dict]) -> tuple[DDPG, list[tuple[float, float]]]:
     torch.manual_seed(0)
-    agent = DDPG(OBS, ACT, -np.ones(ACT), np.ones(ACT), config)
-    start = DDPG(OBS, ACT, -np.ones(ACT), np.ones(ACT), config)
+    agent = DDPG(OBS, ACT, -np.ones(ACT), np.ones(ACT), config.agent_config())
+    start = DDPG(OBS, ACT, -np.ones(ACT), np.ones(ACT), config.agent_config())
     start.actor.load_state_dict(agent.actor.state_dict())
     start.critic.load_state_dict(agent.critic.state_dict())
     losses = []
@@ -128,9 +129,9 @@ def test_defaults_differ_from_the_transcription():
 
 def test_final_init_torch_keeps_pytorch_default_output_layers():
     torch.manual_seed(0)
-    small = DDPG(15, 3, -np.ones(3), np.ones(3), TrainConfig(device="cpu"))
+    small = DDPG(15, 3, -np.ones(3), np.ones(3), AgentConfig(device="cpu"))
     torch.manual_seed(0)
-    wide = DDPG(15, 3, -np.ones(3), np.ones(3), TrainConfig(device="cpu", final_init="torch"))
+    wide = DDPG(15, 3, -np.ones(3), np.ones(3), AgentConfig(device="cpu", final_init="torch"))
     bound = 1 / np.sqrt(300)
     for agent, limit in ((small, 3e-3), (wide, bound)):
         for layer in (agent.actor.net[-2], agent.critic.out):
@@ -146,8 +147,8 @@ def test_final_init_torch_keeps_pytorch_default_output_layers():
 def test_critic_decay_biases_puts_every_critic_parameter_under_decay():
     decayed = lambda agent: {id(p) for g in agent.critic_opt.param_groups if g["weight_decay"] > 0  # noqa: E731
                              for p in g["params"]}
-    ours = DDPG(OBS, ACT, -np.ones(ACT), np.ones(ACT), TrainConfig(device="cpu"))
-    repo = DDPG(OBS, ACT, -np.ones(ACT), np.ones(ACT), TrainConfig(device="cpu", critic_decay_biases=True))
+    ours = DDPG(OBS, ACT, -np.ones(ACT), np.ones(ACT), AgentConfig(device="cpu"))
+    repo = DDPG(OBS, ACT, -np.ones(ACT), np.ones(ACT), AgentConfig(device="cpu", critic_decay_biases=True))
     assert decayed(ours) == {id(p) for p in ours.critic.parameters() if p.ndim >= 2}
     assert decayed(repo) == {id(p) for p in repo.critic.parameters()}
 

@@ -102,7 +102,7 @@ def _params(agent: DDPG) -> list[torch.Tensor]:
                                         ("obs", np.inf), ("obs", np.nan), ("next_obs", np.inf),
                                         ("action", np.nan), ("terminated", np.nan)])
 def test_update_refuses_a_non_finite_batch_and_leaves_the_agent_as_it_was(name, value):
-    agent = DDPG(3, 1, [-1.0], [1.0], TrainConfig())
+    agent = DDPG(3, 1, [-1.0], [1.0])
     before = _params(agent)
     with pytest.raises(ValueError, match=f"batch.{name}"):
         agent.update(_batch(**{name: value}))
@@ -112,7 +112,7 @@ def test_update_refuses_a_non_finite_batch_and_leaves_the_agent_as_it_was(name, 
 
 
 def test_a_loss_that_overflows_stops_before_any_step():
-    agent = DDPG(3, 1, [-1.0], [1.0], TrainConfig())
+    agent = DDPG(3, 1, [-1.0], [1.0])
     before = _params(agent)
     with pytest.raises(FloatingPointError, match="not finite"):
         agent.update(_batch(reward=3e38))  # finite, but its square overflows float32

@@ -14,7 +14,7 @@ import numpy as np
 import pytest
 import torch
 
-from ddpg_lib import DDPG, Batch, LossAdjustedReplayBuffer, PrioritizedReplayBuffer, ReplayBuffer, TrainConfig
+from ddpg_lib import DDPG, Batch, LossAdjustedReplayBuffer, PrioritizedReplayBuffer, ReplayBuffer
 
 REPO = Path(__file__).resolve().parent.parent
 SLUG = "ddpg-per/ddpg-per"
@@ -149,7 +149,7 @@ def test_a_batch_cannot_be_changed_after_its_check():
 
 @pytest.mark.parametrize("obs_dim,act_dim,word", [(4, 1, "obs_dim=3"), (3, 2, "act_dim=1")])
 def test_update_refuses_a_batch_of_other_sizes_and_leaves_the_agent_as_it_was(obs_dim, act_dim, word):
-    agent = DDPG(3, 1, [-1.0], [1.0], TrainConfig())
+    agent = DDPG(3, 1, [-1.0], [1.0])
     before = [p.detach().clone() for p in agent.critic.parameters()]
     with pytest.raises(ValueError, match=word):
         agent.update(Batch(**_fields(obs_dim=obs_dim, act_dim=act_dim)))
@@ -166,7 +166,7 @@ def test_the_buffers_batches_pass_the_check_and_the_update(cls):
         buf.add([k, 0.0, 1.0], [0.1], float(k), [k + 1.0, 0.0, 1.0], k == 9)
     batch = buf.sample(8, beta=0.4)
     assert len(batch) == 8
-    DDPG(3, 1, [-1.0], [1.0], TrainConfig()).update(batch)
+    DDPG(3, 1, [-1.0], [1.0]).update(batch)
 
 
 # (a call, a word its error must contain): each ended in a raw torch or numpy error, or in none

@@ -7,9 +7,9 @@ import json
 import pytest
 
 from ddpg_lib.__main__ import main
-from ddpg_lib.core.tasks import MUJOCO_EQUIVALENT, on_simulator, simulator_of
 from ddpg_lib.experiments import EXPERIMENTS, experiment_configs, experiment_names, reproduce
 from ddpg_lib.experiments.grids import MUJOCO_SUFFIX, mujoco_twin
+from ddpg_lib.run.tasks import MUJOCO_EQUIVALENT, on_simulator, simulator_of
 
 
 @pytest.mark.parametrize(("env_id", "simulator"), [("HopperBulletEnv-v0", "pybullet"), ("Hopper-v5", "mujoco"),

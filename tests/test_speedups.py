@@ -170,11 +170,9 @@ def test_the_training_loop_chooses_the_update_and_the_agent_has_one():
     finally:
         compiled.close()
         eager.close()
-    batch = make_batch(np.random.default_rng(8))
-    configured, plain = make_agent(compile_update=True), make_agent()
-    assert np.array_equal(configured.update(batch).td_errors, plain.update(batch).td_errors)
-    for pa, pb in zip(configured.critic.parameters(), plain.critic.parameters()):
-        assert torch.equal(pa, pb)
+    with pytest.raises(TypeError, match="compile_update"):  # not among the agent's own settings at all
+        make_agent(compile_update=True)
+    assert compiled.agent.config == eager.agent.config  # both agents got the same AgentConfig
 
 
 def test_compiled_update_refuses_what_it_cannot_compile():

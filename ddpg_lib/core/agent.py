@@ -28,8 +28,8 @@ import torch
 from numpy.typing import ArrayLike
 
 from ddpg_lib.core.action_scale import ActionScale
+from ddpg_lib.core.agent_config import AgentConfig
 from ddpg_lib.core.algorithms import critic_loss_for
-from ddpg_lib.core.config import TrainConfig
 from ddpg_lib.core.networks import Actor, Critic
 from ddpg_lib.core.noise import GaussianNoise, OrnsteinUhlenbeckNoise
 from ddpg_lib.core.replay import MAX_DIM, Batch
@@ -63,17 +63,20 @@ class DDPG:
     Args:
         obs_dim, act_dim: sizes of the observation and action vectors.
         action_low, action_high: the environment's action bounds (arrays of ``act_dim``).
-        config: hyperparameters (``gamma``, ``tau``, learning rates, noise, ...); defaults if omitted.
-        seed: seeds the exploration noise and random warm-up actions (``config.seed`` if omitted; see
+        config: the agent's own settings (:class:`~ddpg_lib.core.agent_config.AgentConfig`: ``gamma``,
+            ``tau``, learning rates, noise, ...); the report's if omitted. A run passes
+            ``TrainConfig.agent_config()``.
+        seed: seeds the exploration noise and random warm-up actions (a run passes its own, see
             :func:`ddpg_lib.run.seeding.generator_seeds`).
             Network initialisation uses torch's global RNG: seed it with ``torch.manual_seed`` first.
     """
 
     def __init__(self, obs_dim: int, act_dim: int, action_low: ArrayLike, action_high: ArrayLike,
-                 config: TrainConfig | None = None, seed: int | np.random.SeedSequence | None = None) -> None:
-        self.config = config = config if config is not None else TrainConfig()
-        if not isinstance(config, TrainConfig):
-            raise TypeError(f"config must be a TrainConfig, got {type(config).__name__}")
+                 config: AgentConfig | None = None, seed: int | np.random.SeedSequence = 0) -> None:
+        self.config = config = config if config is not None else AgentConfig()
+        if not isinstance(config, AgentConfig):
+            hint = "; a run's TrainConfig gives it with .agent_config()" if hasattr(config, "agent_config") else ""
+            raise TypeError(f"config must be an AgentConfig, got {type(config).__name__}{hint}")
         self.device = resolve_device(config.device)
         self.obs_dim, self.act_dim = integer("obs_dim", obs_dim, 1, MAX_DIM), integer("act_dim", act_dim, 1, MAX_DIM)
         self.scale = ActionScale(action_low, action_high, act_dim)
@@ -101,7 +104,7 @@ class DDPG:
         self._online_buffers = [b for _, online in self.target_pairs() for b in online.buffers()]
         self._target_buffers = [b for target, _ in self.target_pairs() for b in target.buffers()]
 
-        self.rng = np.random.default_rng(config.seed if seed is None else seed_value("seed", seed))
+        self.rng = np.random.default_rng(seed_value("seed", seed))
         self.noise = make_noise(config, act_dim, self.rng)
 
     # -- acting ------------------------------------------------------------------------------------
@@ -221,7 +224,7 @@ class DDPG:
             self.noise.state = np.asarray(state["noise_state"])
 
 
-def critic_parameter_groups(critic: Critic, config: TrainConfig) -> list[dict[str, Any]]:
+def critic_parameter_groups(critic: Critic, config: AgentConfig) -> list[dict[str, Any]]:
     """The critic's Adam groups: L2 weight decay (``critic_weight_decay``) on its weight matrices only.
 
     Decaying the output bias as well would pull every Q value towards 0 (with Q near 1 / (1 - gamma) = 100
@@ -233,7 +236,7 @@ def critic_parameter_groups(critic: Critic, config: TrainConfig) -> list[dict[st
     return [g for g in groups if g["params"]]
 
 
-def make_noise(config: TrainConfig, act_dim: int, rng: np.random.Generator) -> GaussianNoise | OrnsteinUhlenbeckNoise:
+def make_noise(config: AgentConfig, act_dim: int, rng: np.random.Generator) -> GaussianNoise | OrnsteinUhlenbeckNoise:
     """The exploration noise ``config.noise`` names (``gaussian`` or ``ou``), drawing from ``rng``."""
     if config.noise == "gaussian":
         return GaussianNoise(act_dim, config.noise_std, rng)

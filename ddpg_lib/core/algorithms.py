@@ -20,7 +20,7 @@ names, tables and legends carry its label.
 
 The built-in records import their buffers and losses when they build one, so that checking a config
 (which looks up ``ALGORITHMS``) loads neither numba nor torch. A record's ``config`` arguments are
-:class:`~ddpg_lib.core.config.TrainConfig` instances, typed ``Any`` here because ``config.py`` imports
+:class:`~ddpg_lib.run.config.TrainConfig` instances, typed ``Any`` here because ``config.py`` imports
 this module to check ``algo``.
 """
 

@@ -12,10 +12,10 @@ from collections.abc import Sequence
 from pathlib import Path
 from typing import Any
 
-from ddpg_lib.core.config import TrainConfig
 from ddpg_lib.experiments.grids import Experiment
 from ddpg_lib.experiments.naming import cell_key
 from ddpg_lib.experiments.quick import quick_mode
+from ddpg_lib.run.config import TrainConfig
 from ddpg_lib.run.results import RunResult
 from ddpg_lib.run.run_files import RUNS_FOLDER
 

@@ -15,10 +15,10 @@ from pathlib import Path
 
 import numpy as np
 
-from ddpg_lib.core.tasks import REPORT_TASKS, on_simulator
 from ddpg_lib.experiments.cells import find_cell, markdown_table
 from ddpg_lib.experiments.grids import DEFAULT_SEEDS, MUJOCO_SUFFIX, get_experiment
 from ddpg_lib.run.results import RunResult
+from ddpg_lib.run.tasks import REPORT_TASKS, on_simulator
 
 NOT_RUN = "not run"
 TRAP_RETURN = 100.0  # a pendulum run that never evaluates above this stayed in the saturation trap
@@ -131,7 +131,7 @@ NOTE = ("Seeds 0-2 of each experiment, as the report ran them; max: each run's b
 
 def write_cross_simulator_table(out_dir: str | os.PathLike, runs: Sequence[RunResult]) -> Path | None:
     """``<out_dir>/crosssim/table.md`` from ``runs``; None, writing nothing, where no MuJoCo run exists."""
-    from ddpg_lib.core.tasks import simulator_of
+    from ddpg_lib.run.tasks import simulator_of
 
     if not any(simulator_of(r.config["env_id"]) == "mujoco" for r in runs):
         return None

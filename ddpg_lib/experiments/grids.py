@@ -14,8 +14,8 @@ from dataclasses import dataclass, field
 from typing import Literal
 
 from ddpg_lib.core.algorithms import ALGORITHMS
-from ddpg_lib.core.config import PRESETS, TrainConfig
-from ddpg_lib.core.tasks import SIMULATORS, on_simulator, simulator_of
+from ddpg_lib.run.config import PRESETS, TrainConfig
+from ddpg_lib.run.tasks import SIMULATORS, on_simulator, simulator_of
 
 PENDULUM, HOPPER = "InvertedPendulumBulletEnv-v0", "HopperBulletEnv-v0"
 DEFAULT_SEEDS = (0, 1, 2)

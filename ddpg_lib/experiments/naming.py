@@ -15,8 +15,8 @@ from pathlib import Path
 from typing import Any
 
 from ddpg_lib.core.algorithms import ALGORITHMS
-from ddpg_lib.core.config import EXECUTION_FIELDS, PRESETS, TrainConfig, presets_of
 from ddpg_lib.experiments.grids import Experiment
+from ddpg_lib.run.config import EXECUTION_FIELDS, PRESETS, TrainConfig, presets_of
 from ddpg_lib.run.run_files import RunFiles
 
 # What each TrainConfig field is to a run's name and to its grid cell. Every field not listed is a
@@ -29,7 +29,7 @@ FIELD_ROLES: dict[str, str] = {
     "seed": "seed",
     # how long a run is and how it is measured: tagged where not default; not part of the cell
     "total_steps": "budget", "eval_every": "budget", "eval_episodes": "budget", "log_every": "budget",
-    # how a run is executed, not what it computes (ddpg_lib.core.config.EXECUTION_FIELDS): in neither the
+    # how a run is executed, not what it computes (ddpg_lib.run.config.EXECUTION_FIELDS): in neither the
     # run id nor the cell, and ignored where a finished run or a checkpoint is compared with a config
     **dict.fromkeys(EXECUTION_FIELDS, "execution"),
 }

@@ -19,7 +19,7 @@ from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
-from ddpg_lib.core.config import TrainConfig
+from ddpg_lib.run.config import TrainConfig
 from ddpg_lib.run.results import RunResult
 from ddpg_lib.run.run_files import RunFiles
 

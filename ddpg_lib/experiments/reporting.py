@@ -16,12 +16,12 @@ from typing import Any
 
 import numpy as np
 
-from ddpg_lib.core.config import TrainConfig
 from ddpg_lib.experiments.cells import Groups, group_runs, load_runs, markdown_table
 from ddpg_lib.experiments.crosssim import write_cross_simulator_table
 from ddpg_lib.experiments.gaits import CLASSES as BEHAVIOURS
 from ddpg_lib.experiments.grids import DEFAULT_SEEDS, EXPERIMENTS, Experiment, get_experiment
 from ddpg_lib.experiments.naming import ALGO_LABELS, cell_label, setting_label, short_env
+from ddpg_lib.run.config import TrainConfig
 from ddpg_lib.run.results import RunResult
 from ddpg_lib.run.run_files import RUNS_FOLDER
 

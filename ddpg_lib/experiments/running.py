@@ -21,7 +21,6 @@ from contextlib import contextmanager
 from pathlib import Path
 from typing import Any
 
-from ddpg_lib.core.config import TrainConfig, computation_differences
 from ddpg_lib.core.validation import choice
 from ddpg_lib.experiments.cells import load_runs
 from ddpg_lib.experiments.grids import EXPERIMENTS, experiment_configs, experiment_names
@@ -29,13 +28,14 @@ from ddpg_lib.experiments.naming import run_file_path, run_id
 from ddpg_lib.experiments.quick import QUICK_BUDGET, QUICK_RESULTS, QUICK_SEEDS, quick_values
 from ddpg_lib.experiments.ray_runner import RayOptions
 from ddpg_lib.experiments.reporting import write_outputs
+from ddpg_lib.run.config import TrainConfig, computation_differences
 from ddpg_lib.run.results import RunResult
 from ddpg_lib.run.run_files import RunFiles
 
 
 def is_done(config: TrainConfig, out_dir: str | os.PathLike) -> bool:
     """True if a complete run file exists that computed this config: the same values in every field but
-    the execution ones (:func:`~ddpg_lib.core.config.computation_differences`, the rule a resume follows
+    the execution ones (:func:`~ddpg_lib.run.config.computation_differences`, the rule a resume follows
     too); fields added since the file was written take their defaults, which reproduce what older code did."""
     path = run_file_path(config, out_dir)
     if not path.exists():

@@ -14,9 +14,9 @@ import numpy as np
 from matplotlib.axes import Axes
 from matplotlib.figure import Figure
 
-from ddpg_lib.core.config import TrainConfig
 from ddpg_lib.core.schedules import parse_schedule
 from ddpg_lib.experiments.cells import markdown_table
+from ddpg_lib.run.config import TrainConfig
 from ddpg_lib.run.results import RunResult
 
 # -- the toy estimator ----------------------------------------------------------------------

@@ -12,10 +12,10 @@ from __future__ import annotations
 from collections.abc import Sequence
 from typing import Any
 
-from ddpg_lib.core.tasks import simulator_of, task_id
 from ddpg_lib.experiments.cells import find_cell, group_runs
 from ddpg_lib.experiments.grids import MUJOCO_SUFFIX, Experiment, get_experiment
 from ddpg_lib.run.results import RunResult
+from ddpg_lib.run.tasks import simulator_of, task_id
 
 SIMULATOR_NAMES = {"pybullet": "PyBullet", "mujoco": "MuJoCo"}
 

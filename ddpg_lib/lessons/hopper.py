@@ -18,7 +18,6 @@ from typing import Any
 
 import numpy as np
 
-from ddpg_lib.core.config import TrainConfig
 from ddpg_lib.experiments.aggregate import iqm_interval, p_text, scores
 from ddpg_lib.experiments.cells import find_cell, group_runs, markdown_table
 from ddpg_lib.experiments.gaits import (
@@ -33,6 +32,7 @@ from ddpg_lib.experiments.grids import Experiment
 from ddpg_lib.experiments.naming import ALGO_LABELS, run_file_path, setting_label, short_env
 from ddpg_lib.experiments.reporting import behaviour_counts, behaviour_rows
 from ddpg_lib.experiments.stats import probability_of_improvement, welch_p_value
+from ddpg_lib.run.config import TrainConfig
 from ddpg_lib.run.evaluation import Evaluation
 from ddpg_lib.run.policy import load_policy
 from ddpg_lib.run.results import RunResult

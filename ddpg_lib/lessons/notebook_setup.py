@@ -25,9 +25,9 @@ import sys
 import time
 from pathlib import Path
 
-from ddpg_lib.core.tasks import MUJOCO_EQUIVALENT, REPORT_TASKS
-from ddpg_lib.core.tasks import SIMULATORS as TASK_SIMULATORS
 from ddpg_lib.run.files import atomic_write_text
+from ddpg_lib.run.tasks import MUJOCO_EQUIVALENT, REPORT_TASKS
+from ddpg_lib.run.tasks import SIMULATORS as TASK_SIMULATORS
 
 # The GitHub repository, ``owner/name``: the setup cell clones it, the "Open in Colab" badges link
 # to it. A fork changes it everywhere with ``python -m ddpg_lib.lessons.notebook_setup set-repo OWNER/NAME``.

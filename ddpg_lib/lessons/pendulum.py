@@ -22,10 +22,10 @@ import numpy as np
 import torch
 from scipy import stats as scipy_stats
 
-from ddpg_lib.core.config import PRESETS, TrainConfig
 from ddpg_lib.experiments.cells import group_runs
 from ddpg_lib.experiments.grids import Experiment
 from ddpg_lib.experiments.stats import probability_of_improvement, welch_p_value
+from ddpg_lib.run.config import PRESETS, TrainConfig
 from ddpg_lib.run.results import RunResult
 
 TRAP_EXIT = 100.0  # an evaluation at or above this leaves the trap

@@ -68,7 +68,7 @@ OPTIMISERS = ("actor_opt", "critic_opt")
 
 def check_training_state(state: dict[str, Any], config: Any, obs_dim: int, act_dim: int) -> None:
     """Raise ``ValueError`` naming the part of a training checkpoint that no run with ``config`` (a
-    :class:`~ddpg_lib.core.config.TrainConfig`) on a task of these sizes can have reached: counters out of
+    :class:`~ddpg_lib.run.config.TrainConfig`) on a task of these sizes can have reached: counters out of
     range, non-finite network or optimiser values, optimiser step counts that disagree with each other, a
     buffer whose own counts disagree (or that holds more transitions than ``step`` steps can have stored),
     evaluations and log rows other than those due by ``step``. Each part is checked against the counts it

@@ -21,7 +21,7 @@ from contextlib import contextmanager
 import gymnasium as gym
 import numpy as np
 
-from ddpg_lib.core.tasks import (  # noqa: F401  (the task ids and their checks live in ddpg_lib.core.tasks)
+from ddpg_lib.run.tasks import (  # noqa: F401  (the task ids and their checks live in ddpg_lib.run.tasks)
     MUJOCO_EQUIVALENT,
     MUJOCO_IDS,
     PYBULLET_IDS,

@@ -20,8 +20,8 @@ from typing import Any
 
 import numpy as np
 
-from ddpg_lib.core.tasks import simulator_of
 from ddpg_lib.run.files import atomic_write_text
+from ddpg_lib.run.tasks import simulator_of
 
 FORMAT_VERSION = 1
 TRACKED_PACKAGES = ("ddpg-lib", "numpy", "torch", "gymnasium", "pybullet", "pybullet_envs_gymnasium",
@@ -262,7 +262,7 @@ def check_run_data(data: dict[str, Any]) -> None:
     the status, a valid config, evaluation steps that increase on the config's schedule within
     ``total_steps``, finite returns with one row per evaluation (lengths, distances and reward parts of
     the same shapes), a log of equal-length number columns, and non-negative finite timings."""
-    from ddpg_lib.core.config import TrainConfig
+    from ddpg_lib.run.config import TrainConfig
 
     if data.get("status") not in STATUSES:
         raise ValueError(f"status must be one of {list(STATUSES)}, got {data.get('status')!r}")

@@ -36,10 +36,10 @@ import torch
 from ddpg_lib.core.agent import DDPG, UpdateStats
 from ddpg_lib.core.algorithms import ALGORITHMS
 from ddpg_lib.core.compiled import CompiledUpdate
-from ddpg_lib.core.config import TrainConfig, computation_differences
 from ddpg_lib.core.replay import Batch, ReplayBuffer
 from ddpg_lib.core.schedules import parse_schedule
 from ddpg_lib.run.checkpoint import check_training_state, load_checkpoint, save_checkpoint
+from ddpg_lib.run.config import TrainConfig, computation_differences
 from ddpg_lib.run.envs import env_dims, make_env
 from ddpg_lib.run.evaluation import evaluate_episodes
 from ddpg_lib.run.files import remove_orphaned_temporaries
@@ -125,8 +125,8 @@ class TrainingLoop:
         agent_seed, buffer_seed = generator_seeds(config.seed, config.independent_rngs)
         with torch.random.fork_rng(devices=[]):  # the networks are initialised on the CPU, then moved
             torch.default_generator.manual_seed(config.seed)  # torch.manual_seed, for the CPU only
-            self.agent = DDPG(obs_dim, act_dim, self.env.action_space.low, self.env.action_space.high, config,
-                              seed=agent_seed)
+            self.agent = DDPG(obs_dim, act_dim, self.env.action_space.low, self.env.action_space.high,
+                              config.agent_config(), seed=agent_seed)
         self.update: Callable[[Batch], UpdateStats] = (
             CompiledUpdate(self.agent) if config.compile_update else self.agent.update)
         self.buffer = make_buffer(config, obs_dim, act_dim, seed=buffer_seed)
@@ -302,7 +302,7 @@ def train(config: TrainConfig, run_path: str | os.PathLike | None = None, resume
             and so does the actor of the best evaluation so far (:class:`~ddpg_lib.run.run_files.RunFiles`).
         resume: True to continue from the checkpoint if there is one (without one the run starts
             afresh); it may differ from this config in execution fields alone (``checkpoint_every``, ...:
-            :func:`~ddpg_lib.core.config.computation_differences`), else it is refused.
+            :func:`~ddpg_lib.run.config.computation_differences`), else it is refused.
         progress: show a tqdm progress bar (notebook-aware).
         checkpoint_path: where checkpoints go (default: beside ``run_path``; none if both are None).
         callback: called as ``callback(step, agent, buffer)`` after every environment step (``step``
@@ -322,16 +322,22 @@ def train(config: TrainConfig, run_path: str | os.PathLike | None = None, resume
         finished = _finished_run_or_refusal(config, files, ckpt, resume)
         if finished is not None:
             return finished
-    written = ([files.run_file, files.best_actor] if files is not None else []) + [ckpt]
-    for path in (p for p in written if p is not None):
-        remove_orphaned_temporaries(path)  # what a writer killed mid-write left beside it
-    for folder in {path.parent for path in (files.run_file if files is not None else None, ckpt) if path is not None}:
-        check_writable(folder)  # before the run, not after it
+    _prepare_folders(files, ckpt)
     loop = _start_loop(config, files, ckpt, resume)
     _run_loop(loop, ckpt, progress, callback)
     run = loop.finish()
     _save_run(run, files, ckpt)
     return run
+
+
+def _prepare_folders(files: RunFiles | None, ckpt: Path | None) -> None:
+    """Before the run, not after it: the folders of the run file and the checkpoint are writable, and what
+    a writer killed mid-write left beside the run's files is removed."""
+    written = ([files.run_file, files.best_actor] if files is not None else []) + [ckpt]
+    for path in (p for p in written if p is not None):
+        remove_orphaned_temporaries(path)
+    for folder in {path.parent for path in (files.run_file if files is not None else None, ckpt) if path is not None}:
+        check_writable(folder)
 
 
 def _start_loop(config: TrainConfig, files: RunFiles | None, ckpt: Path | None, resume: bool) -> TrainingLoop:
@@ -460,7 +466,7 @@ def _finished_run_or_refusal(config: TrainConfig, files: RunFiles | None, ckpt: 
 
 def _existing_finished_run(config: TrainConfig, files: RunFiles | None, resume: bool) -> RunResult | None:
     """With ``resume``, the finished run in ``files.run_file`` if it computed this config
-    (:func:`~ddpg_lib.core.config.computation_differences`); without, refuse to overwrite a finished run.
+    (:func:`~ddpg_lib.run.config.computation_differences`); without, refuse to overwrite a finished run.
     None where there is no finished run file."""
     if files is None or not files.run_file.exists():
         return None

@@ -11,22 +11,17 @@ import re
 from dataclasses import dataclass
 from typing import Any
 
+from ddpg_lib.core.agent_config import AgentConfig, agent_fields, check_agent_fields
 from ddpg_lib.core.algorithms import ALGORITHMS
 from ddpg_lib.core.limits import MAX_BATCH, MAX_BUFFER, MAX_SEED, MAX_STEPS
 from ddpg_lib.core.validation import choice, integer, number, strict_flag
 
-NOISES = ("gaussian", "ou")
-DEVICES = ("auto", "cpu", "cuda")
-FINAL_INITS = ("small", "torch")
 INTEGER_RANGES = {"seed": (0, MAX_SEED), "learning_starts": (0, MAX_STEPS), "warmup_steps": (0, MAX_STEPS),
                   "checkpoint_every": (0, MAX_STEPS), "total_steps": (1, MAX_STEPS), "eval_every": (1, MAX_STEPS),
                   "eval_episodes": (1, MAX_STEPS), "log_every": (1, MAX_STEPS), "batch_size": (1, MAX_BATCH),
                   "buffer_size": (1, MAX_BUFFER), "torch_threads": (1, 1024)}
-NUMBER_BOUNDS = {"gamma": dict(ge=0.0, le=1.0), "tau": dict(gt=0.0, le=1.0), "actor_lr": dict(gt=0.0, le=1.0),
-                 "critic_lr": dict(gt=0.0, le=1.0), "eps": dict(gt=0.0, le=1.0),
-                 "critic_weight_decay": dict(ge=0.0, le=1.0), "noise_std": dict(ge=0.0, le=100.0),
-                 "ou_theta": dict(ge=0.0, le=100.0), "ou_sigma": dict(ge=0.0, le=100.0), "alpha": dict(ge=0.0, le=10.0),
-                 "lap_alpha": dict(ge=0.0, le=10.0), "lap_min_priority": dict(gt=0.0, le=1e6)}
+# The replay buffer's numbers; the agent's are checked by check_agent_fields (ddpg_lib.core.agent_config).
+NUMBER_BOUNDS = {"eps": dict(gt=0.0, le=1.0), "alpha": dict(ge=0.0, le=10.0)}
 
 
 @dataclass(frozen=True)
@@ -130,23 +125,25 @@ class TrainConfig:
     """Write a resumable checkpoint every this many steps (0: only on interruption)."""
 
     def __post_init__(self) -> None:
-        from ddpg_lib.core.tasks import check_env_id
+        from ddpg_lib.run.tasks import check_env_id
 
         check_env_id(self.env_id)
-        choices = (("algo", tuple(ALGORITHMS)), ("noise", NOISES), ("device", DEVICES), ("final_init", FINAL_INITS))
-        for name, allowed in choices:
-            choice(name, getattr(self, name), allowed)
+        check_agent_fields(self)
         for name, (low, high) in INTEGER_RANGES.items():
             integer(name, getattr(self, name), low, high)
         for name, bounds in NUMBER_BOUNDS.items():
             number(name, getattr(self, name), **bounds)
-        for name in ("batch_norm", "critic_decay_biases", "updates_during_warmup", "per_skip_newest",
-                     "eval_repeat_starts", "independent_rngs", "compile_update"):
+        for name in ("updates_during_warmup", "per_skip_newest", "eval_repeat_starts", "independent_rngs",
+                     "compile_update"):
             strict_flag(name, getattr(self, name))
         ALGORITHMS[self.algo].check_beta_schedule(self.beta_schedule)  # parses it, refuses it where unused
         if self.compile_update and self.batch_norm:
             raise ValueError("compile_update=True needs batch_norm=False: batch normalisation updates running "
                              "statistics inside the forward pass, which the compiled update does not carry")
+
+    def agent_config(self) -> AgentConfig:
+        """The agent's own settings among this run's fields (:class:`~ddpg_lib.core.agent_config.AgentConfig`)."""
+        return AgentConfig(**{name: getattr(self, name) for name in agent_fields()})
 
     def to_dict(self) -> dict[str, Any]:
         return dataclasses.asdict(self)
@@ -202,7 +199,9 @@ def computation_differences(old: TrainConfig, new: TrainConfig) -> str:
 
 
 def plain_text(rst: str) -> str:
-    """``x`` -> x, :func:`~a.b` -> b, :func:`a.b` -> a.b: a docstring as a terminal shows it."""
+    """A docstring as a terminal shows it: a double-backquoted literal loses its backquotes, and a
+    cross-reference (a role such as ``:func:`` around a target ``a.b``) becomes the bare target ``a.b``
+    (``b`` where the target starts with a tilde)."""
     text = re.sub(r":[a-z]+:`~[\w.]*?([\w]+)`", r"\1", rst)
     text = re.sub(r":[a-z]+:`([^`]+)`", r"\1", text)
     return text.replace("``", "")
@@ -210,7 +209,8 @@ def plain_text(rst: str) -> str:
 
 def field_docs() -> dict[str, str]:
     """The docstring under each field, read from the source, as plain text (the CLI's ``--help``):
-    reStructuredText's ``literal`` and :role:`target` markup become the bare names."""
+    reStructuredText's double-backquoted literals and cross-reference roles become the bare names
+    (:func:`plain_text`)."""
     import ast
     import inspect
     import textwrap
