@@ -295,3 +295,34 @@ def test_a_signal_that_lands_while_a_run_starts_still_reaches_that_run(tmp_path,
     assert getattr(stopped.value, "signum", None) == signal.SIGTERM
     assert len(pids) == 1 and not _alive(pids[0])
     assert not run_file_path(config, tmp_path).exists()  # stopped, not trained to the end
+
+
+def test_a_lock_is_never_seen_without_its_owner(tmp_path):
+    """The lock appears with its record in one step (a hard link of a written file): a process that finds
+    it never reads an empty lock, which it would take for garbage and take over (two owners of one run;
+    seen as a run trained twice by two concurrent grids on a loaded machine)."""
+    import threading
+
+    run = tmp_path / "run.json"
+    lock = RunFiles(run).lock
+    seen, stop = [], threading.Event()
+
+    def read_while_it_changes():
+        while not stop.is_set():
+            try:
+                seen.append(lock.read_text())
+            except FileNotFoundError:
+                pass
+
+    reader = threading.Thread(target=read_while_it_changes)
+    reader.start()
+    try:
+        for _ in range(300):
+            with run_lock(run) as mine:
+                assert mine
+                time.sleep(0.0005)  # the reader runs while the lock is held, and wherever it is released
+    finally:
+        stop.set()
+        reader.join()
+    assert seen and all(json.loads(text)["pid"] == os.getpid() for text in seen)
+    assert sorted(p.name for p in tmp_path.iterdir()) == []  # no lock left, no temporary either

@@ -17,6 +17,7 @@ import json
 import os
 import signal
 import socket
+import tempfile
 import threading
 import time
 from collections.abc import Iterator
@@ -111,13 +112,21 @@ def owner_is_running(owner: LockOwner) -> bool:
 
 
 def _try_create(path: Path) -> bool:
+    """Create the lock with its owner's record in one step: the record goes to a temporary file, which is
+    then hard-linked to ``path`` (fails if the lock exists). A lock created empty and written after would
+    be read meanwhile as garbage by another process, which would take it over: two owners of one run."""
+    record = json.dumps({"host": socket.gethostname(), "pid": os.getpid(), "started": time.time(),
+                         "process": _process_identity(os.getpid())})
+    fd, tmp = tempfile.mkstemp(dir=path.parent, prefix=f".{path.name}.{os.getpid()}.", suffix=".tmp")
     try:
-        fd = os.open(path, os.O_CREAT | os.O_EXCL | os.O_WRONLY, 0o666)
+        with os.fdopen(fd, "w") as f:
+            f.write(record)
+        os.chmod(tmp, 0o644)
+        os.link(tmp, path)
     except FileExistsError:
         return False
-    with os.fdopen(fd, "w") as f:
-        json.dump({"host": socket.gethostname(), "pid": os.getpid(), "started": time.time(),
-                   "process": _process_identity(os.getpid())}, f)
+    finally:
+        os.unlink(tmp)
     return True
 
 
