@@ -27,6 +27,7 @@ from datetime import datetime, timezone
 from pathlib import Path
 from typing import Any
 
+from ddpg_lib.run.files import pid_is_alive
 from ddpg_lib.run.run_files import RunFiles
 
 
@@ -108,7 +109,7 @@ def owner_is_running(owner: LockOwner) -> bool:
     """True only where the owner is verifiably alive: a process of this host with the recorded pid and
     the recorded process identity (so neither a dead owner nor a reused pid counts)."""
     return (owner.host == socket.gethostname() and owner.process is not None
-            and _pid_alive(owner.pid) and _process_identity(owner.pid) == owner.process)
+            and pid_is_alive(owner.pid) and _process_identity(owner.pid) == owner.process)
 
 
 def _try_create(path: Path) -> bool:
@@ -138,23 +139,9 @@ def _is_stale(path: Path) -> bool:
         return True  # garbage, or released meanwhile: either way, try to take it
     if owner.host != socket.gethostname():
         return False  # another machine's process: we cannot tell, so we leave it alone
-    if not _pid_alive(owner.pid):
+    if not pid_is_alive(owner.pid):
         return True
     return owner.process is not None and _process_identity(owner.pid) not in (None, owner.process)
-
-
-def _pid_alive(pid: int) -> bool:
-    if pid <= 0:
-        return False  # 0 and negative pids name process groups, never one owner
-    try:
-        os.kill(pid, 0)
-    except ProcessLookupError:
-        return False
-    except PermissionError:
-        return True  # another user's process
-    except OverflowError:
-        return False
-    return True
 
 
 def _process_identity(pid: int) -> str | None:

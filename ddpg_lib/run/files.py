@@ -36,17 +36,21 @@ def remove_orphaned_temporaries(path: str | os.PathLike) -> list[Path]:
     removed = []
     for tmp in path.parent.glob(f".{glob.escape(path.name)}.*.tmp"):
         writer = tmp.name[len(path.name) + 2:-len(".tmp")].split(".")
-        if len(writer) == 2 and writer[0].isdigit() and _is_running(int(writer[0])):
+        if len(writer) == 2 and writer[0].isdigit() and pid_is_alive(int(writer[0])):
             continue
         tmp.unlink(missing_ok=True)
         removed.append(tmp)
     return removed
 
 
-def _is_running(pid: int) -> bool:
+def pid_is_alive(pid: int) -> bool:
+    """True if a process of id ``pid`` runs on this host (another user's too); 0 and negative pids name
+    process groups, never one process."""
+    if pid <= 0:
+        return False
     try:
         os.kill(pid, 0)
-    except ProcessLookupError:
+    except (ProcessLookupError, OverflowError):
         return False
     except PermissionError:  # another user's process
         return True
