@@ -11,7 +11,8 @@ The site is served over http on 127.0.0.1 (a free port, a server thread stopped 
 * every ``<img>`` has loaded (``naturalWidth > 0``);
 * every link into the site answers 200, and a link's ``#fragment`` names an id on its target page;
 * a lesson page shows at least as many images in its cell outputs as its notebook stores
-  (the widget sliders' static PNGs among them).
+  (the widget sliders' static PNGs among them), and at least as many tables as its notebook's
+  Markdown outputs hold, with no output paragraph that is a table's pipes left as text.
 
 A full-page screenshot of each page goes into the screenshots folder.
 """
@@ -66,14 +67,29 @@ def site_pages(root: Path) -> list[str]:
                   if not p.relative_to(root).parts[0].startswith("_"))
 
 
-def expected_images(page: str) -> int | None:
-    """For a lesson page, how many image outputs its notebook stores; None for any other page."""
+def lesson_outputs(page: str) -> list[dict] | None:
+    """For a lesson page, the outputs its notebook stores (each a dict of mime type to content);
+    None for any other page."""
     if not page.startswith("lessons/") or page == "lessons/index.html":
         return None
-    notebook = LESSONS / (Path(page).stem + ".ipynb")
-    cells = json.loads(notebook.read_text(encoding="utf-8"))["cells"]
-    return sum(any(m in out.get("data", {}) for m in IMAGE_MIMES)
-               for cell in cells for out in cell.get("outputs", []))
+    cells = json.loads((LESSONS / (Path(page).stem + ".ipynb")).read_text(encoding="utf-8"))["cells"]
+    return [out.get("data", {}) for cell in cells for out in cell.get("outputs", [])]
+
+
+def expected_images(page: str) -> int | None:
+    """For a lesson page, how many image outputs its notebook stores; None for any other page."""
+    outputs = lesson_outputs(page)
+    return None if outputs is None else sum(any(m in data for m in IMAGE_MIMES) for data in outputs)
+
+
+def expected_tables(page: str) -> int | None:
+    """For a lesson page, how many Markdown tables (a ``|---|`` delimiter row each) its notebook's
+    Markdown outputs hold; None for any other page."""
+    outputs = lesson_outputs(page)
+    if outputs is None:
+        return None
+    texts = ("".join(data.get("text/markdown", "")) for data in outputs)
+    return sum(line.startswith("|---") for text in texts for line in text.splitlines())
 
 
 def url_status(url: str) -> int:
@@ -101,6 +117,9 @@ PAGE_FACTS_JS = """() => ({
   links: [...document.querySelectorAll('a[href]')].map(a => a.href),
   ids: [...document.querySelectorAll('[id]')].map(e => e.id),
   outputImages: document.querySelectorAll('.cell_output img').length,
+  outputTables: document.querySelectorAll('.cell_output table').length,
+  pipeParagraphs: [...document.querySelectorAll('.cell_output p')]
+      .filter(p => p.innerText.trim().startsWith('|') && p.innerText.includes('|---')).length,
   widgetErrors: [...document.querySelectorAll('.cell_output')]
       .filter(o => o.innerText.includes('Error displaying widget')).length,
 })"""
@@ -144,6 +163,11 @@ def check_page(browser, base: str, path: str, shots: Path, report: SiteReport, c
     want = expected_images(path)
     if want is not None and facts["outputImages"] < max(want, 1):
         report.problems.append(f"{path}: {facts['outputImages']} images in cell outputs, the notebook has {want}")
+    tables = expected_tables(path)
+    if tables is not None and facts["outputTables"] < tables:
+        report.problems.append(f"{path}: {facts['outputTables']} tables in cell outputs, the notebook has {tables}")
+    if facts["pipeParagraphs"]:
+        report.problems.append(f"{path}: {facts['pipeParagraphs']} output paragraphs are a table's pipes as text")
     if facts["widgetErrors"]:
         report.problems.append(f"{path}: 'Error displaying widget' in {facts['widgetErrors']} outputs")
 

@@ -44,6 +44,8 @@ nb_mime_priority_overrides = [("*", "application/vnd.jupyter.widget-view+json", 
 myst_enable_extensions = ["dollarmath", "amsmath", "colon_fence"]
 myst_heading_anchors = 3
 nb_merge_streams = True
+# A lesson's Markdown outputs (its tables) are parsed as MyST; CommonMark, the default, has no tables.
+nb_render_markdown_format = "myst"
 
 # The API reference: one page per module, from the docstrings (reST, ``double backticks``).
 autosummary_generate = True

@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import csv
+import re
 import dataclasses
 import importlib
 
@@ -136,7 +137,8 @@ def test_report_table_numbers_match_a_hand_computation(tmp_path, capsys, monkeyp
     assert hopper["DDPG + PER max"] == f"{np.mean(best['ddpg_per']):.1f} ± {per_std:.1f}"
     assert hopper["DDPG final"] == "450.0 ± 50.0"  # the last evaluation is b / 2
     assert hopper["report DDPG"] == "826.9 ± 88.3" and hopper["report DDPG + PER"] == "1062.4 ± 175.6"
-    assert hopper["PER − DDPG max, 95% CI"].startswith("+233.3 [")
+    assert hopper["DDPG max: seeds or 95% CI"] == "800.0, 900.0, 1000.0"  # 3 seeds: each one, no interval
+    assert hopper["PER − DDPG max (95% CI from 5 seeds)"] == "+233.3"
     p = stats.ttest_ind(best["ddpg"], best["ddpg_per"], equal_var=False).pvalue
     assert hopper["Welch p"] == f"{p:.3f}"
     assert hopper["seeds"] == "3 / 3"
@@ -147,12 +149,40 @@ def test_report_table_numbers_match_a_hand_computation(tmp_path, capsys, monkeyp
     # the lap table compares every cell with DDPG's, with the statistics of Table 1
     lap = [r for r in csv.DictReader(open(tmp_path / "lap" / "table.csv")) if r["task"] == "Hopper"]
     assert [r["setting"] for r in lap] == ["DDPG", "DDPG + PER"]
-    assert lap[0]["this − DDPG max, 95% CI"] == lap[0]["Welch p"] == lap[0]["P(this > DDPG)"] == "-"
-    assert lap[1]["this − DDPG max, 95% CI"] == hopper["PER − DDPG max, 95% CI"]
+    assert lap[0]["this − DDPG max (95% CI from 5 seeds)"] == lap[0]["Welch p"] == lap[0]["P(this > DDPG)"] == "-"
+    assert lap[1]["this − DDPG max (95% CI from 5 seeds)"] == hopper["PER − DDPG max (95% CI from 5 seeds)"]
     assert (lap[1]["Welch p"], lap[1]["P(this > DDPG)"]) == (hopper["Welch p"], hopper["P(PER > DDPG)"])
     assert lap[1]["max"] == hopper["DDPG + PER max"] and lap[1]["seeds"] == "3"
     # the CLI does the same
     assert main(["report", str(tmp_path)]) == 0
+
+
+def test_a_cell_with_one_seed_is_reported_and_five_seeds_get_intervals(tmp_path, monkeypatch):
+    """A grid whose runs land one by one: a cell with a single seed gets its value and an undefined
+    Welch p (no crash); from five seeds on, the maxima and their difference get bootstrap intervals;
+    a p-value below 0.001 reads < 0.001."""
+    monkeypatch.delenv("DDPG_LIB_QUICK", raising=False)
+    for seed in range(5):
+        for algo, best in (("ddpg", 100.0 + seed), ("ddpg_per", 900.0 + seed)):
+            config = TrainConfig(env_id=HOPPER, algo=algo, seed=seed)
+            fake_run(config, [best / 2, best]).save(run_file_path(config, tmp_path))
+    lonely = TrainConfig(env_id=PENDULUM, algo="ddpg", seed=0)
+    fake_run(lonely, [10.0, 20.0]).save(run_file_path(lonely, tmp_path))
+    for seed in (0, 1):
+        config = TrainConfig(env_id=PENDULUM, algo="ddpg_per", seed=seed)
+        fake_run(config, [30.0, 40.0 + seed]).save(run_file_path(config, tmp_path))
+    report(tmp_path)
+    rows = {r["environment"]: r for r in csv.DictReader(open(tmp_path / "table1" / "table.csv"))}
+    pendulum = rows["InvertedPendulum"]
+    assert pendulum["seeds"] == "1 / 2" and pendulum["DDPG max: seeds or 95% CI"] == "20.0"
+    assert pendulum["DDPG max"] == "20.0 ± 0.0" and pendulum["Welch p"] == "undefined"
+    assert pendulum["PER − DDPG max (95% CI from 5 seeds)"] == "+20.5"
+    hopper = rows["Hopper, all seeds"]
+    assert hopper["seeds"] == "5 / 5" and hopper["Welch p"] == "< 0.001"
+    low, high = (float(v) for v in hopper["DDPG max: seeds or 95% CI"].removeprefix("95% CI [").rstrip("]").split(", "))
+    assert 100.0 <= low < 102.0 < high <= 104.0  # the mean of 100..104 is 102
+    assert re.fullmatch(r"\+800\.0 \[\+79\d\.\d, \+80\d\.\d\]", hopper["PER − DDPG max (95% CI from 5 seeds)"])
+    assert rows["Hopper"]["DDPG max: seeds or 95% CI"] == "100.0, 101.0, 102.0"
 
 
 def test_extra_seeds_get_their_own_row_beside_seeds_0_to_2(tmp_path):

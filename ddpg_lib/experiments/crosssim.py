@@ -66,11 +66,11 @@ def gaits(members: Sequence[RunResult]) -> str:
 
 def versus(ours: Sequence[RunResult], theirs: Sequence[RunResult], key: Callable[[RunResult], float]) -> str:
     """The means of ``key`` over two groups of runs, their difference, Welch's p and the seed counts."""
+    from ddpg_lib.experiments.aggregate import p_text
     from ddpg_lib.experiments.stats import welch_p_value
 
     a, b = np.array([key(r) for r in ours]), np.array([key(r) for r in theirs])
-    p = welch_p_value(a, b)
-    welch = "-" if p != p else f"{p:.3f}"
+    welch = p_text(welch_p_value(a, b))
     return f"{a.mean():.0f} vs {b.mean():.0f} ({a.mean() - b.mean():+.0f}, Welch p {welch}; {a.size} vs {b.size} seeds)"
 
 

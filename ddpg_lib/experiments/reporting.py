@@ -36,13 +36,28 @@ def _fmt_values(values: np.ndarray) -> str:
     return _fmt(values.mean(), values.std(ddof=1) if values.size > 1 else 0.0)
 
 
-def _summary(runs: Sequence[RunResult], prefix: str = "") -> dict[str, str]:
-    """``max`` (mean ± std over seeds of each run's best evaluation), its 95% bootstrap CI, and ``final``."""
-    from ddpg_lib.experiments.stats import summarize
+# Fewer seeds than this and a table lists each seed's value instead of a 95% bootstrap interval: the
+# percentile bootstrap of three values is little more than their range.
+MIN_SEEDS_FOR_INTERVAL = 5
 
-    s = summarize(np.array([r.best for r in runs]))
-    return {f"{prefix}max": _fmt(s.mean, s.std), f"{prefix}max 95% CI": f"[{s.ci_low:.1f}, {s.ci_high:.1f}]",
+
+def _summary(runs: Sequence[RunResult], prefix: str = "") -> dict[str, str]:
+    """``max`` (mean ± std over seeds of each run's best evaluation), its seeds or its 95% bootstrap CI
+    (:func:`_spread`), and ``final``."""
+    best = np.array([r.best for r in runs])
+    return {f"{prefix}max": _fmt_values(best), f"{prefix}max: seeds or 95% CI": _spread(best),
             f"{prefix}final": _fmt_values(np.array([r.final for r in runs]))}
+
+
+def _spread(values: np.ndarray) -> str:
+    """Each seed's value in seed order, with fewer than ``MIN_SEEDS_FOR_INTERVAL`` seeds; otherwise the
+    95% percentile bootstrap interval of their mean."""
+    from ddpg_lib.experiments.stats import bootstrap_mean_ci
+
+    if values.size < MIN_SEEDS_FOR_INTERVAL:
+        return ", ".join(f"{v:.1f}" for v in values)
+    lo, hi = bootstrap_mean_ci(values)
+    return f"95% CI [{lo:.1f}, {hi:.1f}]"
 
 
 def table_rows(experiment: Experiment, groups: Groups) -> list[dict[str, Any]]:
@@ -87,18 +102,21 @@ def _versus_row(experiment: Experiment, env_id: str, cells: dict[str, list[RunRe
 def _comparison(baseline: Sequence[RunResult] | None, runs: Sequence[RunResult], ours: str,
                 theirs: str) -> dict[str, str]:
     """How the maxima of ``runs`` (``ours``) compare with those of ``baseline`` (``theirs``): the difference
-    of the means with its 95% bootstrap CI, Welch's p, and the probability that a run of ``runs`` beats
-    one of ``baseline``; ``-`` throughout where there is no baseline."""
+    of the means (with its 95% bootstrap CI where both groups have ``MIN_SEEDS_FOR_INTERVAL`` seeds),
+    Welch's p, and the probability that a run of ``runs`` beats one of ``baseline``; ``-`` throughout
+    where there is no baseline."""
+    from ddpg_lib.experiments.aggregate import p_text
     from ddpg_lib.experiments.stats import bootstrap_diff_ci, probability_of_improvement, welch_p_value
 
-    keys = (f"{ours} − {theirs} max, 95% CI", "Welch p", f"P({ours} > {theirs})")
+    keys = (f"{ours} − {theirs} max (95% CI from {MIN_SEEDS_FOR_INTERVAL} seeds)", "Welch p", f"P({ours} > {theirs})")
     if not baseline:
         return dict.fromkeys(keys, "-")
     base, mine = (np.array([r.best for r in group]) for group in (baseline, runs))
-    lo, hi = bootstrap_diff_ci(base, mine)
-    p = welch_p_value(base, mine)
-    values = (f"{mine.mean() - base.mean():+.1f} [{lo:+.1f}, {hi:+.1f}]", "-" if p != p else f"{p:.3f}",
-              f"{probability_of_improvement(base, mine):.2f}")
+    difference = f"{mine.mean() - base.mean():+.1f}"
+    if min(base.size, mine.size) >= MIN_SEEDS_FOR_INTERVAL:
+        lo, hi = bootstrap_diff_ci(base, mine)
+        difference += f" [{lo:+.1f}, {hi:+.1f}]"
+    values = (difference, p_text(welch_p_value(base, mine)), f"{probability_of_improvement(base, mine):.2f}")
     return dict(zip(keys, values))
 
 
@@ -148,8 +166,11 @@ def table_note(experiment: Experiment) -> str:
     evaluations = math.ceil(config.total_steps / config.eval_every)
     return (f"max: the maximum over evaluations of the {config.eval_episodes}-episode mean return, mean ± std "
             f"over seeds (the report's metric; biased upward, since it is the max of ~{evaluations} noisy "
-            "evaluations). final: the last evaluation. CIs: 95% percentile bootstrap over seeds "
-            "(scipy.stats.bootstrap). P(PER > DDPG): the chance that a DDPG + PER run's max beats a DDPG "
+            f"evaluations). final: the last evaluation. With fewer than {MIN_SEEDS_FOR_INTERVAL} seeds a row "
+            "lists each seed's max (their range is all a percentile bootstrap could say); from "
+            f"{MIN_SEEDS_FOR_INTERVAL} seeds on, 95% percentile bootstrap CIs over seeds (scipy.stats.bootstrap). "
+            "Welch p below 0.001 reads < 0.001; undefined where a group has one seed or neither varies. "
+            "P(PER > DDPG): the chance that a DDPG + PER run's max beats a DDPG "
             "run's (ties count half).\n")
 
 

@@ -9,20 +9,10 @@ improvement P(B > A) says how often a run of one beats a run of the other.
 from __future__ import annotations
 
 import warnings
-from dataclasses import dataclass
 
 import numpy as np
 from numpy.typing import ArrayLike
 from scipy import stats
-
-
-@dataclass(frozen=True)
-class Summary:
-    n: int
-    mean: float
-    std: float  # sample standard deviation (ddof=1), 0 for a single value
-    ci_low: float
-    ci_high: float
 
 
 def bootstrap_mean_ci(values: ArrayLike, level: float = 0.95, n_resamples: int = 10_000,
@@ -79,9 +69,3 @@ def welch_p_value(a: ArrayLike, b: ArrayLike) -> float:
         warnings.simplefilter("ignore", RuntimeWarning)
         return float(stats.ttest_ind(x, y, equal_var=False).pvalue)
 
-
-def summarize(values: ArrayLike, level: float = 0.95, seed: int = 0) -> Summary:
-    x = np.asarray(values, dtype=np.float64)
-    lo, hi = bootstrap_mean_ci(x, level=level, seed=seed)
-    return Summary(n=int(x.size), mean=float(x.mean()), std=float(x.std(ddof=1)) if x.size > 1 else 0.0,
-                   ci_low=lo, ci_high=hi)
