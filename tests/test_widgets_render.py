@@ -14,12 +14,11 @@ from ddpg_lib.lessons.widgets import (
     figure_png,
     is_weights,
     sampling_probabilities,
-    schedule_widget,
 )
 
 
 @pytest.mark.parametrize("make", [lambda: alpha_widget(np.arange(1.0, 11.0)),
-                                  lambda: beta_widget(np.arange(1.0, 11.0)), lambda: schedule_widget(1000)])
+                                  lambda: beta_widget(np.arange(1.0, 11.0))])
 def test_slider_redraws_one_image_in_place(make):
     plot = make()
     before = plot.image.value

@@ -90,8 +90,8 @@ def task_env(task: str, simulator: str | None = None, build_pybullet: bool = Fal
                           "pip install pybullet pybullet_envs_gymnasium")
     _mujoco_ready()
     print(f"Using MuJoCo's {mujoco_id} for {pybullet_id} (Python {sys.version_info.major}.{sys.version_info.minor}"
-          f"{'' if sys.version_info < (3, 12) else ' has no PyBullet wheel'}): the lesson shows the committed "
-          "MuJoCo runs; the report's own numbers come from PyBullet, a different simulator.")
+          f"{'' if sys.version_info < (3, 12) else ' has no PyBullet wheel'}): the lesson trains on MuJoCo; its "
+          "evidence shows the committed runs of both simulators, and the report's own numbers are PyBullet's.")
     return mujoco_id
 
 

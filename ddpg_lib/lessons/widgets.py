@@ -1,6 +1,6 @@
 """Sliders whose plot updates in place, in JupyterLab, classic Jupyter and Colab, with a static fallback.
 
-Used in ``notebooks/01_sum_tree`` (alpha and beta) and ``notebooks/04_beta_schedules``.
+Used in ``notebooks/01_sum_tree`` (alpha and beta) and ``notebooks/04_beta_schedules`` (the estimates).
 
 Each widget draws with matplotlib into a PNG and puts the bytes into an ``ipywidgets.Image``, so a
 slider move replaces one picture: no figure stacks up (as ``interact`` has done in Colab) and no
@@ -21,9 +21,7 @@ import numpy as np
 from numpy.typing import ArrayLike
 
 from ddpg_lib.core.replay import is_weights, sampling_probabilities  # the PER formulas; widgets plot them
-from ddpg_lib.core.schedules import parse_schedule
-from ddpg_lib.core.validation import finite_array, integer, number
-from ddpg_lib.experiments.grids import FIGURE1_SCHEDULES  # the report's Figure 1, plus its proposed 0 -> 0.1
+from ddpg_lib.core.validation import finite_array, number
 
 
 def figure_png(draw: Callable[..., None], figsize: tuple[float, float] = (7.0, 3.4), **values: Any) -> bytes:
@@ -150,22 +148,3 @@ def beta_widget(td_errors: ArrayLike, alpha: float = 0.6) -> SliderPlot:
 
     return SliderPlot(draw, {"beta": (0.0, 1.0, 0.05, 0.4)})
 
-
-def schedule_widget(total_steps: int = 100_000) -> SliderPlot:
-    """Draw linear beta schedules over a run, beside the report's Figure 1 schedules (``FIGURE1_SCHEDULES``,
-    the grid ``figure1`` runs)."""
-    total_steps = integer("total_steps", total_steps, 1, 10**9)
-
-    def draw(fig: plt.Figure, beta_start: float, beta_end: float) -> None:
-        ax = fig.subplots()
-        steps = np.linspace(0, total_steps, 201)
-        for spec in FIGURE1_SCHEDULES:
-            schedule = parse_schedule(spec)
-            ax.plot(steps, [schedule(t, total_steps) for t in steps], lw=1, alpha=0.6, label=spec)
-        mine = parse_schedule(f"linear:{beta_start}:{beta_end}")
-        ax.plot(steps, [mine(t, total_steps) for t in steps], lw=3, color="k",
-                label=f"yours: linear:{beta_start:.2f}:{beta_end:.2f}")
-        ax.set(xlabel="environment step", ylabel="β", ylim=(-0.02, 1.02), title="β schedules over one run")
-        ax.legend(fontsize=8, loc="center right")
-
-    return SliderPlot(draw, {"beta_start": (0.0, 1.0, 0.05, 0.2), "beta_end": (0.0, 1.0, 0.05, 0.8)})
