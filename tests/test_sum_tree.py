@@ -9,7 +9,7 @@ from hypothesis import strategies as st
 
 from ddpg_lib import SumTree
 from ddpg_lib.core.replay import is_weights
-from ddpg_lib.core.sum_tree import OutOfRangeError, _find_kernel, _stratified_kernel, _update_kernel
+from ddpg_lib.core.sum_tree import OutOfRangeError, find_kernel, stratified_kernel, update_kernel
 
 
 def naive_find(leaves: np.ndarray, s: np.ndarray) -> np.ndarray:
@@ -71,16 +71,16 @@ def test_interpreted_kernels_equal_compiled(ops):
     compiled, interpreted = SumTree(capacity), SumTree(capacity)
     for idx, vals in batches:
         idx, vals = np.array(idx, dtype=np.int64), np.array(vals, dtype=np.float64)
-        _update_kernel(compiled._tree, compiled._size, idx, vals)
-        _update_kernel.py_func(interpreted._tree, interpreted._size, idx, vals)
+        update_kernel(compiled._tree, compiled._size, idx, vals)
+        update_kernel.py_func(interpreted._tree, interpreted._size, idx, vals)
     np.testing.assert_array_equal(compiled._tree, interpreted._tree)
     if compiled.total > 0:
         s = np.linspace(0, compiled.total, 17)
-        np.testing.assert_array_equal(_find_kernel(compiled._tree, compiled._size, s),
-                                      _find_kernel.py_func(compiled._tree, compiled._size, s))
+        np.testing.assert_array_equal(find_kernel(compiled._tree, compiled._size, s),
+                                      find_kernel.py_func(compiled._tree, compiled._size, s))
         u = np.linspace(0, 1, 9, endpoint=False)
-        for a, b in zip(_stratified_kernel(compiled._tree, compiled._size, u, compiled.total, 0.4),
-                        _stratified_kernel.py_func(compiled._tree, compiled._size, u, compiled.total, 0.4)):
+        for a, b in zip(stratified_kernel(compiled._tree, compiled._size, u, compiled.total, 0.4),
+                        stratified_kernel.py_func(compiled._tree, compiled._size, u, compiled.total, 0.4)):
             np.testing.assert_array_equal(a, b)
 
 
@@ -304,4 +304,4 @@ def test_kernel_arguments_are_the_heap_and_leaf_offset_the_kernels_walk():
     assert offset == 8 and heap.shape == (16, 2)
     assert (heap[1, 0], heap[1, 1]) == (tree.total, tree.min) == (10.5, 0.5)
     np.testing.assert_array_equal(heap[offset:offset + 5, 0], tree.leaves())
-    np.testing.assert_array_equal(_find_kernel(heap, offset, np.array([0.5, 9.9])), tree.find([0.5, 9.9]))
+    np.testing.assert_array_equal(find_kernel(heap, offset, np.array([0.5, 9.9])), tree.find([0.5, 9.9]))

@@ -38,11 +38,11 @@ from numpy.typing import ArrayLike
 from ddpg_lib.core._jit import jit
 from ddpg_lib.core.validation import OutOfRangeError, finite_array, index_array, indexed_values, positive_int
 
-__all__ = ["OutOfRangeError", "SumTree"]  # OutOfRangeError lives in validation; importable here too
+__all__ = ["OutOfRangeError", "SumTree", "find_kernel", "stratified_kernel", "update_kernel"]  # OutOfRangeError lives in validation
 
 
 @jit
-def _update_kernel(tree: np.ndarray, size: int, leaves: np.ndarray, values: np.ndarray) -> bool:
+def update_kernel(tree: np.ndarray, size: int, leaves: np.ndarray, values: np.ndarray) -> bool:
     """Write ``values`` into ``leaves`` in order (so the last write to a leaf wins), then recompute
     every ancestor of the touched leaves exactly once, one level at a time up to the root.
 
@@ -81,7 +81,7 @@ def _update_kernel(tree: np.ndarray, size: int, leaves: np.ndarray, values: np.n
 
 
 @jit
-def _find_kernel(tree: np.ndarray, size: int, prefix_sums: np.ndarray) -> np.ndarray:
+def find_kernel(tree: np.ndarray, size: int, prefix_sums: np.ndarray) -> np.ndarray:
     """Descend from the root once per prefix sum; return leaf indices (0-based)."""
     out = np.empty(prefix_sums.shape[0], dtype=np.int64)
     for k in range(prefix_sums.shape[0]):
@@ -99,7 +99,7 @@ def _find_kernel(tree: np.ndarray, size: int, prefix_sums: np.ndarray) -> np.nda
 
 
 @jit
-def _stratified_kernel(tree: np.ndarray, size: int, uniforms: np.ndarray, total: float,
+def stratified_kernel(tree: np.ndarray, size: int, uniforms: np.ndarray, total: float,
                        beta: float) -> tuple[np.ndarray, np.ndarray]:
     """Prefix sums ``s_k = (k + u_k) * total / B`` clipped to ``[0, total]``, their leaves, and the
     weights ``(min leaf / leaf)**beta`` as float32."""
@@ -108,7 +108,7 @@ def _stratified_kernel(tree: np.ndarray, size: int, uniforms: np.ndarray, total:
     prefix = np.empty(batch_size, dtype=np.float64)
     for k in range(batch_size):
         prefix[k] = max(min((k + uniforms[k]) * segment, total), 0.0)
-    idx = _find_kernel(tree, size, prefix)
+    idx = find_kernel(tree, size, prefix)
     weights = np.empty(batch_size, dtype=np.float32)
     smallest = tree[1, 1]
     for k in range(batch_size):
@@ -183,7 +183,7 @@ class SumTree:
         if ``total + sum(values)`` (a bound on the new total: the leaves overwritten are not
         subtracted) overflows float64, nothing is written and ``ValueError`` is raised.
         """
-        if not _update_kernel(self._tree, self._size, indices, values):
+        if not update_kernel(self._tree, self._size, indices, values):
             raise ValueError(f"the sum of the leaves overflows float64: the total {self.total} plus the values "
                              f"written, {sum(values.tolist())}, is not finite; nothing was written")
 
@@ -198,7 +198,7 @@ class SumTree:
         total = self.total
         if total <= 0.0:
             raise ValueError("find on a tree whose leaves are all zero")
-        return _find_kernel(self._tree, self._size, finite_array("prefix_sums", prefix_sums, ge=0.0, le=total))
+        return find_kernel(self._tree, self._size, finite_array("prefix_sums", prefix_sums, ge=0.0, le=total))
 
     def sample_stratified(self, uniforms: np.ndarray, total: float | None = None,
                           beta: float = 0.0) -> tuple[np.ndarray, np.ndarray]:
@@ -222,4 +222,4 @@ class SumTree:
         (unless the tree is all zero).
         """
         total = self.total if total is None else float(total)
-        return _stratified_kernel(self._tree, self._size, uniforms, total, float(beta))
+        return stratified_kernel(self._tree, self._size, uniforms, total, float(beta))
