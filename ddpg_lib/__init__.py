@@ -22,7 +22,7 @@ _EXPORTS = {
     "DDPG": "ddpg_lib.core.agent",
     "TrainConfig": "ddpg_lib.run.config",
     "make_env": "ddpg_lib.run.envs",
-    "evaluate": "ddpg_lib.run.evaluation",
+    "evaluate_episodes": "ddpg_lib.run.evaluation",
     "Actor": "ddpg_lib.core.networks",
     "Critic": "ddpg_lib.core.networks",
     "Batch": "ddpg_lib.core.replay",
@@ -37,7 +37,7 @@ _EXPORTS = {
 
 __all__ = ["DDPG", "Actor", "AgentConfig", "Algorithm", "Batch", "Critic", "LossAdjustedReplayBuffer",
            "PrioritizedReplayBuffer", "ReplayBuffer", "RunResult", "SumTree", "TrainConfig", "__version__",
-           "evaluate", "make_env", "register_algorithm", "train"]
+           "evaluate_episodes", "make_env", "register_algorithm", "train"]
 
 if TYPE_CHECKING:  # for type checkers and IDEs: the names as plain imports
     from ddpg_lib.core.agent import DDPG
@@ -48,7 +48,7 @@ if TYPE_CHECKING:  # for type checkers and IDEs: the names as plain imports
     from ddpg_lib.core.sum_tree import SumTree
     from ddpg_lib.run.config import TrainConfig
     from ddpg_lib.run.envs import make_env
-    from ddpg_lib.run.evaluation import evaluate
+    from ddpg_lib.run.evaluation import evaluate_episodes
     from ddpg_lib.run.results import RunResult
     from ddpg_lib.run.training import train
 

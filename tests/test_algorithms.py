@@ -9,7 +9,6 @@ from ddpg_lib import LossAdjustedReplayBuffer, PrioritizedReplayBuffer, ReplayBu
 from ddpg_lib.core.algorithms import (
     ALGORITHMS,
     Algorithm,
-    critic_loss_for,
     per_buffer,
     register_algorithm,
     squared_critic_loss,
@@ -33,18 +32,16 @@ def test_the_four_built_in_records():
     assert {algo: type(buf) for algo, buf in buffers.items()} == {
         "ddpg": ReplayBuffer, "ddpg_per": PrioritizedReplayBuffer, "ddpg_lap": LossAdjustedReplayBuffer,
         "ddpg_pal": ReplayBuffer}
-    assert critic_loss_for(TrainConfig(algo="ddpg_per")) is squared_td_loss
+    assert ALGORITHMS["ddpg_per"].critic_loss(TrainConfig(algo="ddpg_per")) is squared_td_loss
     schedules = ("constant:0", "linear:0:1")
     assert {a: r.grid_schedules(schedules) for a, r in ALGORITHMS.items()} == {
         "ddpg": ("constant:0",), "ddpg_per": schedules, "ddpg_lap": ("constant:0",), "ddpg_pal": ("constant:0",)}
     assert [r.beta_tag("linear:0:1") for r in ALGORITHMS.values()] == [None, "beta-linear_0_1", None, None]
 
 
-def test_beta_schedules_are_used_ignored_or_refused_as_each_record_says():
-    TrainConfig(algo="ddpg", beta_schedule="linear:0:1")  # plain DDPG accepts one and ignores it
-    assert run_id(TrainConfig(algo="ddpg", beta_schedule="linear:0:1")) == run_id(TrainConfig(algo="ddpg"))
+def test_beta_schedules_are_used_or_refused_as_each_record_says():
     assert "__beta-linear_0_1__" in run_id(TrainConfig(algo="ddpg_per", beta_schedule="linear:0:1"))
-    for algo in ("ddpg_lap", "ddpg_pal"):
+    for algo in ("ddpg", "ddpg_lap", "ddpg_pal"):  # no importance weights: a schedule would change nothing
         TrainConfig(algo=algo, beta_schedule="constant:0")
         with pytest.raises(ValueError, match=f"beta_schedule='constant:0.5' needs an algo .*'ddpg_per'.*{algo}"):
             TrainConfig(algo=algo, beta_schedule="constant:0.5")
@@ -62,8 +59,6 @@ def test_a_record_and_the_registry_refuse_what_would_break_runs():
             ("importance_weights", 1, TypeError, "importance_weights")]:
         with pytest.raises(error, match=match):
             Algorithm(**{**good, field: value})
-    with pytest.raises(ValueError, match="ignores_beta_schedule=True needs importance_weights=False"):
-        Algorithm(**good, importance_weights=True, ignores_beta_schedule=True)
     with pytest.raises(TypeError, match="algorithm must be an Algorithm"):
         register_algorithm(good)
     with pytest.raises(ValueError, match="'ddpg_per' is registered already"):

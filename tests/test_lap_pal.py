@@ -9,7 +9,7 @@ from hypothesis import given, settings
 from hypothesis import strategies as st
 
 from ddpg_lib import DDPG, LossAdjustedReplayBuffer, PrioritizedReplayBuffer, TrainConfig
-from ddpg_lib.core.algorithms import critic_loss_for
+from ddpg_lib.core.algorithms import ALGORITHMS
 from ddpg_lib.core.losses import huber_loss, pal_loss, squared_td_loss
 from ddpg_lib.core.networks import Critic
 from ddpg_lib.core.replay import PriorityRule, lap_priorities, sampling_probabilities
@@ -163,7 +163,7 @@ def test_config_builds_the_right_buffer_and_loss_and_refuses_a_beta_schedule():
     buf = make_buffer(lap, OBS, ACT)
     assert isinstance(buf, LossAdjustedReplayBuffer) and (buf.alpha, buf.min_priority) == (0.5, 2.0)
     assert type(make_buffer(pal, OBS, ACT)).__name__ == "ReplayBuffer"  # PAL samples uniformly
-    assert critic_loss_for(TrainConfig()) is squared_td_loss
+    assert ALGORITHMS["ddpg"].critic_loss(TrainConfig()) is squared_td_loss
     for algo in ("ddpg_lap", "ddpg_pal"):
         with pytest.raises(ValueError, match="beta_schedule.*ddpg_per"):
             TrainConfig(algo=algo, beta_schedule="linear:0:1")

@@ -15,7 +15,7 @@ import pytest
 PACKAGE = Path(__file__).resolve().parents[1] / "ddpg_lib"
 LAYERS = ("core", "run", "experiments", "lessons")
 """Bottom to top: a module may import its own layer and the ones before it."""
-MAX_FUNCTION_LINES = 40
+MAX_FUNCTION_LINES = 60  # long enough for a loop to read top to bottom in one function
 
 
 def module_name(path: Path) -> str:
@@ -111,6 +111,6 @@ def long_functions(path: Path) -> list[str]:
 
 
 @pytest.mark.parametrize("module", sorted(modules()))
-def test_no_function_is_longer_than_forty_lines(module):
+def test_no_function_is_longer_than_sixty_lines(module):
     """Short enough to read at a glance: docstring included, at most ``MAX_FUNCTION_LINES`` lines."""
     assert not long_functions(modules()[module]), f"{module}: {long_functions(modules()[module])}"

@@ -24,7 +24,7 @@ from ddpg_lib.__main__ import main
 from ddpg_lib.experiments import is_done, load_runs, run_file_path, write_outputs
 from ddpg_lib.run.checkpoint import check_training_state, load_checkpoint, save_checkpoint
 from ddpg_lib.run.config import EXECUTION_FIELDS, computation_differences
-from ddpg_lib.run.results import UncheckedRunFile, add_checksum, content_digest
+from ddpg_lib.run.results import UncheckedRunFile, content_digest
 
 REPO = Path(__file__).resolve().parent.parent
 PENDULUM, HOPPER = "InvertedPendulumBulletEnv-v0", "HopperBulletEnv-v0"
@@ -142,36 +142,6 @@ def test_every_committed_run_file_carries_a_valid_checksum():
     assert unchecked == []
     for f in files:
         RunResult.load(f, require_checksum=True)  # valid checksum and content
-
-
-def _without_checksum_line(path: Path) -> str:
-    """The run file as one written before checksums: the same layout, no sha256 line."""
-    data = json.loads(path.read_text())
-    del data["sha256"]
-    return json.dumps(data, indent=1, allow_nan=True) + "\n"
-
-
-def test_the_checksum_migration_adds_its_line_and_changes_no_other_byte(good):
-    old = _without_checksum_line(good)
-    good.write_text(old)
-    assert add_checksum(good)
-    new = good.read_text()
-    digest = json.loads(new)["sha256"]
-    assert new.replace(f',\n "sha256": "{digest}"', "", 1) == old  # every other byte as it was
-    assert new == json.dumps(json.loads(new), indent=1, allow_nan=True) + "\n"  # as save() lays it out
-    RunResult.load(good, require_checksum=True)
-    assert not add_checksum(good) and good.read_text() == new  # a second pass changes nothing
-
-
-def test_the_checksum_migration_refuses_content_no_run_writes(good):
-    data = json.loads(good.read_text())
-    data["eval_returns"][0][0] = float("nan")
-    del data["sha256"]
-    good.write_text(json.dumps(data, indent=1, allow_nan=True) + "\n")
-    before = good.read_bytes()
-    with pytest.raises(ValueError, match="no checksum added.*eval_returns"):
-        add_checksum(good)
-    assert good.read_bytes() == before
 
 
 def test_a_nan_run_is_left_out_of_the_table_and_named(tmp_path, capsys, monkeypatch):

@@ -409,19 +409,16 @@ def test_a_per_state_from_before_the_priority_rule_loads_without_min_priority():
 
 
 @pytest.mark.parametrize("prioritized", [False, True])
-def test_a_checkpoint_from_before_the_rename_of_done_still_loads(prioritized):
-    """Buffers saved before ``done`` became ``terminated`` hold the flag under its old key."""
+def test_a_state_without_its_terminal_flags_is_refused(prioritized):
+    """A buffer state with ``done`` instead of ``terminated`` (no such checkpoint is written) is refused,
+    naming what is missing, and the buffer is left as it was."""
     kind = PrioritizedReplayBuffer if prioritized else ReplayBuffer
-
-    def make():
-        return kind(8, 2, 1, seed=0)
-
-    old = make()
+    old = kind(8, 2, 1, seed=0)
     for k in range(5):
         old.add([k, k], [0.5], 1.0, [k + 1, k + 1], terminated=k == 3)
     state = old.state_dict()
     state["done"] = state.pop("terminated")
-    new = make()
-    new.load_state_dict(state)
-    np.testing.assert_array_equal(new.terminated[:5], [0, 0, 0, 1, 0])
-    assert new.sample(4).indices.tolist() == old.sample(4).indices.tolist()
+    new = kind(8, 2, 1, seed=0)
+    with pytest.raises((KeyError, ValueError), match="terminated"):
+        new.load_state_dict(state)
+    assert len(new) == 0

@@ -31,7 +31,7 @@ def assert_same_run(a: RunResult, b: RunResult) -> None:
 @pytest.mark.parametrize("env_id", ["InvertedPendulumBulletEnv-v0", "HopperBulletEnv-v0", "InvertedPendulum-v5"])
 @pytest.mark.parametrize("algo", ["ddpg", "ddpg_per", "ddpg_lap", "ddpg_pal"])
 def test_smoke_training_writes_a_complete_run_file(tmp_path, env_id, algo):
-    weighted = algo in ("ddpg", "ddpg_per")  # LAP and PAL refuse a beta schedule
+    weighted = algo == "ddpg_per"  # the others have no importance weights and refuse a beta schedule
     config = tiny(env_id=env_id, algo=algo, beta_schedule="linear:0:1" if weighted else "constant:0")
     path = tmp_path / "run.json"
     run = train(config, run_path=path, progress=False)
@@ -122,7 +122,7 @@ def test_a_resume_whose_episode_replay_fails_closes_the_loop(monkeypatch):
 
 @pytest.mark.parametrize("algo, stop_at", [("ddpg", 131), ("ddpg_per", 197), ("ddpg_lap", 163), ("ddpg_pal", 150)])
 def test_interrupted_and_resumed_equals_uninterrupted(tmp_path, algo, stop_at):
-    schedule = "linear:0:1" if algo in ("ddpg", "ddpg_per") else "constant:0"
+    schedule = "linear:0:1" if algo == "ddpg_per" else "constant:0"
     config = tiny(env_id="HopperBulletEnv-v0", algo=algo, beta_schedule=schedule, noise="ou")
     reference = train(config, progress=False)
     path = tmp_path / "run.json"
@@ -208,7 +208,7 @@ def test_only_terminated_is_stored_as_done_truncation_bootstraps(monkeypatch):
 
 
 def test_best_actor_is_saved_and_reproduces_its_evaluation(tmp_path):
-    from ddpg_lib import evaluate, make_env
+    from ddpg_lib import evaluate_episodes, make_env
     from ddpg_lib.run.policy import load_policy
     from ddpg_lib.run.run_files import RunFiles
     from ddpg_lib.run.seeding import SETUP_STREAM, episode_seed
@@ -220,7 +220,8 @@ def test_best_actor_is_saved_and_reproduces_its_evaluation(tmp_path):
     k = int(np.flatnonzero(run.eval_means == run.best)[-1])  # the latest of the best evaluations
     assert policy.info["step"] == run.eval_steps[k] and policy.info["eval_mean"] == run.best
     env = make_env(config.env_id, seed=episode_seed(config.seed, SETUP_STREAM, 0))
-    again = evaluate(policy, env, config.eval_episodes, seed=config.seed, first_episode=k * config.eval_episodes)
+    again = evaluate_episodes(policy, env, config.eval_episodes, seed=config.seed,
+                              first_episode=k * config.eval_episodes).returns
     np.testing.assert_allclose(again, run.eval_returns[k])
     with pytest.raises(ValueError, match="exploration"):
         policy.act(np.zeros(4), explore=True)

@@ -29,7 +29,7 @@ from numpy.typing import ArrayLike
 
 from ddpg_lib.core.action_scale import ActionScale
 from ddpg_lib.core.agent_config import AgentConfig
-from ddpg_lib.core.algorithms import critic_loss_for
+from ddpg_lib.core.algorithms import ALGORITHMS
 from ddpg_lib.core.networks import Actor, Critic
 from ddpg_lib.core.noise import GaussianNoise, OrnsteinUhlenbeckNoise
 from ddpg_lib.core.replay import MAX_DIM, Batch
@@ -95,7 +95,7 @@ class DDPG:
         self.actor_opt = torch.optim.Adam(self.actor.parameters(), lr=config.actor_lr, fused=fused)
         self.critic_opt = torch.optim.Adam(critic_parameter_groups(self.critic, config), lr=config.critic_lr,
                                            fused=fused)
-        self.critic_loss = critic_loss_for(config)  # (td_errors, weights) -> the loss of config.algo
+        self.critic_loss = ALGORITHMS[config.algo].critic_loss(config)  # (td_errors, weights) -> the loss
         # The optimiser steps of update(); ``.params`` are each optimiser's parameters in its groups' order.
         self.actor_step, self.critic_step = FusedAdamStep(self.actor_opt), FusedAdamStep(self.critic_opt)
         self._online = [p for _, online in self.target_pairs() for p in online.parameters()]

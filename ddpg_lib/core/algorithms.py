@@ -60,9 +60,6 @@ class Algorithm:
     importance_weights: bool = False
     """Its loss uses the batch's importance-sampling weights ``w_i = (N P(i))^-beta / max_j (N P(j))^-beta``,
     so it takes a beta schedule: its grids try every schedule, and its run ids carry a ``beta-`` tag."""
-    ignores_beta_schedule: bool = False
-    """Without importance weights: accept a beta schedule other than ``constant:0`` and ignore it (plain
-    DDPG, as it always has); otherwise such a schedule is refused, as it would change nothing."""
 
     def __post_init__(self) -> None:
         if not isinstance(self.name, str) or not NAME_PATTERN.fullmatch(self.name):
@@ -74,9 +71,6 @@ class Algorithm:
             if not callable(getattr(self, field)):
                 raise TypeError(f"{field} must be callable, got {getattr(self, field)!r}")
         strict_flag("importance_weights", self.importance_weights)
-        strict_flag("ignores_beta_schedule", self.ignores_beta_schedule)
-        if self.importance_weights and self.ignores_beta_schedule:
-            raise ValueError("ignores_beta_schedule=True needs importance_weights=False: the schedule sets the weights")
 
     def beta_tag(self, beta_schedule: str) -> str | None:
         """The run id's tag for ``beta_schedule`` (``constant:0`` -> ``beta-constant_0``), or None for an
@@ -90,9 +84,9 @@ class Algorithm:
 
     def check_beta_schedule(self, beta_schedule: str) -> None:
         """``ValueError`` for a schedule other than ``constant:0`` (beta 0 throughout) where the algorithm
-        has no importance weights for it to set, unless it ignores schedules."""
+        has no importance weights for it to set."""
         schedule = parse_schedule(beta_schedule)
-        if self.importance_weights or self.ignores_beta_schedule or (schedule.start, schedule.end) == (0.0, 0.0):
+        if self.importance_weights or (schedule.start, schedule.end) == (0.0, 0.0):
             return
         weighted = [name for name, a in ALGORITHMS.items() if a.importance_weights]
         raise ValueError(f"beta_schedule={beta_schedule!r} needs an algo with importance-sampling weights "
@@ -146,7 +140,7 @@ def pal_critic_loss(config: Any) -> Callable[..., Any]:
 
 
 BUILTIN = (
-    Algorithm("ddpg", "DDPG", uniform_buffer, squared_critic_loss, ignores_beta_schedule=True),
+    Algorithm("ddpg", "DDPG", uniform_buffer, squared_critic_loss),
     Algorithm("ddpg_per", "DDPG + PER", per_buffer, squared_critic_loss, importance_weights=True),
     Algorithm("ddpg_lap", "DDPG + LAP", lap_buffer, huber_critic_loss),
     Algorithm("ddpg_pal", "DDPG + PAL", uniform_buffer, pal_critic_loss),
@@ -181,8 +175,3 @@ def unregister_algorithm(name: str) -> Algorithm:
     choice("name", name, [n for n in _REGISTRY if n not in BUILTIN_NAMES])
     return _REGISTRY.pop(name)
 
-
-def critic_loss_for(config: Any) -> Callable[..., Any]:
-    """The critic loss of ``config.algo``, as ``loss(td_errors, weights)``: squared (importance-weighted
-    for PER) for ``ddpg`` and ``ddpg_per``, Huber for ``ddpg_lap``, PAL for ``ddpg_pal``."""
-    return ALGORITHMS[config.algo].critic_loss(config)

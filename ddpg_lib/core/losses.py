@@ -15,7 +15,7 @@ of order ``|delta|^(2 + alpha)``: it chases outliers. LAP and PAL are their fix:
 * **PAL** samples uniformly and minimises the loss whose gradient equals LAP's expected one
   (:func:`pal_loss`): the same training signal with no sum tree at all.
 
-Which algorithm uses which loss is its record's (:mod:`ddpg_lib.core.algorithms`, ``critic_loss_for``).
+Which algorithm uses which loss is its record's (:mod:`ddpg_lib.core.algorithms`, ``Algorithm.critic_loss``).
 """
 
 from __future__ import annotations

@@ -234,7 +234,6 @@ class ReplayBuffer:
 
     def load_state_dict(self, state: dict[str, Any]) -> None:
         """Restore what :meth:`state_dict` returned (same capacity and dimensions); checked first."""
-        state = _current_state_keys(state)
         self._check_state(state)
         n = int(state["size"])
         for name in ("obs", "action", "reward", "next_obs", "terminated"):
@@ -311,13 +310,6 @@ def _zeros_for(capacity: int, width: int) -> np.ndarray:
     except MemoryError:
         raise ValueError(f"capacity={capacity} transitions of {width} floats need "
                          f"{capacity * width * 4 / 2**30:.1f} GiB, more than this machine can allocate") from None
-
-
-def _current_state_keys(state: dict[str, Any]) -> dict[str, Any]:
-    """Checkpoints written before the terminal flag's rename hold it as ``done``."""
-    if isinstance(state, dict) and "done" in state and "terminated" not in state:
-        return {**{k: v for k, v in state.items() if k != "done"}, "terminated": state["done"]}
-    return state
 
 
 @jit
@@ -490,7 +482,6 @@ class PrioritizedReplayBuffer(ReplayBuffer):
         return state
 
     def load_state_dict(self, state: dict[str, Any]) -> None:
-        state = _current_state_keys(state)
         self._check_state(state)
         saved = (float(state["alpha"]), float(state["eps"]), float(state.get("min_priority", 0.0)))
         if saved != (self.alpha, self.eps, self.min_priority):

@@ -76,8 +76,7 @@ class TrainConfig:
     """PER: added to |delta| so that no transition has zero priority."""
     beta_schedule: str = "constant:0"
     """PER importance-sampling exponent over the run: ``constant:B`` or ``linear:B0:B1`` (``ddpg_per``
-    only, the algorithm with importance weights; ``ddpg`` ignores it, LAP and PAL refuse all but
-    ``constant:0``)."""
+    only, the algorithm with importance weights; the others refuse all but ``constant:0``)."""
     lap_alpha: float = 0.4
     """LAP and PAL: the exponent of the priority max(|delta|, lap_min_priority)^lap_alpha."""
     lap_min_priority: float = 1.0

@@ -59,8 +59,3 @@ def evaluate_episodes(agent: SupportsAct, env: gym.Env, episodes: int = 10, seed
         returns[k], lengths[k], distances[k] = total, steps, forward_position(env) - start
     return Evaluation(returns, lengths, distances, parts)
 
-
-def evaluate(agent: SupportsAct, env: gym.Env, episodes: int = 10, seed: int = 0,
-             first_episode: int = 0) -> np.ndarray:
-    """Returns of ``episodes`` noiseless episodes (see :func:`evaluate_episodes`)."""
-    return evaluate_episodes(agent, env, episodes, seed, first_episode).returns

@@ -248,8 +248,7 @@ def _read_json(path: str | os.PathLike) -> dict[str, Any]:
 def _unchecked(path: str | os.PathLike, require_checksum: bool) -> None:
     """Refuse (``require_checksum``) or warn about a run file that has no checksum, naming it."""
     message = (f"{path}: no sha256 checksum, so its content cannot be verified (every run file of format "
-               f"{FORMAT_VERSION} is written with one); if its content is right, add one with "
-               f"ddpg_lib.run.results.add_checksum({str(path)!r})")
+               f"{FORMAT_VERSION} is written with one); train the run again for a verified file")
     if require_checksum:
         raise ValueError(message)
     import warnings
@@ -358,38 +357,3 @@ def _check_log(log: Any, total_steps: int) -> None:
     steps = np.asarray(log.get("step", []), dtype=np.float64)
     if not (np.isfinite(steps).all() and (np.diff(steps) > 0).all() and ((steps > 0) & (steps <= total_steps)).all()):
         raise ValueError(f"log steps must be finite, increasing and in [1, total_steps={total_steps}]")
-
-
-
-def add_checksum(path: str | os.PathLike) -> bool:
-    """Give a run file written before checksums existed its ``sha256``, changing nothing else: the key
-    goes in as the last line of the JSON object and every other byte stays as it was. The content must
-    pass :func:`check_run_data` first. False (nothing written) for a file with a valid checksum already."""
-    text = Path(path).read_text(encoding="utf-8")
-    try:
-        data = json.loads(text)
-        if not isinstance(data, dict) or data.get("format_version") != FORMAT_VERSION:
-            raise ValueError(f"not a run file of format version {FORMAT_VERSION}")
-        if "sha256" in data:
-            RunResult.load(path)  # verified, left alone
-            return False
-        check_run_data(data)
-    except (ValueError, KeyError, TypeError, OverflowError, RecursionError) as err:
-        raise ValueError(f"{path}: no checksum added ({type(err).__name__}: {err})") from None
-    atomic_write_text(path, _with_checksum_line(path, text, content_digest(data)))
-    return True
-
-
-def _with_checksum_line(path: str | os.PathLike, text: str, digest: str) -> str:
-    """``text`` (a run file as ``save`` lays it out) with ``"sha256": digest`` added as its last key;
-    checked to hold the same values and, that line aside, the same bytes."""
-    end = text.rstrip().rfind("}")
-    if end < 1 or text[end - 1] != "\n":
-        raise ValueError(f"{path}: not laid out as run files are written (indent=1); no checksum added")
-    line = ',\n "sha256": ' + json.dumps(digest)
-    new = text[:end - 1] + line + text[end - 1:]
-    parsed = json.loads(new)
-    if parsed.pop("sha256") != digest or content_digest(parsed) != digest or new.replace(line, "", 1) != text:
-        raise ValueError(f"{path}: adding the checksum would change the file; no checksum added")
-    return new
-
