@@ -4,6 +4,7 @@ the committed results from anywhere, the simulator choice, and stored outputs th
 from __future__ import annotations
 
 import json
+import os
 import re
 import subprocess
 import sys
@@ -167,3 +168,22 @@ def test_run_files_keep_the_new_measurements_and_old_files_still_load(tmp_path):
     (tmp_path / "old.json").write_text(json.dumps(data))
     old = RunResult.load(tmp_path / "old.json")
     assert old.eval_lengths.size == 0 and old.eval_reward_parts == {} and old.best == run.best
+
+
+def test_prepare_notebook_gives_mujoco_a_headless_backend_only_without_a_display(monkeypatch):
+    import ctypes.util
+
+    import ddpg_lib.lessons.notebook_setup as setup
+
+    monkeypatch.setattr(setup.sys, "platform", "linux")
+    monkeypatch.setattr(ctypes.util, "find_library", lambda name: "libEGL.so.1" if name == "EGL" else None)
+    monkeypatch.delenv("MUJOCO_GL", raising=False)
+    monkeypatch.setenv("DISPLAY", ":0")
+    setup.prepare_notebook()
+    assert "MUJOCO_GL" not in os.environ  # a desktop's display renders as it is
+    monkeypatch.delenv("DISPLAY")
+    setup.prepare_notebook()
+    assert os.environ["MUJOCO_GL"] == "egl"  # a headless server: EGL where it is installed
+    monkeypatch.setenv("MUJOCO_GL", "osmesa")
+    setup.prepare_notebook()
+    assert os.environ["MUJOCO_GL"] == "osmesa"  # the user's choice stays

@@ -227,9 +227,10 @@ class DDPG:
 def critic_parameter_groups(critic: Critic, config: AgentConfig) -> list[dict[str, Any]]:
     """The critic's Adam groups: L2 weight decay (``critic_weight_decay``) on its weight matrices only.
 
-    Decaying the output bias as well would pull every Q value towards 0 (with Q near 1 / (1 - gamma) = 100
-    that is a persistent TD error of about -0.5 per step, and Q settles far too low);
-    ``critic_decay_biases`` decays them too. Empty groups are left out."""
+    Decaying the biases as well adds a pull of every Q value towards 0: at rest the output bias b has
+    mean TD error ``delta = y - Q`` of about ``lambda * b / 2`` (positive: the critic sits below its
+    targets). How much that changes what a run learns is an empirical question (lesson 02 reads it in the
+    logs of both simulators); ``critic_decay_biases`` decays them too. Empty groups are left out."""
     decayed = (lambda p: True) if config.critic_decay_biases else (lambda p: p.ndim >= 2)
     groups = [{"params": [p for p in critic.parameters() if decayed(p)], "weight_decay": config.critic_weight_decay},
               {"params": [p for p in critic.parameters() if not decayed(p)], "weight_decay": 0.0}]

@@ -54,16 +54,18 @@ def colab_badge(notebook: str, slug: str = REPO_SLUG) -> str:
 
 
 def prepare_notebook() -> None:
-    """Colab only: let ipywidgets 8 draw (Colab's custom widget manager; harmless with 7.x) and
-    give MuJoCo a headless OpenGL backend for rendering (EGL, else OSMesa, whichever is installed)."""
-    if not in_colab():
-        return
+    """Give MuJoCo a headless OpenGL backend for rendering (EGL, else OSMesa, whichever is installed)
+    where there is no display (Colab, a server's Jupyter) and ``MUJOCO_GL`` is not set; in Colab, also
+    let ipywidgets 8 draw (Colab's custom widget manager; harmless with 7.x)."""
     from ctypes.util import find_library
 
-    if "MUJOCO_GL" not in os.environ:
+    headless = in_colab() or (sys.platform.startswith("linux") and not os.environ.get("DISPLAY"))
+    if headless and "MUJOCO_GL" not in os.environ:
         backend = "egl" if find_library("EGL") else "osmesa" if find_library("OSMesa") else None
         if backend is not None:
             os.environ["MUJOCO_GL"] = backend
+    if not in_colab():
+        return
     from google.colab import output
 
     output.enable_custom_widget_manager()
