@@ -52,7 +52,7 @@ import os
 import subprocess
 import sys
 
-REPO = "ddpg-per/ddpg-per"  # GitHub owner/name; for a fork: python -m ddpg_lib.lessons.notebook_setup set-repo OWNER/NAME
+REPO = "ddpg-per/ddpg-per"  # GitHub owner/name; for a fork: python scripts/set_repo.py OWNER/NAME
 if "google.colab" in sys.modules:
     if not os.path.isdir("ddpg-per"):
         url = os.environ.get("DDPG_LIB_REPO_URL", f"https://github.com/{REPO}")

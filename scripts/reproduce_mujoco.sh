@@ -15,7 +15,7 @@ run td3repo --simulator mujoco                                  # the td3-repo p
 run alpha0 --simulator mujoco                                   # the alpha = 0 control: 3
 run figure1 --simulator mujoco                                  # the beta schedules: 9 more
 # The bias-decay cell of the td3-repo one-at-a-time grid (DDPG + PER, 40k steps): 3 more, for the
-# cross-simulator table's row "Decaying the critic's biases frees DDPG + PER" (finished runs are kept).
+# cross-simulator table's row "Decaying the critic's biases lets DDPG + PER leave the trap" (finished runs are kept).
 for seed in 0 1 2; do
   python -m ddpg_lib train --env-id InvertedPendulum-v5 --algo ddpg_per --critic-decay-biases true \
     --total-steps 40000 --seed "$seed" --out results --resume --no-progress

@@ -12,7 +12,8 @@ from ddpg_lib.run.results import RunResult
 
 @pytest.mark.parametrize("length,distance,expected", [
     (1000, 0.44, "standing"),                       # the committed best actor: 1000 steps, 0.44 m
-    (1000, HOP_METRES, "hopping"), (250, 3.0, "hopping"),  # forward motion counts whatever the length
+    (1000, HOP_METRES, "hopping"), (int(STAND_FRACTION * 1000), 3.0, "hopping"),
+    (int(STAND_FRACTION * 1000) - 1, 3.0, "hops then falls"), (130, 1.3, "hops then falls"),  # a lunge
     (int(STAND_FRACTION * 1000), 0.2, "standing"), (int(STAND_FRACTION * 1000) - 1, 0.2, "falling"),
     (12, 0.01, "falling"), (1000, -0.5, "standing"),
 ])
@@ -70,14 +71,15 @@ def test_behaviour_table_classifies_each_runs_best_evaluation(tmp_path):
     rows = behaviour_rows([hopping, pendulum, preset, standing])
     assert [(r["algo"], r["setting"], r["seed"], r["behaviour"]) for r in rows] == [
         ("ddpg", "defaults", 0, "standing"), ("ddpg", "preset td3-repo", 2, "falling"),
-        ("ddpg_per", "defaults", 1, "hopping")]
+        ("ddpg_per", "defaults", 1, "hops then falls")]
     assert rows[0]["step"] == 4_000 and rows[0]["forward (m)"] == 0.45 and rows[0]["reward parts"] == "alive +1000.0"
-    assert behaviour_counts(rows)[("ddpg", "defaults")] == {"hopping": 0, "standing": 1, "falling": 0}
+    assert behaviour_counts(rows)[("ddpg", "defaults")] == {"hopping": 0, "hops then falls": 0, "standing": 1,
+                                                            "falling": 0}
     text = write_behaviour_table(tmp_path, [standing, hopping, preset]).read_text()
-    assert "| HopperBulletEnv-v0 | DDPG + PER | defaults | 1 | 0 | 0 | 1 |" in text and "at least 1 m forward" in text
-    mujoco = _hopper_run(0, [[500, 500]], [[3.0, 2.5]])
+    assert "| HopperBulletEnv-v0 | DDPG + PER | defaults | 0 | 1 | 0 | 0 | 1 |" in text and "at least 1 m forward" in text
+    mujoco = _hopper_run(0, [[950, 950]], [[3.0, 2.5]])
     mujoco.config = {**mujoco.config, "env_id": "Hopper-v5"}
     text = write_behaviour_table(tmp_path, [standing, mujoco]).read_text()  # a count per task, never merged
-    assert "| HopperBulletEnv-v0 | DDPG | defaults | 0 | 1 | 0 | 1 |" in text
-    assert "| Hopper-v5 | DDPG | defaults | 1 | 0 | 0 | 1 |" in text
+    assert "| HopperBulletEnv-v0 | DDPG | defaults | 0 | 0 | 1 | 0 | 1 |" in text
+    assert "| Hopper-v5 | DDPG | defaults | 1 | 0 | 0 | 0 | 1 |" in text
     assert write_behaviour_table(tmp_path, [pendulum]) is None  # no run with the measurements

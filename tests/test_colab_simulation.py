@@ -40,9 +40,9 @@ ROOT = Path(__file__).resolve().parent.parent
 SIM = Path(__file__).resolve().parent / "colab_sim"
 LESSONS = sorted(p.stem for p in (ROOT / "notebooks").glob("[0-9]*.ipynb"))
 WITH_SIMULATOR = [name for name in LESSONS if 'task_env("' in (ROOT / "notebooks" / f"{name}.py").read_text()]
-# The lessons that show committed results: each prints which simulator's (ddpg_lib.lessons.committed).
-WITH_RESULTS = [name for name in LESSONS if "committed_experiment(" in (ROOT / "notebooks" / f"{name}.py").read_text()]
-SHOWN = "Committed results shown: {}"
+# The lessons that show committed results: both simulators' side by side (ddpg_lib.lessons.committed).
+WITH_RESULTS = [name for name in LESSONS if "both_simulators(" in (ROOT / "notebooks" / f"{name}.py").read_text()]
+SHOWN = "{}: experiment "  # the line both_simulators prints for each simulator
 # What Colab has before any cell runs (ipywidgets: Colab has long shipped 7.7.x).
 COLAB_PACKAGES = ["numpy", "scipy", "matplotlib", "ipywidgets==7.7.*", "ipykernel", "nbclient", "nbformat",
                   "tqdm", "numba", "pandas", "pillow"]
@@ -141,8 +141,8 @@ def test_lesson_runs_as_in_colab(colab, lesson):
     text = outputs_text(result["executed"])
     assert "Using MuJoCo" not in text  # PyBullet installs from its wheel on this Python
     assert "Traceback" not in text
-    if lesson in WITH_RESULTS:  # the committed results of the simulator it runs, PyBullet's here
-        assert SHOWN.format("PyBullet") in text and SHOWN.format("MuJoCo") not in text
+    if lesson in WITH_RESULTS:  # both simulators' committed results, whichever the kernel runs
+        assert SHOWN.format("PyBullet") in text and SHOWN.format("MuJoCo") in text
 
 
 @pytest.mark.parametrize("lesson", WITH_SIMULATOR)
@@ -165,10 +165,5 @@ def test_lesson_runs_as_in_colab_on_its_python_313(colab313, lesson):
 def assert_mujoco_path(text: str) -> None:
     assert "Using MuJoCo" in text
     assert "Traceback" not in text
-    # Colab's path: the committed MuJoCo runs, or, for an experiment whose MuJoCo runs are not committed
-    # yet, a line that says so before PyBullet's are shown; never PyBullet's as if they were the student's.
-    fallback = "No committed MuJoCo runs"
-    assert SHOWN.format("MuJoCo") in text or fallback in text, "the lesson did not say which runs it shows"
-    assert SHOWN.format("PyBullet") not in text
-    for line in (ln for ln in text.splitlines() if ln.startswith(fallback)):
-        assert "not what a MuJoCo run should do" in line
+    # Colab's path still shows both simulators' committed runs, each named by a line of its own.
+    assert SHOWN.format("MuJoCo") in text and SHOWN.format("PyBullet") in text

@@ -1,5 +1,5 @@
-"""Lessons 2 and 3's helpers: the plain PER reference equals the buffer, and the generated sentences
-and tables say what the runs hold (on made-up runs whose answers are known)."""
+"""Lesson 3's helpers: the plain PER reference equals the buffer, the probe measures what it says, and
+the tables say what the runs hold (on made-up runs whose answers are known)."""
 
 from __future__ import annotations
 
@@ -9,6 +9,7 @@ matplotlib.use("Agg")
 
 import numpy as np
 import pytest
+import torch
 
 from ddpg_lib import PrioritizedReplayBuffer, ReplayBuffer, RunResult, TrainConfig
 from ddpg_lib.core.replay import plain_add, plain_sample, plain_update_priorities
@@ -70,90 +71,15 @@ def test_plain_sample_is_stratified_and_weighs_by_the_smallest_priority():
 # -- made-up runs --------------------------------------------------------------------------------------
 
 
-def _run(seed: int, means: list[float], algo: str = "ddpg", mean_q: list[float] | None = None,
-         lengths: list[float] | None = None, **fields) -> RunResult:
-    """A complete run with these evaluation means (every 2,000 steps) and, per 1,000 steps, this mean Q."""
+def _run(seed: int, means: list[float], algo: str = "ddpg", final_q: float = 10.0, **fields) -> RunResult:
+    """A complete run with these evaluation means (every 2,000 steps) and a log whose last mean Q is ``final_q``."""
     config = TrainConfig(algo=algo, seed=seed, total_steps=2_000 * len(means), **fields)
     run = RunResult(config=config.to_dict(), status="complete")
     for k, m in enumerate(means):
         run.add_evaluation(2_000 * (k + 1), np.full(10, m))
-    q = mean_q if mean_q is not None else [10.0] * (2 * len(means))
-    run.log = {"step": [1_000.0 * (k + 1) for k in range(len(q))], "mean_q": list(q),
-               "critic_loss": [1.0] * len(q), "episode_length_mean": list(lengths or [100.0] * len(q))}
-    run.wall_time = 60.0 * (seed + 1)
+    run.log = {"step": [1_000.0 * (k + 1) for k in range(2 * len(means))],
+               "mean_q": [1.0] * (2 * len(means) - 1) + [final_q]}
     return run
-
-
-def test_seed_lines_fall_lines_and_wall_time_say_what_the_runs_did():
-    runs = [_run(0, [10, 1000, 1000, 300, 200]), _run(1, [10, 50, 1000, 1000, 1000]), _run(2, [10, 20, 30, 40, 50])]
-    assert lp.seed_lines(runs).splitlines() == [
-        "- seed 0: best 1000 (first 1000 at step 4,000), final 200",
-        "- seed 1: best 1000 (first 1000 at step 6,000), final 1000",
-        "- seed 2: best 50 (never 1000), final 50"]
-    falls = lp.fall_lines(runs)
-    assert falls.startswith("2 of 3 seeds reached 1000; 1 of them later fell below 500")
-    assert "- seed 0: 1000 from step 4,000" in falls and "below 500 from step 8,000 on" in falls
-    assert "seed 1:" not in falls
-    assert lp.wall_time_line(runs) == ("each run took 1.0–3.0 minutes of wall time (3 runs of 10,000 steps, "
-                                       "as their run files record).")
-
-
-def test_overestimation_is_named_only_above_the_bound():
-    below = [_run(0, [1000], mean_q=[50.0, 99.0])]
-    above = below + [_run(2, [1000], mean_q=[50.0, 109.3])]
-    assert "No seed went above the bound" in lp.overestimation_line(below)
-    text = lp.overestimation_line(above)
-    assert "seed 2 109.3 (step 2,000)" in text and "Seed 2 went above the bound" in text
-    assert "overestimation" in text and "Seed 0 went" not in text
-
-
-PRESET_FIELDS = ("critic_decay_biases", "eval_repeat_starts", "final_init", "per_skip_newest", "updates_during_warmup")
-
-
-def _grid_runs(algo: str, bests: dict[tuple, list[float]]) -> list[RunResult]:
-    """Runs of the one-at-a-time grid whose cell (the preset fields it switches on) has these maxima."""
-    runs = []
-    experiment = EXPERIMENTS["td3repo_onebyone_ddpg" if algo == "ddpg" else "td3repo_onebyone"]
-    for config in experiment.configs():
-        on = tuple(sorted(k for k in PRESET_FIELDS if getattr(config, k) != getattr(TrainConfig(), k)))
-        like = bests.get(PRESET_FIELDS, bests[()]) if len(on) >= 4 else bests[()]  # unlisted cells: like the preset
-        best = bests.get(on, like)[config.seed]                                   # (off cells) or the defaults
-        run = RunResult(config=config.to_dict(), status="complete")
-        for step in range(2_000, 40_001, 2_000):
-            run.add_evaluation(step, np.full(10, best * step / 40_000))
-        runs.append(run)
-    return runs
-
-
-def test_the_one_at_a_time_verdict_names_the_detail_that_costs_both_ways():
-    preset = PRESET_FIELDS
-    without_bias = tuple(k for k in preset if k != "critic_decay_biases")
-    bests = {(): [1000, 1000, 1000], ("critic_decay_biases",): [500, 400, 1000], preset: [500, 500, 500],
-             without_bias: [1000, 1000, 1000]}
-    runs = _grid_runs("ddpg", bests)
-    experiment = EXPERIMENTS["td3repo_onebyone_ddpg"]
-    grid = lp.one_at_a_time(experiment, runs)
-    assert grid.complete and grid.defaults == (1000, 1000, 1000) and grid.preset == (500, 500, 500)
-    verdict = lp.detail_verdict(grid, 1000, "reach 1000")
-    assert verdict.startswith("With the defaults 3 of 3 seeds reach 1000, with the whole preset 0 of 3.")
-    assert ("**critic_decay_biases=True** costs it both ways: alone 1 of 3 (defaults 3), the preset without it "
-            "3 of 3 (whole preset 0)") in verdict
-    assert "final_init=torch moves" not in verdict and "final_init, updates_during_warmup, per_skip_newest change " \
-        "nothing for this algorithm" in verdict  # equal to the defaults' runs: they move nothing
-    report = lp.one_at_a_time_report(experiment, runs, 1000, "reach 1000")
-    assert "| critic_decay_biases=True alone | 500, 400, 1000 | 1 of 3 |" in report
-    assert "Not there yet" in lp.one_at_a_time_report(experiment, runs[:-1], 1000, "reach 1000")
-
-
-def test_a_detail_that_changes_nothing_is_said_to():
-    runs = _grid_runs("ddpg", {(): [1000, 1000, 1000]})
-    grid = lp.one_at_a_time(EXPERIMENTS["td3repo_onebyone_ddpg"], runs)
-    assert set(grid.identical_to_defaults) == {"final_init", "critic_decay_biases", "updates_during_warmup",
-                                               "per_skip_newest"}
-    assert "no single detail moves the count" in lp.detail_verdict(grid, 1000, "reach 1000")
-
-
-# -- lesson 3: the probe and the committed comparison ---------------------------------------------------
 
 
 class _Actor:
@@ -161,8 +87,6 @@ class _Actor:
         self.values = values
 
     def __call__(self, obs):
-        import torch
-
         return torch.as_tensor(np.resize(self.values, (obs.shape[0], 1)), dtype=torch.float32)
 
 
@@ -171,19 +95,24 @@ class _Agent:
         self.actor = _Actor(values)
 
 
-def test_the_probe_tells_bang_bang_from_pinned():
-    buffer = PrioritizedReplayBuffer(100, 2, 1, seed=0)
+def test_the_probe_tells_bang_bang_from_pinned_and_weighs_the_falls():
+    buffer = PrioritizedReplayBuffer(100, 2, 1, alpha=1.0, seed=0)
     for k in range(20):
-        buffer.add(np.zeros(2), np.zeros(1), 1.0, np.zeros(2), k == 19)
+        buffer.add(np.zeros(2), np.zeros(1), 1.0, np.zeros(2), k in (9, 19))
+    buffer.update_priorities(np.arange(20), np.where(np.arange(20) == 19, 7.0, 1.0))  # the last fall: 7 times
     probe = lp.TrapProbe(warmup=10, every=10, snapshot_steps=(20,))
+    probe(5, _Agent([1.0]), buffer)  # in the warm-up: not probed
     probe(10, _Agent([1.0, -1.0]), buffer)  # bang-bang: saturated, not one-sided
     probe(15, _Agent([1.0]), buffer)  # not a probe step
     probe(20, _Agent([-1.0]), buffer)  # pinned at the lower bound
     assert probe.step == [10, 20]
     assert probe.abs_mu == pytest.approx([1.0, 1.0]) and probe.one_sided == pytest.approx([0.0, 1.0])
-    assert probe.saturated_share() == 1.0 and probe.pinned_share() == 0.5 and probe.last_pinned_step() == 20
-    assert probe.terminal_fraction[-1] == pytest.approx(1 / 20) and probe.terminal_share[-1] == pytest.approx(1 / 20)
-    assert set(probe.snapshots) == {20} and probe.snapshots[20]["priority"].shape == (20,)
+    p = np.ones(20) + 1e-6
+    p[19] = 7.0 + 1e-6  # p = |delta| + eps, alpha = 1
+    assert probe.terminal_fraction[-1] == pytest.approx(2 / 20)
+    assert probe.terminal_share[-1] == pytest.approx((p[9] + p[19]) / p.sum())  # 8 of 26: more than its 2 of 20
+    assert set(probe.snapshots) == {20} and probe.snapshots[20]["priority"] == pytest.approx(p)
+    assert probe.snapshots[20]["terminated"].tolist() == [float(k in (9, 19)) for k in range(20)]
     uniform = lp.TrapProbe(warmup=0, every=1)
     plain = ReplayBuffer(10, 2, 1)
     plain.add(np.zeros(2), np.zeros(1), 1.0, np.zeros(2), False)
@@ -191,58 +120,69 @@ def test_the_probe_tells_bang_bang_from_pinned():
     assert uniform.abs_mu == [0.5] and uniform.terminal_share == []  # no priorities to measure
 
 
-def test_trap_lines_seed_table_and_comparison():
-    ddpg = [_run(s, [10, 1000]) for s in range(3)]
-    per = [_run(0, [30, 9], algo="ddpg_per"), _run(1, [20, 9], algo="ddpg_per"), _run(2, [20, 583], algo="ddpg_per")]
-    lines = lp.trap_lines({"DDPG": ddpg, "DDPG + PER": per}).splitlines()
-    assert lines[1].startswith("- **DDPG + PER**: 1 of 3 seeds leave the trap (an evaluation at or above 100, "
-                               "first at steps 4,000); 0 reach 1000")
-    assert "best evaluations 30, 20, 583, final ones 9, 9, 583" in lines[1]
-    assert lp.trap_lines({"DDPG": ddpg, "missing": []}).splitlines()[1] == (
-        "- **missing**: no committed runs of this cell on the simulator shown yet.")
-    assert "No committed runs of this cell" in lp.committed_answer("What the runs did", {"missing": []})
-    table = lp.seed_table({"DDPG": ddpg, "DDPG + PER": per})
-    assert "| DDPG + PER | –, –, 4,000 | 30, 20, 583 | 9, 9, 583 | 0 of 3 |" in table and "95%" not in table
-    line = lp.comparison_line("DDPG", ddpg, "DDPG + PER", per)
-    assert "P(DDPG + PER > DDPG) = 0.00 over 9 pairs of seeds" in line and "Fisher's exact p = 0.40" in line
-    assert "Welch p = " in line and "allow gives p = 0.10" in line
-    control = [_run(s, [10, 300], algo="ddpg_per", alpha=0.0) for s in range(3)]
-    assert lp.trap_evidence(ddpg, per, control).startswith(
-        "Seeds that left the trap: uniform replay (DDPG) 3 of 3, the α = 0 control 3 of 3, PER 1 of 3. The control")
-    assert "does not come from the prioritisation" in lp.trap_evidence(ddpg, per, per)
-    assert "no verdict" in lp.trap_evidence(ddpg, per, [])
+def test_the_probe_reads_only_the_newest_thousand_states():
+    buffer = ReplayBuffer(3_000, 1, 1)
+    for k in range(2_000):
+        buffer.add(np.full(1, k), np.zeros(1), 1.0, np.zeros(1), False)
+
+    class Echo:  # the actor's output is its input's sign: -1 for the oldest 1,000 states, +1 for the newest
+        actor = staticmethod(lambda obs: torch.sign(obs - 999.5))
+
+    probe = lp.TrapProbe(warmup=0, every=1)
+    probe(1, Echo(), buffer)
+    assert probe.one_sided == [1.0]
 
 
-def test_continuation_line_checks_the_shared_evaluations():
-    live = _run(0, [10, 20])
-    full = _run(0, [10, 20, 30, 150])
-    assert lp.continuation_line("DDPG", live, [full]).endswith(
-        "after step 4,000 it first evaluates at or above 100 at step 8,000 (150).")
-    other = _run(0, [10, 25, 30, 150])
-    assert "same settings but differs" in lp.continuation_line("DDPG", live, [other])
-    shorter_warmup = _run(0, [10, 20, 30, 150], warmup_steps=500)
-    assert "settings differ from the committed run's (warmup_steps)" in lp.continuation_line(
-        "DDPG", live, [shorter_warmup])
-    assert "No committed run of seed 0" in lp.continuation_line("DDPG", live, [])
+def test_seed_rows_give_each_seed_in_order():
+    ddpg = [_run(s, [10, 1000], final_q=90.0 + s) for s in range(3)]
+    per = [_run(0, [30, 9], algo="ddpg_per", final_q=7.3), _run(1, [20, 9], algo="ddpg_per"),
+           _run(2, [20, 583], algo="ddpg_per")]
+    rows = lp.seed_rows("PyBullet", {"DDPG": ddpg, "DDPG + PER": per, "missing": []})
+    assert rows[0] == {"simulator": "PyBullet", "runs": "DDPG", "seeds": "0, 1, 2",
+                       "first ≥ 100 at step": "4,000, 4,000, 4,000", "first 1000 at step": "4,000, 4,000, 4,000",
+                       "best": "1000, 1000, 1000", "final": "1000, 1000, 1000",
+                       "mean Q at the end": "90.0, 91.0, 92.0", "reached 1000": "3 of 3"}
+    assert rows[1]["first ≥ 100 at step"] == "–, –, 4,000" and rows[1]["first 1000 at step"] == "–, –, –"
+    assert rows[1]["best"] == "30, 20, 583" and rows[1]["final"] == "9, 9, 583"
+    assert rows[1]["mean Q at the end"] == "7.3, 10.0, 10.0" and rows[1]["reached 1000"] == "0 of 3"
+    assert rows[2]["seeds"] == "" and rows[2]["reached 1000"] == "not committed yet"
+
+
+PRESET_FIELDS = ("critic_decay_biases", "eval_repeat_starts", "final_init", "per_skip_newest", "updates_during_warmup")
+
+
+def test_onebyone_groups_name_each_cell_of_the_grid():
+    experiment = EXPERIMENTS["td3repo_onebyone"]
+    runs = []
+    for config in experiment.configs():
+        on = sum(getattr(config, k) != getattr(TrainConfig(), k) for k in PRESET_FIELDS)
+        run = RunResult(config=config.to_dict(), status="complete")
+        for step in range(2_000, config.total_steps + 1, 2_000):
+            run.add_evaluation(step, np.full(10, 10.0 * on))  # best: 10 per detail switched on
+        runs.append(run)
+    groups = lp.onebyone_groups(experiment, runs)
+    assert list(groups) == ["defaults", "final_init=torch alone", "critic_decay_biases=True alone",
+                            "updates_during_warmup=True alone", "per_skip_newest=True alone", "the whole preset",
+                            "the preset without final_init", "the preset without critic_decay_biases",
+                            "the preset without updates_during_warmup", "the preset without per_skip_newest"]
+    assert [r.best for r in groups["defaults"]] == [0.0] * 3
+    assert [r.best for r in groups["the whole preset"]] == [50.0] * 3
+    assert [r.best for r in groups["the preset without per_skip_newest"]] == [40.0] * 3
+    assert [r.seed for r in groups["the preset without final_init"]] == [0, 1, 2]
+    assert [r.best for r in groups["critic_decay_biases=True alone"]] == [10.0] * 3
+    assert lp.onebyone_groups(experiment, []) == {label: [] for label in groups}
 
 
 def test_figures_draw(tmp_path):
-    runs = [_run(s, [10, 1000, 300], lengths=[9, 9, 500, 1000, 100, 80]) for s in range(2)]
-    lp.plot_training_logs(runs).savefig(tmp_path / "logs.png")
+    runs = [_run(s, [10, 1000, 300]) for s in range(2)]
     probe = lp.TrapProbe(warmup=0, every=1)
     probe.step, probe.abs_mu, probe.one_sided = [1, 2], [1.0, 0.9], [1.0, 0.1]
     probe.terminal_share, probe.terminal_fraction = [0.2, 0.1], [0.1, 0.05]
-    lp.plot_live({"DDPG + PER": runs[0]}, {"DDPG + PER": probe}).savefig(tmp_path / "live.png")
-    snap = {"priority": np.linspace(0.1, 1, 200), "terminated": np.zeros(200)}
-    lp.plot_priority_snapshots({100: snap}).savefig(tmp_path / "snap.png")
-    assert all((tmp_path / f).stat().st_size > 0 for f in ("logs.png", "live.png", "snap.png"))
-
-
-def test_committed_experiment_with_no_runs_on_either_simulator_says_so(capsys):
-    from ddpg_lib.lessons.committed import committed_experiment
-
-    assert committed_experiment("td3repo_onebyone_ddpg", "InvertedPendulum-v5", []).name == \
-        "td3repo_onebyone_ddpg_mujoco"
-    assert capsys.readouterr().out.startswith(
-        "No committed runs of td3repo_onebyone_ddpg on either simulator yet: python -m ddpg_lib reproduce "
-        "td3repo_onebyone_ddpg --simulator mujoco makes")
+    fig = lp.plot_live({"DDPG + PER": runs[0], "DDPG": runs[1]}, {"DDPG + PER": probe, "DDPG": lp.TrapProbe(0, 1)})
+    assert len(fig.axes) == 4 and len(fig.axes[3].lines) == 2  # the uniform run has no terminal shares
+    fig.savefig(tmp_path / "live.png")
+    p = np.concatenate([np.full(198, 0.1), [10.0, 10.0]])  # the top 1% (2 of 200) hold 20 of 39.8
+    fig = lp.plot_priority_snapshots({100: {"priority": p, "terminated": np.zeros(200)}})
+    assert fig.axes[0].get_title() == "step 100: top 1% hold 50% of the mass"
+    fig.savefig(tmp_path / "snap.png")
+    assert all((tmp_path / f).stat().st_size > 0 for f in ("live.png", "snap.png"))

@@ -16,7 +16,7 @@ import pytest
 import ddpg_lib
 from ddpg_lib import TrainConfig, make_env, train
 from ddpg_lib.lessons import paths
-from ddpg_lib.lessons.notebook_setup import REPO_SLUG, colab_badge, colab_url, set_repo, task_env
+from ddpg_lib.lessons.notebook_setup import REPO_SLUG, task_env
 from ddpg_lib.lessons.paths import RESULTS_ENV, find_results_dir
 from ddpg_lib.run.envs import pole_lean
 from ddpg_lib.run.evaluation import evaluate_episodes
@@ -24,6 +24,13 @@ from ddpg_lib.run.results import RunResult
 
 ROOT = Path(__file__).resolve().parent.parent
 NOTEBOOKS = sorted((ROOT / "notebooks").glob("[0-9]*.ipynb"))
+sys.path.insert(0, str(ROOT / "scripts"))
+from set_repo import set_repo  # noqa: E402  (a maintainer's script, not part of the package)
+
+
+def colab_url(notebook: str, slug: str = REPO_SLUG) -> str:
+    """The "Open in Colab" address of ``notebooks/<notebook>`` on the main branch of ``slug``."""
+    return f"https://colab.research.google.com/github/{slug}/blob/main/notebooks/{notebook}"
 
 
 def code_cells(path: Path) -> list[str]:
@@ -44,7 +51,7 @@ def test_every_lesson_starts_with_the_same_setup_cell_and_slug():
 def test_badges_use_the_one_slug():
     readme = (ROOT / "README.md").read_text()
     for nb in NOTEBOOKS:
-        assert colab_badge(nb.name) in nb.read_text().replace("\\n", "\n") or colab_url(nb.name) in nb.read_text()
+        assert colab_url(nb.name) in nb.read_text()
         assert colab_url(nb.name) in readme, nb.name
     slugs = set(re.findall(r"colab\.research\.google\.com/github/([^/]+/[^/]+)/", readme))
     assert slugs == {REPO_SLUG}
@@ -54,16 +61,14 @@ def test_set_repo_rewrites_every_place(tmp_path):
     (tmp_path / "notebooks").mkdir()
     (tmp_path / "README.md").write_text(f"see {colab_url('01_sum_tree.ipynb')}\n")
     (tmp_path / "notebooks" / "01_x.py").write_text(f'REPO = "{REPO_SLUG}"\n')
-    import ddpg_lib.lessons.notebook_setup as bootstrap
-
-    own = Path(bootstrap.__file__).read_text()
-    try:
-        changed = set_repo("someone/fork", root=tmp_path)
-        assert (tmp_path / "README.md").read_text() == f"see {colab_url('01_sum_tree.ipynb', 'someone/fork')}\n"
-        assert 'REPO = "someone/fork"' in (tmp_path / "notebooks" / "01_x.py").read_text()
-        assert len(changed) == 3  # README, the lesson, and bootstrap.py itself
-    finally:
-        Path(bootstrap.__file__).write_text(own)
+    (tmp_path / "ddpg_lib" / "lessons").mkdir(parents=True)
+    source = tmp_path / "ddpg_lib" / "lessons" / "notebook_setup.py"
+    source.write_text(f'REPO_SLUG = "{REPO_SLUG}"\n')
+    changed = set_repo("someone/fork", root=tmp_path)
+    assert (tmp_path / "README.md").read_text() == f"see {colab_url('01_sum_tree.ipynb', 'someone/fork')}\n"
+    assert 'REPO = "someone/fork"' in (tmp_path / "notebooks" / "01_x.py").read_text()
+    assert changed == [tmp_path / "README.md", tmp_path / "notebooks" / "01_x.py", source]  # the slug's source last
+    assert source.read_text() == 'REPO_SLUG = "someone/fork"\n'
     with pytest.raises(ValueError, match="owner/name"):
         set_repo("no-slash", root=tmp_path)
 

@@ -1,4 +1,4 @@
-"""Nothing silently wrong at the API, round two: ``set-repo`` cannot break the checkout, a malformed batch is
+"""Nothing silently wrong at the API, round two: ``scripts/set_repo.py`` cannot break the checkout, a malformed batch is
 refused where it is built (never broadcast), bad sizes and seeds are named instead of ending in raw torch or
 numpy errors, and the widgets refuse NaN, empty and out-of-range values."""
 
@@ -18,16 +18,19 @@ from ddpg_lib import DDPG, Batch, LossAdjustedReplayBuffer, PrioritizedReplayBuf
 
 REPO = Path(__file__).resolve().parent.parent
 SLUG = "ddpg-per/ddpg-per"
-SETUP_SOURCE = Path("ddpg_lib", "lessons", "notebook_setup.py")  # set-repo's own source, which it edits last
+SETUP_SOURCE = Path("ddpg_lib", "lessons", "notebook_setup.py")  # holds REPO_SLUG: set_repo.py edits it last
+SCRIPT = Path("scripts", "set_repo.py")
 
 
-# -- set-repo, always on a copy of the files it edits ---------------------------------------------------
+# -- scripts/set_repo.py, always on a copy of the files it edits ---------------------------------------------------
 @pytest.fixture
 def checkout(tmp_path) -> Path:
-    """A copy of what ``set-repo`` edits: its own source, the README and the lessons."""
+    """A copy of ``scripts/set_repo.py`` and what it edits: the slug's source, the README and the lessons."""
     root = tmp_path / "repo"
     (root / "ddpg_lib" / "lessons").mkdir(parents=True)
+    (root / "scripts").mkdir()
     shutil.copy(REPO / SETUP_SOURCE, root / SETUP_SOURCE)
+    shutil.copy(REPO / SCRIPT, root / SCRIPT)
     shutil.copy(REPO / "README.md", root / "README.md")
     shutil.copytree(REPO / "notebooks", root / "notebooks", ignore=shutil.ignore_patterns(".*", "__pycache__"))
     return root
@@ -38,8 +41,8 @@ def _files(root: Path) -> dict[str, bytes]:
 
 
 def set_repo(root: Path, *args: str, prelude: str = "") -> subprocess.CompletedProcess:
-    """``set-repo`` as a script of the copy, so that even a broken version can only touch the copy."""
-    script = root / SETUP_SOURCE
+    """``scripts/set_repo.py`` of the copy, so that even a broken version can only touch the copy."""
+    script = root / SCRIPT
     code = (f"import runpy, sys\n{prelude}\nsys.argv = [{str(script)!r}, *sys.argv[1:]]\n"
             f"runpy.run_path({str(script)!r}, run_name='__main__')")
     return subprocess.run([sys.executable, "-c", code, *args], capture_output=True, text=True, cwd=root)
@@ -53,7 +56,7 @@ BAD_SLUGS = ['me/ddpg "per"', "me/ddpg'per", 'me"/x', "me/na me", "me/x\ny", "me
 @pytest.mark.parametrize("slug", BAD_SLUGS)
 def test_set_repo_refuses_a_slug_github_would_not_take_and_writes_nothing(checkout, slug):
     before = _files(checkout)
-    result = set_repo(checkout, "set-repo", slug)
+    result = set_repo(checkout, slug)
     assert result.returncode == 2, result.stdout + result.stderr
     err = result.stderr.strip()
     assert err.startswith("error:") and "slug" in err and "\n" not in err and "Traceback" not in err
@@ -62,7 +65,7 @@ def test_set_repo_refuses_a_slug_github_would_not_take_and_writes_nothing(checko
 
 def test_set_repo_keeps_every_file_valid_and_can_be_undone(checkout):
     before = _files(checkout)
-    result = set_repo(checkout, "set-repo", "Me-2/my.fork_x")
+    result = set_repo(checkout, "Me-2/my.fork_x")
     assert result.returncode == 0, result.stderr
     updated = [line.removeprefix("updated ") for line in result.stdout.splitlines()]
     # its own source last
@@ -74,14 +77,14 @@ def test_set_repo_keeps_every_file_valid_and_can_be_undone(checkout):
     source = (checkout / SETUP_SOURCE).read_text()
     compile(source, "notebook_setup.py", "exec")
     assert 'REPO_SLUG = "Me-2/my.fork_x"' in source
-    assert set_repo(checkout, "set-repo", SLUG).returncode == 0  # the command still runs, and undoes itself
+    assert set_repo(checkout, SLUG).returncode == 0  # the command still runs, and undoes itself
     assert _files(checkout) == before
 
 
 def test_set_repo_writes_each_file_atomically(checkout):
     notebook = next((checkout / "notebooks").glob("*.ipynb"))
     inode = notebook.stat().st_ino
-    assert set_repo(checkout, "set-repo", "me/fork").returncode == 0
+    assert set_repo(checkout, "me/fork").returncode == 0
     assert notebook.stat().st_ino != inode  # a new file renamed into place, not the old one rewritten
     assert not [p for p in checkout.rglob(".*.tmp")]
 
@@ -92,7 +95,7 @@ def test_set_repo_interrupted_by_a_full_disk_leaves_whole_files_and_a_rerun_fini
              "def flaky(path, text):\n    calls.append(path)\n"
              "    if len(calls) == 3:\n        raise OSError(28, 'No space left on device', str(path))\n"
              "    real(path, text)\nfiles.atomic_write_text = flaky")
-    result = set_repo(checkout, "set-repo", "me/fork", prelude=flaky)
+    result = set_repo(checkout, "me/fork", prelude=flaky)
     assert result.returncode == 2 and result.stderr.strip().startswith("error:")
     after = _files(checkout)
     setup = "ddpg_lib/lessons/notebook_setup.py"
@@ -100,12 +103,12 @@ def test_set_repo_interrupted_by_a_full_disk_leaves_whole_files_and_a_rerun_fini
     for name, text in after.items():
         if name.endswith(".ipynb"):
             json.loads(text)  # every notebook whole, changed or not
-    assert set_repo(checkout, "set-repo", "me/fork").returncode == 0  # the rerun finds the old slug and ends the job
+    assert set_repo(checkout, "me/fork").returncode == 0  # the rerun finds the old slug and ends the job
     assert not any(SLUG.encode() in text for text in _files(checkout).values())
 
 
 def test_set_repo_usage_is_one_line(checkout):
-    for args in ([], ["set-repo"], ["set-rep", "me/x"], ["set-repo", "me/x", "extra"]):
+    for args in ([], ["me/x", "extra"], ["set-repo", "me/x"]):
         result = set_repo(checkout, *args)
         assert result.returncode == 2 and result.stderr.strip().startswith("usage:")
 

@@ -75,32 +75,27 @@ def _fake_run(env_id: str, algo: str, seed: int, best: float):
     return run
 
 
-def test_committed_experiment_follows_the_lessons_simulator(capsys):
-    from ddpg_lib.lessons.committed import cell_runs, committed_experiment
+def test_both_simulators_name_what_is_committed_and_what_is_missing(capsys):
+    from ddpg_lib.lessons.committed import both_simulators, cell_runs, missing_runs
 
     runs = [_fake_run(env, algo, seed, 100.0 * (seed + 1)) for env in ("InvertedPendulumBulletEnv-v0",
                                                                       "InvertedPendulum-v5")
             for algo in ("ddpg", "ddpg_per") for seed in (0, 1, 2)]
-    shown = committed_experiment("table1", "InvertedPendulum-v5", runs)
-    line = capsys.readouterr().out
-    assert shown.name == "table1_mujoco"
-    assert line.startswith("Committed results shown: MuJoCo (InvertedPendulum-v5, Hopper-v5), experiment "
-                           "table1_mujoco, 6 committed runs") and "PyBullet's are experiment table1" in line
-    assert [r.config["env_id"] for r in cell_runs(shown, runs, "pendulum", "ddpg")] == ["InvertedPendulum-v5"] * 3
-    assert cell_runs(shown, runs, "hopper", "ddpg") == []
-    assert committed_experiment("table1_mujoco", "HopperBulletEnv-v0", runs).name == "table1"
-    assert "Committed results shown: PyBullet" in capsys.readouterr().out
-
-
-def test_committed_experiment_falls_back_and_says_so(capsys):
-    from ddpg_lib.lessons.committed import committed_experiment
-
-    runs = [_fake_run("InvertedPendulumBulletEnv-v0", "ddpg_lap", 0, 50.0)]
-    assert committed_experiment("lap", "InvertedPendulum-v5", runs).name == "lap"
-    line = capsys.readouterr().out
-    assert line.startswith("No committed MuJoCo runs of lap_mujoco yet (python -m ddpg_lib reproduce lap "
-                           "--simulator mujoco): showing PyBullet's")
-    assert "not what a MuJoCo run should do" in line
+    runs += [_fake_run("HopperBulletEnv-v0", algo, seed, 900.0) for algo in ("ddpg", "ddpg_per") for seed in (0, 1, 2)]
+    shown = both_simulators("table1_mujoco", runs)
+    lines = capsys.readouterr().out.splitlines()
+    assert shown["pybullet"].name == "table1" and shown["mujoco"].name == "table1_mujoco"
+    assert lines[0] == "PyBullet: experiment table1, all 12 runs committed (results/table1/)."
+    assert lines[1] == ("MuJoCo: experiment table1_mujoco, 6 of its 12 runs not committed yet (Hopper-v5__ddpg__seed0, "
+                        "Hopper-v5__ddpg__seed1, Hopper-v5__ddpg__seed2 and 3 more); `python -m ddpg_lib reproduce "
+                        "table1 --simulator mujoco` makes them.")
+    mujoco = shown["mujoco"]
+    assert [r.config["env_id"] for r in cell_runs(mujoco, runs, "pendulum", "ddpg")] == ["InvertedPendulum-v5"] * 3
+    assert cell_runs(mujoco, runs, "hopper", "ddpg") == []
+    assert missing_runs(mujoco, runs, seeds=(0,)) == ["Hopper-v5__ddpg__seed0", "Hopper-v5__ddpg_per__beta-constant_0__seed0"]
+    assert missing_runs(shown["pybullet"], runs, seeds=(0, 1, 2, 3)) == [
+        f"{env}__{algo}__seed3" for env in ("InvertedPendulumBulletEnv-v0", "HopperBulletEnv-v0")
+        for algo in ("ddpg", "ddpg_per__beta-constant_0")]
 
 
 def _runs_on_both_simulators():

@@ -129,3 +129,39 @@ def test_plot_seeds_marks_each_seed_at_its_maximum():
     stars = [tuple(line.get_xydata()[0]) for line in fig.axes[0].lines if line.get_marker() == "*"]
     assert stars == [(2000.0, 5.0), (3000.0, 3.0)]
     assert "mean 4)" in fig.axes[0].get_legend().get_texts()[0].get_text()  # mean of the maxima, (5 + 3) / 2
+
+
+FOLLOW_CHECK = """
+import mujoco, numpy as np
+from ddpg_lib.lessons.render import set_view
+from ddpg_lib.run.envs import make_env
+
+def robot_pixels(follow):
+    env = make_env("Hopper-v5", seed=0, render_mode="rgb_array")
+    if follow:
+        set_view(env)
+    env.reset(seed=0)
+    env.unwrapped.data.qpos[0] += 3.0  # the hopper 3 m further on
+    mujoco.mj_forward(env.unwrapped.model, env.unwrapped.data)
+    frame = np.asarray(env.render()).astype(int)
+    env.close()
+    return int(((frame[..., 0] > 150) & (frame[..., 1] < 120) & (frame[..., 2] < 90)).sum())  # its orange
+
+print(robot_pixels(False), robot_pixels(True))
+"""
+
+
+def test_the_mujoco_camera_follows_the_hopper():
+    """gymnasium renders Hopper-v5 with a free camera, so a hopper that moves 3 m leaves the picture;
+    ``set_view`` makes the camera track its torso, and the robot stays in the frame."""
+    import os
+    import subprocess
+    import sys
+
+    pytest.importorskip("mujoco")
+    result = subprocess.run([sys.executable, "-c", FOLLOW_CHECK], capture_output=True, text=True, timeout=300,
+                            env={**os.environ, "MUJOCO_GL": os.environ.get("MUJOCO_GL", "egl")})
+    if result.returncode != 0:
+        pytest.skip(f"MuJoCo cannot render headless here: {result.stderr.strip().splitlines()[-1:]}")
+    free, followed = map(int, result.stdout.split())
+    assert free < 50 < 300 < followed  # gone from the free camera's frame, in the tracking camera's

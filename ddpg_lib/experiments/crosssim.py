@@ -87,7 +87,7 @@ FINDINGS: list[tuple[str, str, Callable[[str, Sequence[RunResult]], str]]] = [
      lambda sim, runs: _measure(reaching, cell("table1", sim, runs, "pendulum", "ddpg"))),
     ("DDPG + PER (β = 0) is trapped on the pendulum", "seeds leaving the trap",
      lambda sim, runs: _measure(escaping, cell("table1", sim, runs, "pendulum", "ddpg_per"))),
-    ("Decaying the critic's biases frees DDPG + PER", "seeds leaving the trap (40k steps, bias decay alone)",
+    ("Decaying the critic's biases lets DDPG + PER leave the trap", "seeds leaving the trap (40k steps, bias decay alone)",
      lambda sim, runs: _measure(escaping, cell("td3repo_onebyone", sim, runs, "pendulum", "ddpg_per",
                                                critic_decay_biases=True, final_init="small"))),
     ("Hopper's score of ~1000 is a stand, not a hop", "best policies by gait (DDPG and DDPG + PER, seeds 0-2)",

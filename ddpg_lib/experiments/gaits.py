@@ -5,7 +5,9 @@ still return about 1000 — the same as the report's Hopper numbers. The forward
 episode length, recorded at every evaluation (``RunResult.eval_distances``, ``eval_lengths``), tell
 the cases apart. An episode is classified as
 
-* **hopping** when the torso moved at least ``HOP_METRES`` forward, whatever the length;
+* **hopping** when the torso moved at least ``HOP_METRES`` forward and the episode lasted at least
+  ``STAND_FRACTION`` of the 1000 steps;
+* **hops then falls** when it moved as far but ended sooner (a lunge, or a few hops and a fall);
 * **standing** when it moved less but survived at least ``STAND_FRACTION`` of the 1000 steps;
 * **falling** otherwise (it ended early, close to where it started).
 
@@ -24,16 +26,17 @@ from ddpg_lib.run.results import RunResult
 HOP_METRES = 1.0
 STAND_FRACTION = 0.9
 EPISODE_STEPS = 1000
-CLASSES = ("hopping", "standing", "falling")
+CLASSES = ("hopping", "hops then falls", "standing", "falling")
 
 
 def classify_episode(length: int, distance: float) -> str:
-    """``hopping``, ``standing`` or ``falling`` for one episode (thresholds in the module docstring)."""
+    """One of :data:`CLASSES` for one episode (thresholds in the module docstring)."""
     if not np.isfinite(distance):
         raise ValueError(f"distance must be finite (a locomotion task), got {distance}")
+    whole = length >= STAND_FRACTION * EPISODE_STEPS
     if distance >= HOP_METRES:
-        return "hopping"
-    return "standing" if length >= STAND_FRACTION * EPISODE_STEPS else "falling"
+        return "hopping" if whole else "hops then falls"
+    return "standing" if whole else "falling"
 
 
 @dataclass(frozen=True)

@@ -242,7 +242,7 @@ def report(out_dir: str | os.PathLike = "results") -> list[Path]:
 
 def write_behaviour_table(out_dir: str | os.PathLike, runs: Sequence[RunResult]) -> Path | None:
     """``<out_dir>/behaviour/table.md``: what the best policy of every run with the measurements does
-    (hopping, standing or falling, :mod:`ddpg_lib.experiments.gaits`), and how many runs of each kind there are."""
+    (one of :data:`ddpg_lib.experiments.gaits.CLASSES`), and how many runs of each kind there are."""
     from ddpg_lib.experiments.gaits import EPISODE_STEPS, HOP_METRES, STAND_FRACTION
 
     rows = behaviour_rows(runs)
@@ -252,9 +252,11 @@ def write_behaviour_table(out_dir: str | os.PathLike, runs: Sequence[RunResult])
     counts = [{"task": task, "algo": ALGO_LABELS[algo], "setting": setting, **cell, "runs": sum(cell.values())}
               for task in tasks
               for (algo, setting), cell in behaviour_counts([r for r in rows if r["task"] == task]).items()]
+    whole = f"{STAND_FRACTION * EPISODE_STEPS:.0f} of {EPISODE_STEPS} steps"
     note = (f"The best evaluation's episodes of each run: *hopping* if the torso moved at least {HOP_METRES:g} m "
-            f"forward, else *standing* if the episode lasted at least {STAND_FRACTION * EPISODE_STEPS:.0f} of "
-            f"{EPISODE_STEPS} steps, else *falling*; a run's class is its episodes' majority. Columns "
+            f"forward in an episode of at least {whole}, *hops then falls* if it moved as far in a shorter one, "
+            f"*standing* if it moved less in an episode of at least {whole}, else *falling*; a run's class is "
+            "its episodes' majority. Columns "
             f"{', '.join(BEHAVIOURS)}: number of runs. Lengths, distances and reward parts are means over the "
             "evaluation's episodes. Runs written before these measurements are left out.\n")
     path = Path(out_dir) / "behaviour" / "table.md"

@@ -1,10 +1,11 @@
-"""The committed results a lesson shows: those of the simulator the lesson runs.
+"""The committed results a lesson shows: every experiment on both simulators, side by side.
 
-In Colab (Python 3.13, no PyBullet wheel) the lessons train on MuJoCo's ``InvertedPendulum-v5`` and
-``Hopper-v5``; where PyBullet installs, on the report's PyBullet tasks. A lesson asks for an experiment
-by its name and the task it trains on (:func:`committed_experiment`) and gets that experiment on the
-same simulator (``table1`` or its twin ``table1_mujoco``), with one printed line that says which
-simulator's runs it shows and where the other simulator's are. :func:`cell_runs` picks one cell's runs.
+A lesson trains on the simulator its kernel has (PyBullet's report tasks, or their MuJoCo twins
+``InvertedPendulum-v5`` and ``Hopper-v5`` on Colab and any Python >= 3.12), but its evidence sections
+show the committed runs of both: ``table1`` on PyBullet beside its twin ``table1_mujoco``, whichever
+simulator is installed (the run files are plain JSON). :func:`both_simulators` gives the two twins of
+an experiment and prints one line per simulator: how many of its runs are committed, or which are
+missing and the command that makes them. :func:`cell_runs` picks one cell's runs of one twin.
 """
 
 from __future__ import annotations
@@ -14,50 +15,48 @@ from typing import Any
 
 from ddpg_lib.experiments.cells import find_cell, group_runs
 from ddpg_lib.experiments.grids import MUJOCO_SUFFIX, Experiment, get_experiment
+from ddpg_lib.experiments.naming import cell_key, run_id
 from ddpg_lib.run.results import RunResult
-from ddpg_lib.run.tasks import simulator_of, task_id
+from ddpg_lib.run.tasks import task_id
 
 SIMULATOR_NAMES = {"pybullet": "PyBullet", "mujoco": "MuJoCo"}
 
 
-def committed_experiment(name: str, env_id: str, runs: Sequence[RunResult], verbose: bool = True) -> Experiment:
-    """Experiment ``name`` on the simulator that runs ``env_id`` (a lesson's live task), and a line
-    saying so. Where that simulator has no committed run of it yet, the experiment on the other
-    simulator, with a line that says its numbers are not what a run on ``env_id`` should do. Where
-    neither has any, the experiment on ``env_id``'s simulator, with a line that says so."""
+def twins(name: str) -> dict[str, Experiment]:
+    """Experiment ``name`` (either twin's name) on each simulator: ``{"pybullet": ..., "mujoco": ...}``."""
     base = get_experiment(name.removesuffix(MUJOCO_SUFFIX))
-    twins = {"pybullet": base, "mujoco": get_experiment(base.name + MUJOCO_SUFFIX)}
-    wanted = simulator_of(env_id)
-    other = "mujoco" if wanted == "pybullet" else "pybullet"
-    if not _has_runs(twins[wanted], runs) and not _has_runs(twins[other], runs):
-        if verbose:
-            print(no_runs_line(twins[wanted]))
-        return twins[wanted]
-    shown = twins[wanted] if _has_runs(twins[wanted], runs) else twins[other]
-    if verbose:
-        print(source_line(shown, twins[other if shown is twins[wanted] else wanted], wanted, runs))
-    return shown
+    return {"pybullet": base, "mujoco": get_experiment(base.name + MUJOCO_SUFFIX)}
 
 
-def no_runs_line(experiment: Experiment) -> str:
-    """The line for an experiment that has no committed run on either simulator yet."""
+def both_simulators(name: str, runs: Sequence[RunResult], seeds: Sequence[int] = (0, 1, 2)) -> dict[str, Experiment]:
+    """The twins of experiment ``name``, after printing for each simulator what of its grid (``seeds``)
+    is committed in ``runs``: all of it, or which runs are missing and how to make them."""
+    pair = twins(name)
+    for experiment in pair.values():
+        print(committed_line(experiment, runs, seeds))
+    return pair
+
+
+def missing_runs(experiment: Experiment, runs: Sequence[RunResult], seeds: Sequence[int] = (0, 1, 2)) -> list[str]:
+    """The run ids of ``experiment``'s grid over ``seeds`` that have no run in ``runs``."""
+    present = {(cell_key(template.to_dict()), run.seed) for template, members in group_runs(experiment, runs)
+               for run in members}
+    return [run_id(c) for c in experiment.configs(seeds=seeds) if (cell_key(c.to_dict()), c.seed) not in present]
+
+
+def committed_line(experiment: Experiment, runs: Sequence[RunResult], seeds: Sequence[int] = (0, 1, 2)) -> str:
+    """One line: ``experiment``'s simulator, and its runs over ``seeds``: all committed, or the missing
+    ones (up to three named) with the command that makes them (it skips finished runs)."""
+    simulator = SIMULATOR_NAMES[experiment.simulator]
+    total = len(experiment.configs(seeds=seeds))
+    missing = missing_runs(experiment, runs, seeds)
+    if not missing:
+        return f"{simulator}: experiment {experiment.name}, all {total} runs committed (results/{experiment.name}/)."
+    named = ", ".join(missing[:3]) + (f" and {len(missing) - 3} more" if len(missing) > 3 else "")
     flag = " --simulator mujoco" if experiment.simulator == "mujoco" else ""
-    return (f"No committed runs of {experiment.name.removesuffix(MUJOCO_SUFFIX)} on either simulator yet: "
-            f"python -m ddpg_lib reproduce {experiment.name.removesuffix(MUJOCO_SUFFIX)}{flag} makes this "
-            f"simulator's ({SIMULATOR_NAMES[experiment.simulator]}, {', '.join(experiment.envs)}).")
-
-
-def source_line(shown: Experiment, elsewhere: Experiment, wanted: str, runs: Sequence[RunResult]) -> str:
-    """One line naming the simulator and experiment whose committed runs are shown, and the other's."""
-    count = sum(len(members) for _, members in group_runs(shown, runs))
-    where = f"experiment {shown.name}, {count} committed runs (results/{shown.name}/)"
-    if shown.simulator == wanted:
-        return (f"Committed results shown: {SIMULATOR_NAMES[wanted]} ({', '.join(shown.envs)}), {where}; "
-                f"{SIMULATOR_NAMES[elsewhere.simulator]}'s are experiment {elsewhere.name}.")
-    return (f"No committed {SIMULATOR_NAMES[wanted]} runs of {elsewhere.name} yet (python -m ddpg_lib reproduce "
-            f"{elsewhere.name.removesuffix(MUJOCO_SUFFIX)} --simulator {wanted}): showing "
-            f"{SIMULATOR_NAMES[shown.simulator]}'s, {where}, a different simulator whose numbers are not what a "
-            f"{SIMULATOR_NAMES[wanted]} run should do.")
+    return (f"{simulator}: experiment {experiment.name}, {len(missing)} of its {total} runs not committed yet "
+            f"({named}); `python -m ddpg_lib reproduce {experiment.name.removesuffix(MUJOCO_SUFFIX)}{flag}` makes "
+            "them.")
 
 
 def cell_runs(experiment: Experiment, runs: Sequence[RunResult], task: str, algo: str,
@@ -65,26 +64,3 @@ def cell_runs(experiment: Experiment, runs: Sequence[RunResult], task: str, algo
     """The runs of ``experiment``'s cell on report task ``task`` (``pendulum`` / ``hopper``, on the
     experiment's simulator) with algorithm ``algo`` and, where given, these config ``fields``."""
     return find_cell(experiment, runs, task_id(task, experiment.simulator), algo, **fields)
-
-
-def committed_experiment_if_run(name: str, env_id: str, runs: Sequence[RunResult]) -> Experiment | None:
-    """Experiment ``name`` on the simulator that runs ``env_id``, with :func:`source_line`'s line, where
-    that simulator has committed runs of it; otherwise None, with one line saying it has not been run
-    there and where the other simulator's runs are. For a grid that only one simulator has run: the
-    lesson then shows nothing of it rather than another simulator's numbers."""
-    base = get_experiment(name.removesuffix(MUJOCO_SUFFIX))
-    twins = {"pybullet": base, "mujoco": get_experiment(base.name + MUJOCO_SUFFIX)}
-    wanted = simulator_of(env_id)
-    other = "mujoco" if wanted == "pybullet" else "pybullet"
-    if _has_runs(twins[wanted], runs):
-        print(source_line(twins[wanted], twins[other], wanted, runs))
-        return twins[wanted]
-    flag = " --simulator mujoco" if wanted == "mujoco" else ""
-    print(f"Experiment {twins[wanted].name} has not been run on {SIMULATOR_NAMES[wanted]} yet (python -m ddpg_lib "
-          f"reproduce {base.name}{flag}); {SIMULATOR_NAMES[other]}'s runs of it, experiment {twins[other].name}, "
-          "are not shown here.")
-    return None
-
-
-def _has_runs(experiment: Experiment, runs: Sequence[RunResult]) -> bool:
-    return any(members for _, members in group_runs(experiment, runs))

@@ -17,20 +17,17 @@ the ``pip install`` that is missing.
 from __future__ import annotations
 
 import importlib
-import json
 import os
-import re
 import subprocess
 import sys
 import time
 from pathlib import Path
 
-from ddpg_lib.run.files import atomic_write_text
 from ddpg_lib.run.tasks import MUJOCO_EQUIVALENT, REPORT_TASKS
 from ddpg_lib.run.tasks import SIMULATORS as TASK_SIMULATORS
 
 # The GitHub repository, ``owner/name``: the setup cell clones it, the "Open in Colab" badges link
-# to it. A fork changes it everywhere with ``python -m ddpg_lib.lessons.notebook_setup set-repo OWNER/NAME``.
+# to it. A fork changes it everywhere with ``python scripts/set_repo.py OWNER/NAME``.
 REPO_SLUG = "ddpg-per/ddpg-per"
 SIMULATOR_ENV = "DDPG_LIB_SIMULATOR"
 SIMULATORS = ("auto", *TASK_SIMULATORS)  # auto: PyBullet where it installs, else MuJoCo
@@ -40,17 +37,6 @@ PYBULLET_BUILD_MINUTES = "several"
 
 def in_colab() -> bool:
     return "google.colab" in sys.modules
-
-
-def colab_url(notebook: str, slug: str = REPO_SLUG) -> str:
-    """The "Open in Colab" address of ``notebooks/<notebook>`` on the main branch."""
-    return f"https://colab.research.google.com/github/{slug}/blob/main/notebooks/{notebook}"
-
-
-def colab_badge(notebook: str, slug: str = REPO_SLUG) -> str:
-    """The Markdown of the badge that opens ``notebook`` in Colab."""
-    return (f"[![Open in Colab](https://colab.research.google.com/assets/colab-badge.svg)]"
-            f"({colab_url(notebook, slug)})")
 
 
 def prepare_notebook() -> None:
@@ -139,90 +125,3 @@ def _install_extra(extra: str) -> None:
     started = time.perf_counter()
     subprocess.run([sys.executable, "-m", "pip", "install", "--quiet", "-e", f"{repo}[{extra}]"], check=True)
     print(f"installed the {extra} extra in {time.perf_counter() - started:.0f} s")
-
-
-# GitHub's rules: an owner (user or organisation) has 1-39 letters, digits or single hyphens, neither
-# first nor last; a repository name 1-100 letters, digits, ".", "-" or "_", other than "." and "..".
-OWNER_PATTERN = re.compile(r"[A-Za-z0-9](?:-?[A-Za-z0-9]){0,38}")
-NAME_PATTERN = re.compile(r"[A-Za-z0-9._-]{1,100}")
-_SLUG_LINE = re.compile(r'^REPO_SLUG = "([^"\n]*)"$', re.MULTILINE)
-
-
-def check_slug(slug: str) -> str:
-    """``slug`` if it is a GitHub ``owner/name``, else ``ValueError`` saying which rule it breaks."""
-    if not isinstance(slug, str) or slug.count("/") != 1:
-        raise ValueError(f"slug must look like owner/name, got {slug!r}")
-    owner, name = slug.split("/")
-    if len(owner) > 39 or not OWNER_PATTERN.fullmatch(owner):
-        raise ValueError(f"slug: the owner {owner!r} must be 1-39 letters, digits or single hyphens, "
-                         "not starting or ending with a hyphen (GitHub's rule)")
-    if not NAME_PATTERN.fullmatch(name) or name in (".", "..") or name.lower().endswith(".git"):
-        raise ValueError(f"slug: the repository name {name!r} must be 1-100 letters, digits, '.', '-' or '_', "
-                         "not '.', '..' or ending in .git (GitHub's rule)")
-    return slug
-
-
-def set_repo(slug: str, root: Path | None = None) -> list[Path]:
-    """Replace the repository slug in this file and in the README and every lesson under ``root``
-    (default: this checkout), for a fork; returns the files changed.
-
-    The slug is checked against GitHub's rules first, and every new text is checked to still parse
-    (the notebooks as JSON, this file as Python) before anything is written. Each file is written
-    atomically, this one last, so that an interrupted run leaves every file whole and running the
-    command again (it reads the current slug from this file) finishes the job or undoes it.
-    """
-    check_slug(slug)
-    root = Path(root) if root is not None else Path(__file__).resolve().parents[2]
-    source = Path(__file__).resolve()
-    current = _current_slug(source)
-    files = [root / "README.md", *sorted((root / "notebooks").glob("[0-9]*.*")), source]
-    new_texts = {}
-    for path in files:
-        text = path.read_text(encoding="utf-8") if path.is_file() else ""
-        if current != slug and current in text:
-            new_texts[path] = _still_valid(path, text.replace(current, slug))
-    for path, text in new_texts.items():
-        atomic_write_text(path, text)
-    return list(new_texts)
-
-
-def _current_slug(source: Path) -> str:
-    """The slug that ``REPO_SLUG = "..."`` in ``source`` holds (what an earlier ``set-repo`` wrote)."""
-    found = _SLUG_LINE.search(source.read_text(encoding="utf-8"))
-    if found is None:
-        raise ValueError(f"{source}: no REPO_SLUG line to read the current slug from")
-    return found.group(1)
-
-
-def _still_valid(path: Path, text: str) -> str:
-    """``text`` if it still parses as what ``path`` is (JSON for ``.ipynb``, Python for ``.py``)."""
-    try:
-        if path.suffix == ".ipynb":
-            json.loads(text)
-        elif path.suffix == ".py":
-            compile(text, str(path), "exec")
-    except (ValueError, SyntaxError) as err:
-        raise ValueError(f"{path}: the new slug would break the file ({type(err).__name__}: {err}); "
-                         "nothing was written") from None
-    return text
-
-
-def _main(argv: list[str]) -> int:
-    """``set-repo OWNER/NAME``: one line on success per file, one line on stderr and exit code 2 on error."""
-    if len(argv) != 2 or argv[0] != "set-repo":
-        print("usage: python -m ddpg_lib.lessons.notebook_setup set-repo OWNER/NAME", file=sys.stderr)
-        return 2
-    try:
-        changed = set_repo(argv[1])
-    except (ValueError, OSError) as err:
-        print(f"error: {err}", file=sys.stderr)
-        return 2
-    for path in changed:
-        print(f"updated {path}")
-    if not changed:
-        print(f"the repository is {argv[1]} already: nothing to change")
-    return 0
-
-
-if __name__ == "__main__":
-    sys.exit(_main(sys.argv[1:]))

@@ -17,19 +17,28 @@ import numpy as np
 from ddpg_lib.run.envs import make_env
 
 
-def set_view(env: Any, size: tuple[int, int], camera_distance: float | None = None) -> None:
-    """Render ``env`` at ``size = (width, height)`` pixels, the camera ``camera_distance`` metres from
-    the robot where given (PyBullet's default is 3); before its first frame. For PyBullet's and
-    MuJoCo's renderers; another env keeps its own size."""
-    base, (width, height) = env.unwrapped, size
-    if hasattr(base, "_render_width"):  # PyBullet's MJCFBaseBulletEnv
-        base._render_width, base._render_height = width, height
+def set_view(env: Any, size: tuple[int, int] | None = None, camera_distance: float | None = None) -> None:
+    """Before ``env``'s first frame: render at ``size = (width, height)`` pixels where given, the camera
+    ``camera_distance`` metres from the robot where given (PyBullet's default is 3), and on MuJoCo a
+    camera that follows the body its task's camera config names (gymnasium 1.x renders a free camera,
+    so a hopper walks out of the picture). For PyBullet's and MuJoCo's renderers; another env keeps its
+    own view."""
+    base = env.unwrapped
+    if hasattr(base, "_render_width") and size is not None:  # PyBullet's MJCFBaseBulletEnv
+        base._render_width, base._render_height = size
         if camera_distance is not None:
             base._cam_dist = camera_distance
     renderer = getattr(base, "mujoco_renderer", None)
-    if renderer is not None:  # gymnasium's MujocoEnv creates its viewer at the first render
-        base.width = renderer.width = width
-        base.height = renderer.height = height
+    if renderer is None:  # gymnasium's MujocoEnv creates its viewer at the first render
+        return
+    if size is not None:
+        base.width, base.height = renderer.width, renderer.height = size
+    config = dict(renderer.default_cam_config or {})
+    if config.get("trackbodyid", 0) > 0:  # a body to follow (0 is the world)
+        import mujoco
+
+        renderer.default_cam_config = {**config, "type": mujoco.mjtCamera.mjCAMERA_TRACKING}
+        renderer.camera_id = None  # with -1 every frame would reset the camera to a free one
 
 
 def rollout_frames(policy: Any, env_id: str, seed: int = 0, max_steps: int = 1000, every: int = 4,
@@ -41,8 +50,7 @@ def rollout_frames(policy: Any, env_id: str, seed: int = 0, max_steps: int = 100
     Returns the frames and the episode return.
     """
     env = make_env(env_id, seed=seed, render_mode="rgb_array")
-    if size is not None:
-        set_view(env, size, camera_distance)
+    set_view(env, size, camera_distance)
     obs, _ = env.reset(seed=seed)
     frames, total = [], 0.0
     try:
