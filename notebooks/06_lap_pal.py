@@ -472,8 +472,9 @@ display(Markdown(markdown_table(lesson.behaviour_rows(pair, runs))))
 #   standing policy, not learning to hop**: the alive bonus pays for standing, and LAP and PAL lose that
 #   policy less often on these seeds.
 # - **On MuJoCo** DDPG + LAP and DDPG + PAL end fallen on every seed (fewer than 100 steps), and their
-#   best policies are falls or a 1 m lunge (*hops then falls*), except PAL seed 1's stand at step 12,000, lost by the end.
-#   DDPG's and DDPG + PER's best policies include stands and real hops (up to 2.8 m).
+#   best policies are falls or a 1 m lunge (*hops then falls*), except PAL seed 1's stand at step
+#   12,000, lost by the end. DDPG's and DDPG + PER's best policies include stands and hops of up to
+#   2.8 m, which on seeds 0–2 all end in a fall before the episode's 1000 steps.
 #
 # ## What the runs say
 #
