@@ -461,7 +461,7 @@ for label in ("defaults", "critic_decay_biases=True alone"):
         rows.append({"": label, "seed": r.seed,
                      **{f"mean Q at {s // 1000}k": f"{log['mean_q'][log['step'].index(s)]:.1f}"
                         for s in (20_000, 30_000, 40_000)},
-                     "mean |δ| at 40k": f"{log['mean_abs_td'][log['step'].index(40_000)]:.2f}",
+                     "mean abs(δ) at 40k": f"{log['mean_abs_td'][log['step'].index(40_000)]:.2f}",
                      "last episodes (steps)": f"{log['episode_length_mean'][-1]:.0f}", "best": f"{r.best:.0f}"})
 display(Markdown(markdown_table(rows)))
 if len(grid["defaults"]) == len(grid["critic_decay_biases=True alone"]) == 3:  # the paragraph below, checked

@@ -397,3 +397,12 @@ def test_field_roles_have_one_home():
     config = TrainConfig(device="cuda", torch_threads=4, checkpoint_every=0)
     assert run_id(config) == run_id(TrainConfig())
     assert "total_steps-40000" in run_id(TrainConfig(total_steps=40_000))
+
+
+def test_markdown_table_escapes_a_pipe_in_a_header_or_a_cell():
+    from ddpg_lib.experiments import markdown_table
+
+    table = markdown_table([{"mean |δ|": "a|b", "n": 1}, {"mean |δ|": 2.5, "n": None}])
+    assert table == "| mean \\|δ\\| | n |\n|---|---|\n| a\\|b | 1 |\n| 2.5 | None |\n"
+    assert all(line.replace("\\|", "").count("|") == 3 for line in table.splitlines())  # two columns each
+    assert markdown_table([]) == "(no complete runs)\n"

@@ -114,10 +114,15 @@ def find_cell(experiment: Experiment, runs: Sequence[RunResult], env_id: str, al
 
 
 def markdown_table(rows: Sequence[dict[str, Any]]) -> str:
-    """``rows`` as a Markdown table, its columns those of the first row."""
+    """``rows`` as a Markdown table, its columns those of the first row; a ``|`` inside a header or a
+    cell is escaped, so that it cannot split the column."""
     if not rows:
         return "(no complete runs)\n"
     cols = list(rows[0])
-    lines = ["| " + " | ".join(cols) + " |", "|" + "|".join("---" for _ in cols) + "|"]
-    lines += ["| " + " | ".join(str(r.get(c, "")) for c in cols) + " |" for r in rows]
+
+    def cell(value: Any) -> str:
+        return str(value).replace("|", "\\|")
+
+    lines = ["| " + " | ".join(map(cell, cols)) + " |", "|" + "|".join("---" for _ in cols) + "|"]
+    lines += ["| " + " | ".join(cell(r.get(c, "")) for c in cols) + " |" for r in rows]
     return "\n".join(lines) + "\n"

@@ -1,6 +1,7 @@
-"""The plots and measurements of ``notebooks/01_sum_tree``: the tree drawn, one batch's prefix sums,
-what sampling and updating cost as the buffer grows, and the root's drift of exercise 2. The library's
-tree itself is :mod:`ddpg_lib.core.sum_tree`."""
+"""Plots and measurements for lesson 01, the sum tree: the tree drawn, one batch's prefix sums, what
+sampling and updating cost as the buffer grows, and the root's drift of exercise 2.
+
+The lesson is ``notebooks/01_sum_tree``; the library's tree itself is :mod:`ddpg_lib.core.sum_tree`."""
 
 from __future__ import annotations
 
@@ -19,7 +20,7 @@ from ddpg_lib.core.sum_tree import SumTree, find_kernel, update_kernel
 
 def draw_tree(nodes: Sequence[float], capacity: int, ax: Axes, path: Iterable[tuple[int, float]] = ()) -> None:
     """Every node of the flat heap ``nodes`` (node 1 the root, node ``i``'s children ``2i`` and ``2i + 1``,
-    the leaves at ``capacity .. 2 capacity - 1``) on ``ax``, level by level; the nodes of ``path``
+    the leaves at ``capacity`` to ``2 capacity - 1``) on ``ax``, level by level; the nodes of ``path``
     (``(node, s)`` pairs, as ``TinySumTree.descent`` gives them) in red, each with the ``s`` it carries."""
     if capacity < 1 or capacity & (capacity - 1):
         raise ValueError(f"capacity must be a power of two (every leaf on one level), got {capacity}")
