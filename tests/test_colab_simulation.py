@@ -41,7 +41,8 @@ SIM = Path(__file__).resolve().parent / "colab_sim"
 LESSONS = sorted(p.stem for p in (ROOT / "notebooks").glob("[0-9]*.ipynb"))
 WITH_SIMULATOR = [name for name in LESSONS if 'task_env("' in (ROOT / "notebooks" / f"{name}.py").read_text()]
 # The lessons that show committed results: both simulators' side by side (ddpg_lib.lessons.committed).
-WITH_RESULTS = [name for name in LESSONS if "both_simulators(" in (ROOT / "notebooks" / f"{name}.py").read_text()]
+WITH_RESULTS = [name for name in LESSONS if any(call in (ROOT / "notebooks" / f"{name}.py").read_text()
+                                                for call in ("both_simulators(", "twins("))]
 SHOWN = "{}: experiment "  # the line both_simulators prints for each simulator
 # What Colab has before any cell runs (ipywidgets: Colab has long shipped 7.7.x).
 COLAB_PACKAGES = ["numpy", "scipy", "matplotlib", "ipywidgets==7.7.*", "ipykernel", "nbclient", "nbformat",

@@ -42,9 +42,9 @@ def test_versus_picks_both_simulators_cells_and_names_what_is_missing(capsys):
     assert [r.seed for r in cells["PyBullet"]["DDPG"]] == [0, 1, 2] and len(cells["PyBullet"]["DDPG + PER"]) == 3
     assert [r.best for r in cells["MuJoCo"]["DDPG"]] == [7.0] and cells["MuJoCo"]["DDPG + PER"] == []
     out = capsys.readouterr().out.splitlines()
-    assert out[0] == "PyBullet: table1, 6 of 6 runs committed."
-    assert out[1].startswith("MuJoCo: table1_mujoco, 1 of 6 runs committed; missing DDPG seed 1, DDPG seed 2, "
-                             "DDPG + PER seed 0, DDPG + PER seed 1, ...: ")
+    assert out[0] == "PyBullet: experiment table1, 6 of 6 Hopper runs committed."
+    assert out[1].startswith("MuJoCo: experiment table1_mujoco, 1 of 6 Hopper runs committed; missing DDPG seed 1, "
+                             "DDPG seed 2, DDPG + PER seed 0, DDPG + PER seed 1, ...: ")
     assert "`python -m ddpg_lib reproduce table1 --simulator mujoco --seeds 0-2 --env-id Hopper-v5`" in out[1]
     warm = lesson.versus(twins("ablation"), runs, seeds=range(3), warmup_steps=0)
     assert [r.best for r in warm["PyBullet"]["DDPG"]] == [5.0] and warm["PyBullet"]["DDPG + PER"] == []

@@ -40,8 +40,8 @@ def versus(pair: Mapping[str, Experiment], runs: Sequence[RunResult], seeds: Seq
         make = (f"; missing {', '.join(gone[:4])}{', ...' * (len(gone) > 4)}: `python -m ddpg_lib reproduce "
                 f"{ex.name.removesuffix(MUJOCO_SUFFIX)}{' --simulator mujoco' * (sim == 'mujoco')} --seeds "
                 f"{min(seeds)}-{max(seeds)} --env-id {task_id('hopper', sim)}` makes them" if gone else "")
-        print(f"{SIMULATOR_NAMES[sim]}: {ex.name}, {2 * len(seeds) - len(gone)} of {2 * len(seeds)} runs "
-              f"committed{make}.")
+        print(f"{SIMULATOR_NAMES[sim]}: experiment {ex.name}, {2 * len(seeds) - len(gone)} of {2 * len(seeds)} "
+              f"Hopper runs committed{make}.")
     return out
 
 
