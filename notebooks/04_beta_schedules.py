@@ -71,7 +71,7 @@ from ddpg_lib.core.replay import is_weights, sampling_probabilities
 from ddpg_lib.core.schedules import parse_schedule
 from ddpg_lib.experiments import FIGURE1_SCHEDULES, load_runs, markdown_table
 from ddpg_lib.experiments.plotting import plot_seeds
-from ddpg_lib.lessons.beta import LEAVES_TRAP, mark_warmup_and_trap, seeds_table
+from ddpg_lib.lessons.beta import LEAVES_TRAP, SOLVES, mark_warmup_and_trap, seeds_table
 from ddpg_lib.lessons.committed import SIMULATOR_NAMES, both_simulators, cell_runs, twins
 from ddpg_lib.lessons.notebook_setup import task_env
 from ddpg_lib.lessons.paths import find_results_dir
@@ -268,14 +268,28 @@ display(Markdown(seeds_table(cells, report=report)))
 #   they are the untrained actor's, and on a seed they are the same number for every schedule, because
 #   before the first gradient step the schedules do not differ. For a run that never leaves the trap, the
 #   maximum over evaluations says nothing about β.
-# - **On MuJoCo β = 0 reaches 1000 on all three seeds** and ends the run there. If the table shows the
-#   annealed schedules' MuJoCo rows, compare their counts and the steps of their maxima with β = 0's: does
-#   annealing towards 1 keep the 1000, lose it, or reach it later? If they read *not committed*, the line
-#   printed above gives the command.
+# - **On MuJoCo β = 0 reaches 1000 on all three seeds** and ends the run there, and so does the proposed
+#   linear 0 → 0.1. The two schedules that anneal towards 1 fail: linear 0.6 → 1 never leaves the trap, and
+#   linear 0 → 1 reaches 1000 on two seeds once, early, while β is still below 0.3 (at step 18,000 on one,
+#   30,000 on the other), and loses it for good: every seed ends the run near 2, a pole that falls at once.
+#   The table's best evaluations hide that fall; the curves show it. (If the table's annealed MuJoCo rows
+#   read *not committed*, the line printed above gives the command, and the check below is skipped.)
 # - **The report's claim**, that β = 0 succeeded where annealing failed: on PyBullet the annealed schedules
 #   fail, as in the report, but so does β = 0, so the contrast the report drew from one seed per schedule is
-#   not in these runs. On MuJoCo β = 0 succeeds on every seed, and the annealed rows decide the rest.
-#
+#   not in these runs. **On MuJoCo the claim holds**, on three seeds per schedule: β = 0 and 0 → 0.1
+#   succeed, both schedules that anneal to 1 fail, one by never learning and one by forgetting.
+
+# %%
+mujoco = {spec: schedules["mujoco"][spec] for spec in FIGURE1_SCHEDULES}
+if all(len(members) == 3 for members in mujoco.values()):  # the MuJoCo bullets above, checked on the committed runs
+    for spec in ("constant:0", "linear:0:0.1"):
+        assert all(r.best >= SOLVES and r.final >= SOLVES for r in mujoco[spec]), spec
+    assert all(r.best < LEAVES_TRAP for r in mujoco["linear:0.6:1"])
+    reached = [r for r in mujoco["linear:0:1"] if r.best >= SOLVES]
+    assert len(reached) == 2 and all(r.final < 10 for r in mujoco["linear:0:1"])
+    assert sorted(r.eval_steps[int(np.argmax(r.eval_means >= SOLVES))] for r in reached) == [18_000, 30_000]
+
+# %% [markdown]
 # **One seed, two schedules, on PyBullet.** On seed 2, β = 0 leaves the trap and linear 0 → 0.1 does not.
 # When the β = 0 run first crossed 100 (step 20,000), the other schedule stood at
 # β = 0.1 × 20,000 / 100,000 = 0.02, which changes the weights' ratios to each other by a few percent. What
@@ -299,8 +313,9 @@ display(Markdown(seeds_table(cells, report=report)))
 #   uncorrected, β = 1 removes it. The price in variance comes with stale priorities and grows with α and
 #   with the drift (on the toy's i.i.d. draws; one draw per stratum lowers every spread and leaves the bias).
 # - A schedule is a claim about when unbiasedness matters. On PyBullet that moment never comes in 100,000
-#   steps: DDPG + PER does not converge under any schedule. On MuJoCo it does, since β = 0 reaches 1000 on
-#   every seed, and that is where an annealed schedule can be judged.
+#   steps: DDPG + PER does not converge under any schedule. On MuJoCo β = 0 reaches 1000 on every seed,
+#   and there annealing towards 1 is what fails (0.6 → 1 never learns, 0 → 1 learns and forgets), while the
+#   report's proposed 0 → 0.1 keeps the 1000: the report's conclusion, from one seed each, holds there.
 # - A run's maximum can come from the untrained actor (on PyBullet, most of the twelve): check when it came
 #   before reading it as learning.
 #

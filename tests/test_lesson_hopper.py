@@ -142,3 +142,19 @@ def test_gait_counts_measure_replay_or_count_as_not_measured(tmp_path):
     assert counts == [{"simulator": "PyBullet", "algorithm": "DDPG", "setting": "defaults", **pybullet},
                       {"simulator": "MuJoCo", "algorithm": "DDPG + PER", "setting": "defaults", "hopping": 1,
                        "hops then falls": 0, "standing": 0, "falling": 0, "not measured": 0}]
+
+
+def test_a_simulator_whose_import_is_refused_counts_as_not_installed(monkeypatch):
+    """Colab without PyBullet: a finder that refuses the module (as the Colab simulation's blocker does)
+    makes ``_installed`` say no instead of raising, so replays count as not measured."""
+    import sys
+
+    class Refuse:
+        def find_spec(self, name, path=None, target=None):
+            if name == "refused_simulator":
+                raise ImportError(f"{name} is not installable here")
+            return None
+
+    monkeypatch.setattr(sys, "meta_path", [Refuse(), *sys.meta_path])
+    assert lesson._installed("refused_simulator") is False
+    assert lesson._installed("numpy") is True and lesson._installed("no_such_module_here") is False

@@ -82,10 +82,18 @@ def recorded(run: RunResult) -> Evaluation | None:
         n: np.array([v[k]]) for n, v in run.eval_reward_parts.items()}) if run.eval_lengths.size else None
 
 
+def _installed(module: str) -> bool:
+    """Whether ``module`` can be imported here (a finder that refuses it, as a blocked install does, says no)."""
+    try:
+        return importlib.util.find_spec(module) is not None
+    except ImportError:
+        return False
+
+
 def replay(run: RunResult, results: str | Path, episodes: int = 10) -> Evaluation | None:
     """``episodes`` fresh evaluation episodes (never seen in training) of ``run``'s committed best actor, or None."""
     actor, env_id = committed_actor(run, results).resolve(), run.config["env_id"]
-    if (actor, episodes) not in _REPLAYS and actor.exists() and importlib.util.find_spec(simulator_of(env_id)):
+    if (actor, episodes) not in _REPLAYS and actor.exists() and _installed(simulator_of(env_id)):
         env = make_env(env_id, seed=episode_seed(run.seed, SETUP_STREAM, 0))  # training's evaluation env
         first = len(run.eval_steps) * int(run.config["eval_episodes"])
         _REPLAYS[actor, episodes] = evaluate_episodes(load_policy(actor), env, episodes, run.seed, first)
