@@ -76,7 +76,8 @@ def test_behaviour_table_classifies_each_runs_best_evaluation(tmp_path):
     assert behaviour_counts(rows)[("ddpg", "defaults")] == {"hopping": 0, "hops then falls": 0, "standing": 1,
                                                             "falling": 0}
     text = write_behaviour_table(tmp_path, [standing, hopping, preset]).read_text()
-    assert "| HopperBulletEnv-v0 | DDPG + PER | defaults | 0 | 1 | 0 | 0 | 1 |" in text and "at least 1 m forward" in text
+    assert "| HopperBulletEnv-v0 | DDPG + PER | defaults | 0 | 1 | 0 | 0 | 1 |" in text
+    assert "at least 1 m forward" in text
     mujoco = _hopper_run(0, [[950, 950]], [[3.0, 2.5]])
     mujoco.config = {**mujoco.config, "env_id": "Hopper-v5"}
     text = write_behaviour_table(tmp_path, [standing, mujoco]).read_text()  # a count per task, never merged

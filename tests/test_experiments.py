@@ -3,9 +3,9 @@
 from __future__ import annotations
 
 import csv
-import re
 import dataclasses
 import importlib
+import re
 
 import numpy as np
 import pytest

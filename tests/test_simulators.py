@@ -92,7 +92,8 @@ def test_both_simulators_name_what_is_committed_and_what_is_missing(capsys):
     mujoco = shown["mujoco"]
     assert [r.config["env_id"] for r in cell_runs(mujoco, runs, "pendulum", "ddpg")] == ["InvertedPendulum-v5"] * 3
     assert cell_runs(mujoco, runs, "hopper", "ddpg") == []
-    assert missing_runs(mujoco, runs, seeds=(0,)) == ["Hopper-v5__ddpg__seed0", "Hopper-v5__ddpg_per__beta-constant_0__seed0"]
+    assert missing_runs(mujoco, runs, seeds=(0,)) == ["Hopper-v5__ddpg__seed0",
+                                                      "Hopper-v5__ddpg_per__beta-constant_0__seed0"]
     assert missing_runs(shown["pybullet"], runs, seeds=(0, 1, 2, 3)) == [
         f"{env}__{algo}__seed3" for env in ("InvertedPendulumBulletEnv-v0", "HopperBulletEnv-v0")
         for algo in ("ddpg", "ddpg_per__beta-constant_0")]

@@ -38,7 +38,8 @@ from numpy.typing import ArrayLike
 from ddpg_lib.core._jit import jit
 from ddpg_lib.core.validation import OutOfRangeError, finite_array, index_array, indexed_values, positive_int
 
-__all__ = ["OutOfRangeError", "SumTree", "find_kernel", "stratified_kernel", "update_kernel"]  # OutOfRangeError lives in validation
+# OutOfRangeError lives in validation and is importable here too; the kernels are what lesson 01 shows
+__all__ = ["OutOfRangeError", "SumTree", "find_kernel", "stratified_kernel", "update_kernel"]
 
 
 @jit
