@@ -164,6 +164,11 @@ def mujoco_twin(experiment: Experiment) -> Experiment:
 
 
 EXPERIMENTS.update({twin.name: twin for twin in map(mujoco_twin, list(EXPERIMENTS.values()))})
+# The report's future work, on MuJoCo alone (the simulator students run; no twin, no report numbers).
+LOCOMOTION = ("HalfCheetah-v5", "Walker2d-v5")
+EXPERIMENTS["locomotion_mujoco"] = Experiment(
+    "locomotion_mujoco", "Beyond the report: does PER's effect carry to HalfCheetah and Walker2d? [MuJoCo]",
+    envs=LOCOMOTION, versus=True)
 ALL = ("table1", "figure1")  # figure2 uses table1's runs; the ablation and the alpha0 control on request
 
 
