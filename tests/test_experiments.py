@@ -248,7 +248,8 @@ def test_quick_reproduce_end_to_end(tmp_path, monkeypatch, capsys):
     assert "beta linear 0 0.1" in capsys.readouterr().out
     pybullet = {"table1", "figure2", "figure1", "ablation", "alpha0", "lap", "td3repo", "td3repo_onebyone",
                 "td3repo_onebyone_ddpg"}
-    assert set(EXPERIMENTS) == pybullet | {name + "_mujoco" for name in pybullet}
+    beyond = {"locomotion_mujoco", "nstep_mujoco"}  # the report's future work, on MuJoCo alone
+    assert set(EXPERIMENTS) == pybullet | {name + "_mujoco" for name in pybullet} | beyond
     with pytest.raises(ValueError, match="no complete run files"):
         report(tmp_path / "empty")
 
@@ -343,7 +344,8 @@ def test_default_cell_labels_follow_the_defaults(monkeypatch):
 def test_layout_attributes_replace_name_checks(tmp_path, monkeypatch):
     # versus tables show the report's Table 1 numbers; figure1's per-cell table its outcomes
     versus = {"table1", "figure2", "td3repo"}
-    assert {n for n, e in EXPERIMENTS.items() if e.versus} == versus | {n + "_mujoco" for n in versus}
+    assert {n for n, e in EXPERIMENTS.items() if e.versus} == versus | {n + "_mujoco" for n in versus} | {
+        "locomotion_mujoco"}  # DDPG beside DDPG + PER on HalfCheetah and Walker2d
     assert all(e.report_returns is not None for e in EXPERIMENTS.values() if e.versus and e.simulator == "pybullet")
     assert {n for n, e in EXPERIMENTS.items() if e.report_outcomes} == {"figure1"}
     assert set(EXPERIMENTS["figure1"].report_outcomes) == set(EXPERIMENTS["figure1"].schedules)

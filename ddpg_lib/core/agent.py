@@ -11,7 +11,8 @@ Introduced in ``notebooks/02_ddpg_pendulum``; the importance-sampling weights in
 
 and returns :class:`UpdateStats`: delta_i = y_i - Q(s_i, a_i) from step 2 (the TD errors that set the
 new priorities) and the losses.
-Only ``terminated`` masks the bootstrap: a time-limit truncation is not a terminal state.
+Only ``terminated`` masks the bootstrap: a time-limit truncation is not a terminal state. From an n-step
+buffer ``r_i`` is the n-step return and ``gamma`` each transition's ``gamma^k`` (:mod:`ddpg_lib.core.nstep`).
 
 Inside the agent, actions are in the actor's units, [-1, 1]; ``act`` returns environment units and
 ``update`` maps stored environment actions back, so the critic always sees [-1, 1].
@@ -136,14 +137,13 @@ class DDPG:
         again with compiled gradient passes (what a run uses with ``compile_update``).
         """
         self.check_batch(batch)
-        cfg = self.config
         with flush_denormals():
             obs, action, reward, next_obs, terminated, weights = self.batch_tensors(batch)
 
             # 1. Bellman target from the target networks; terminal transitions do not bootstrap.
             with torch.no_grad():
                 next_q = self.critic_target(next_obs, self.actor_target(next_obs))
-                y = reward + cfg.gamma * (1.0 - terminated) * next_q
+                y = reward + self.bootstrap_discount(batch) * (1.0 - terminated) * next_q
 
             # 2. Critic: importance-weighted squared TD error (LAP: Huber, PAL: its own loss).
             q = self.critic(obs, action)
@@ -187,6 +187,13 @@ class DDPG:
 
         return (t(batch.obs), t(self.scale.to_unit(batch.action)), t(batch.reward[:, None]),
                 t(batch.next_obs), t(batch.terminated[:, None]), t(batch.weights[:, None]))
+
+    def bootstrap_discount(self, batch: Batch) -> float | torch.Tensor:
+        """The discount of the target's bootstrap: ``gamma`` for one-step transitions, each transition's
+        ``gamma^k`` as a ``(B, 1)`` column for n-step ones (:mod:`ddpg_lib.core.nstep`)."""
+        if batch.discount is None:
+            return self.config.gamma
+        return torch.from_numpy(batch.discount[:, None]).to(self.device)
 
     def update_targets(self) -> None:
         """Step 4: theta' <- tau * theta + (1 - tau) * theta' for both target networks, in one fused call;
@@ -259,7 +266,7 @@ def check_finite_batch(batch: Batch) -> None:
     A finite sum of the sums proves every value finite (NaN and infinity propagate through sums), so
     the field-by-field search runs only when the sum is not finite: a bad value, or an overflow.
     Every field of :class:`Batch` is looked at (``indices``, integers, are finite by construction)."""
-    names = [f.name for f in fields(Batch)]
+    names = [f.name for f in fields(Batch) if getattr(batch, f.name) is not None]  # discount may be None
     with np.errstate(over="ignore", invalid="ignore"):  # an overflowing or NaN sum is expected here
         if math.isfinite(sum(float(getattr(batch, name).sum()) for name in names)):
             return

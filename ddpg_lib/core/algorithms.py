@@ -37,7 +37,7 @@ from ddpg_lib.core.validation import choice, strict_flag
 
 BufferFactory = Callable[[Any, int, int, Any], Any]
 """``(config, obs_dim, act_dim, seed) -> ReplayBuffer``: the buffer of a run (``seed``: what
-``np.random.default_rng`` takes)."""
+``np.random.default_rng`` takes), an n-step one (``store_discount``) where ``config.n_step > 1``."""
 LossFactory = Callable[[Any], Callable[..., Any]]
 """``config -> loss(td_errors, weights)``: the critic loss of a run (a :data:`~ddpg_lib.core.losses.CriticLoss`)."""
 
@@ -99,7 +99,7 @@ def uniform_buffer(config: Any, obs_dim: int, act_dim: int, seed: Any) -> Any:
     """Uniform replay (DDPG, PAL): :class:`~ddpg_lib.core.replay.ReplayBuffer` of ``buffer_size``."""
     from ddpg_lib.core.replay import ReplayBuffer
 
-    return ReplayBuffer(config.buffer_size, obs_dim, act_dim, seed=seed)
+    return ReplayBuffer(config.buffer_size, obs_dim, act_dim, seed=seed, store_discount=config.n_step > 1)
 
 
 def per_buffer(config: Any, obs_dim: int, act_dim: int, seed: Any) -> Any:
@@ -107,7 +107,8 @@ def per_buffer(config: Any, obs_dim: int, act_dim: int, seed: Any) -> Any:
     from ddpg_lib.core.replay import PrioritizedReplayBuffer
 
     return PrioritizedReplayBuffer(config.buffer_size, obs_dim, act_dim, alpha=config.alpha,
-                                   eps=config.eps, seed=seed, skip_newest=config.per_skip_newest)
+                                   eps=config.eps, seed=seed, skip_newest=config.per_skip_newest,
+                                   store_discount=config.n_step > 1)
 
 
 def lap_buffer(config: Any, obs_dim: int, act_dim: int, seed: Any) -> Any:
@@ -115,7 +116,8 @@ def lap_buffer(config: Any, obs_dim: int, act_dim: int, seed: Any) -> Any:
     from ddpg_lib.core.replay import LossAdjustedReplayBuffer
 
     return LossAdjustedReplayBuffer(config.buffer_size, obs_dim, act_dim, alpha=config.lap_alpha,
-                                    min_priority=config.lap_min_priority, seed=seed)
+                                    min_priority=config.lap_min_priority, seed=seed,
+                                    store_discount=config.n_step > 1)
 
 
 def squared_critic_loss(config: Any) -> Callable[..., Any]:

@@ -101,6 +101,9 @@ class CompiledUpdate:
         """The four steps of ``DDPG.update`` on ``batch``, its gradients from the compiled passes."""
         agent = self.agent
         agent.check_batch(batch)
+        if batch.discount is not None:
+            raise ValueError("CompiledUpdate takes one-step batches only (batch.discount is None); n-step "
+                             "batches go to DDPG.update")
         with flush_denormals():
             tensors = agent.batch_tensors(batch)
             critic_pass, actor_pass = self._passes_for(tensors)

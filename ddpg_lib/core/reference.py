@@ -20,8 +20,9 @@ def textbook_update(agent: DDPG, batch: Batch) -> UpdateStats:
     """
     cfg = agent.config
     obs, action, reward, next_obs, terminated, weights = agent.batch_tensors(batch)
-    with torch.no_grad():  # 1. y = r + gamma * (1 - d) * Q'(s', mu'(s'))
-        y = reward + cfg.gamma * (1.0 - terminated) * agent.critic_target(next_obs, agent.actor_target(next_obs))
+    with torch.no_grad():  # 1. y = r + gamma * (1 - d) * Q'(s', mu'(s'))  (n-step: gamma^k)
+        next_q = agent.critic_target(next_obs, agent.actor_target(next_obs))
+        y = reward + agent.bootstrap_discount(batch) * (1.0 - terminated) * next_q
     q = agent.critic(obs, action)  # 2. critic step on mean w * (y - Q(s, a))^2 (LAP, PAL: their loss)
     td_error = y - q
     critic_loss = agent.critic_loss(td_error, weights)

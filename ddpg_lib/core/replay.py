@@ -149,7 +149,9 @@ class Batch:
 
     ``terminated`` is 1.0 for a true terminal state and 0.0 otherwise (a time limit included: it
     still bootstraps), ``weights`` the importance-sampling weights (all ones for uniform replay) and
-    ``indices`` the buffer slots, to hand back to ``update_priorities``.
+    ``indices`` the buffer slots, to hand back to ``update_priorities``. ``discount`` is each transition's
+    bootstrap discount ``gamma^k`` where the buffer stores n-step transitions (:mod:`ddpg_lib.core.nstep`),
+    None where every transition is one step long and bootstraps with the agent's ``gamma``.
 
     The shapes are checked against each other once, here, where the batch is built
     (:func:`ddpg_lib.core.validation.batch_fields`: numpy arrays, one row per transition, float32), and the
@@ -163,6 +165,7 @@ class Batch:
     terminated: np.ndarray  # (B,) float32
     weights: np.ndarray  # (B,) float32
     indices: np.ndarray  # (B,) int64
+    discount: np.ndarray | None = None  # (B,) float32, n-step buffers only
 
     def __post_init__(self) -> None:
         batch_fields(self)
@@ -171,12 +174,14 @@ class Batch:
         return int(self.indices.shape[0])
 
 
-def row_columns(obs_dim: int, act_dim: int) -> tuple[slice, slice, int, slice, int]:
+def row_columns(obs_dim: int, act_dim: int, discount: bool = False) -> tuple[slice | int, ...]:
     """Where the fields of a transition sit in its storage row ``[obs | action | reward | next_obs |
-    terminated]`` (``2 obs_dim + act_dim + 2`` floats): the column of each, in that order, for
-    ``storage[:, column]``. The buffer's named views and every minibatch's fields both come from here."""
+    terminated]`` (``2 obs_dim + act_dim + 2`` floats), and ``discount`` after them where the buffer stores
+    one: the column of each, in that order, for ``storage[:, column]``. The buffer's named views and every
+    minibatch's fields both come from here."""
     o, a = obs_dim, act_dim
-    return slice(0, o), slice(o, o + a), o + a, slice(o + a + 1, 2 * o + a + 1), 2 * o + a + 1
+    columns = (slice(0, o), slice(o, o + a), o + a, slice(o + a + 1, 2 * o + a + 1), 2 * o + a + 1)
+    return (*columns, 2 * o + a + 2) if discount else columns
 
 
 _PRIORITY_ARGS = ("indices", "td_errors")  # the argument names in update_priorities' errors
@@ -187,19 +192,24 @@ class ReplayBuffer:
 
     ``sample`` draws ``batch_size`` slots uniformly with replacement; ``weights`` are all ones and
     ``update_priorities`` only validates its input, so both buffers plug into the same loop.
+
+    ``store_discount`` makes it an n-step buffer: every ``add`` then gives the transition's bootstrap
+    discount ``gamma^k`` (:class:`~ddpg_lib.core.nstep.NStepWindow`), and every batch carries it.
     """
 
     _extra_state_keys: tuple[str, ...] = ()  # what a subclass's state_dict adds
 
-    def __init__(self, capacity: int, obs_dim: int, act_dim: int, seed: int | None = None) -> None:
+    def __init__(self, capacity: int, obs_dim: int, act_dim: int, seed: int | None = None,
+                 store_discount: bool = False) -> None:
         self.capacity = integer("capacity", capacity, 1, MAX_CAPACITY)
         self.obs_dim, self.act_dim = integer("obs_dim", obs_dim, 1, MAX_DIM), integer("act_dim", act_dim, 1, MAX_DIM)
         self.rng = np.random.default_rng(seed_value("seed", seed))
         # One row per transition, so that a minibatch is a single gather; the named fields are views into it.
-        self._columns = row_columns(self.obs_dim, self.act_dim)
-        self._storage = _zeros_for(self.capacity, self._columns[-1] + 1)  # terminated is the last column
-        views = (self._storage[:, column] for column in self._columns)
-        self.obs, self.action, self.reward, self.next_obs, self.terminated = views
+        self._columns = row_columns(self.obs_dim, self.act_dim, flag("store_discount", store_discount))
+        self._storage = _zeros_for(self.capacity, self._columns[-1] + 1)  # an int: the last column
+        views = [self._storage[:, column] for column in self._columns]
+        self.obs, self.action, self.reward, self.next_obs, self.terminated = views[:5]
+        self.discount: np.ndarray | None = views[5] if store_discount else None
         self._next = 0  # slot the next transition goes to
         self._size = 0
 
@@ -207,9 +217,10 @@ class ReplayBuffer:
         return self._size
 
     def add(self, obs: ArrayLike, action: ArrayLike, reward: float, next_obs: ArrayLike,
-            terminated: bool) -> int:
-        """Store one transition, overwriting the oldest when full; return its slot."""
-        return self._store(*self._check_transition(obs, action, reward, next_obs, terminated))
+            terminated: bool, discount: float | None = None) -> int:
+        """Store one transition, overwriting the oldest when full; return its slot. ``discount``: its
+        ``gamma^k``, given to an n-step buffer (``store_discount``) and to no other."""
+        return self._store(*self._check_transition(obs, action, reward, next_obs, terminated, discount))
 
     def sample(self, batch_size: int, beta: float = 0.0) -> Batch:
         """``batch_size`` transitions drawn uniformly with replacement (``beta`` is validated, unused)."""
@@ -223,20 +234,24 @@ class ReplayBuffer:
 
     # -- persistence (used by checkpoints) ---------------------------------------------------
     def state_dict(self) -> dict[str, Any]:
-        """The stored part of the buffer and its RNG state, as numpy arrays and plain values."""
+        """The stored part of the buffer and its RNG state, as numpy arrays and plain values (``discount``
+        too in an n-step buffer)."""
         n = self._size
-        return {
+        state = {
             "capacity": self.capacity, "next": self._next, "size": n,
             "obs": self.obs[:n].copy(), "action": self.action[:n].copy(),
             "reward": self.reward[:n].copy(), "next_obs": self.next_obs[:n].copy(),
             "terminated": self.terminated[:n].copy(), "rng": self.rng.bit_generator.state,
         }
+        if self.discount is not None:
+            state["discount"] = self.discount[:n].copy()
+        return state
 
     def load_state_dict(self, state: dict[str, Any]) -> None:
         """Restore what :meth:`state_dict` returned (same capacity and dimensions); checked first."""
         self._check_state(state)
         n = int(state["size"])
-        for name in ("obs", "action", "reward", "next_obs", "terminated"):
+        for name in self._fields():
             getattr(self, name)[:n] = state[name]
         self._size, self._next = n, int(state["next"])
         self.rng.bit_generator.state = state["rng"]
@@ -251,22 +266,33 @@ class ReplayBuffer:
         n = int(state["size"])
         if not 0 <= n <= self.capacity or not 0 <= int(state["next"]) < self.capacity:
             raise ValueError(f"state has size {n} and next slot {state['next']} for capacity {self.capacity}")
+        if ("discount" in state) != (self.discount is not None):
+            raise ValueError(f"state {'has' if 'discount' in state else 'has no'} discounts (an n-step buffer's); "
+                             f"this buffer has store_discount={self.discount is not None}")
         shapes = {"obs": (n, self.obs_dim), "action": (n, self.act_dim), "reward": (n,),
-                  "next_obs": (n, self.obs_dim), "terminated": (n,)}
-        for name, shape in shapes.items():
+                  "next_obs": (n, self.obs_dim), "terminated": (n,), "discount": (n,)}
+        for name, shape in ((name, shapes[name]) for name in self._fields()):
             if np.shape(state[name]) != shape:
                 raise ValueError(f"state[{name!r}] has shape {np.shape(state[name])}, expected {shape}")
 
     # -- helpers -------------------------------------------------------------------------------
+    def _fields(self) -> tuple[str, ...]:
+        """The names of the stored fields: the transition's five, and ``discount`` in an n-step buffer."""
+        return ("obs", "action", "reward", "next_obs", "terminated") + (() if self.discount is None else ("discount",))
+
     def _check_transition(self, obs: ArrayLike, action: ArrayLike, reward: float, next_obs: ArrayLike,
-                          terminated: bool) -> tuple[np.ndarray, np.ndarray, float, np.ndarray, bool]:
+                          terminated: bool, discount: float | None) -> tuple[Any, ...]:
         """The arguments of :meth:`add`, checked and converted, or an error that names the bad one."""
+        if (discount is None) != (self.discount is None):
+            raise ValueError("discount must be given to an n-step buffer (store_discount=True) and to no other; "
+                             f"this buffer has store_discount={self.discount is not None}, got discount={discount!r}")
+        checked_discount = None if discount is None else number("discount", discount, ge=0.0, le=1.0)
         return (finite_vector("obs", obs, self.obs_dim), finite_vector("action", action, self.act_dim),
                 number("reward", reward), finite_vector("next_obs", next_obs, self.obs_dim),
-                flag("terminated", terminated))
+                flag("terminated", terminated), checked_discount)
 
     def _store(self, obs: np.ndarray, action: np.ndarray, reward: float, next_obs: np.ndarray,
-               terminated: bool) -> int:
+               terminated: bool, discount: float | None = None) -> int:
         """Write a checked transition into the next slot and advance the FIFO; return the slot."""
         slot = self._next
         self.obs[slot] = obs
@@ -274,15 +300,17 @@ class ReplayBuffer:
         self.reward[slot] = reward
         self.next_obs[slot] = next_obs
         self.terminated[slot] = 1.0 if terminated else 0.0
+        if self.discount is not None:
+            self.discount[slot] = discount
         self._next = (slot + 1) % self.capacity
         self._size = min(self._size + 1, self.capacity)
         return slot
 
     def _gather(self, idx: np.ndarray, weights: np.ndarray) -> Batch:
         rows = self._storage.take(idx, axis=0)
-        obs, action, reward, next_obs, terminated = (rows[:, column] for column in self._columns)
+        obs, action, reward, next_obs, terminated, *discount = (rows[:, column] for column in self._columns)
         return Batch(obs=obs, action=action, reward=reward, next_obs=next_obs, terminated=terminated,
-                     weights=weights, indices=idx)
+                     weights=weights, indices=idx, discount=discount[0] if discount else None)
 
     def _check_sample_args(self, batch_size: Any, beta: Any) -> tuple[int, float]:
         """``batch_size`` an integer >= 1, ``beta`` in ``[0, 1]``, and something to sample from."""
@@ -395,15 +423,16 @@ class PrioritizedReplayBuffer(ReplayBuffer):
             turns it on. The IS weights still use the full total, as baselines' do.
         rule: the priority rule; by default PER's, ``PriorityRule.per(alpha, eps)``. Given, it replaces
             ``alpha`` and ``eps``, which must then stay at their defaults.
+        store_discount: an n-step buffer (:class:`ReplayBuffer`); its priorities are the n-step TD errors'.
     """
 
     _extra_state_keys = ("priorities", "max_priority", "alpha", "eps")  # and min_priority (0 where missing)
 
     def __init__(self, capacity: int, obs_dim: int, act_dim: int, alpha: float = 0.6,
                  eps: float = 1e-6, seed: int | None = None, skip_newest: bool = False,
-                 rule: PriorityRule | None = None) -> None:
+                 rule: PriorityRule | None = None, store_discount: bool = False) -> None:
         self.rule = _priority_rule(alpha, eps, rule)
-        super().__init__(capacity, obs_dim, act_dim, seed)
+        super().__init__(capacity, obs_dim, act_dim, seed, store_discount)
         self.skip_newest = flag("skip_newest", skip_newest)
         self.tree = SumTree(self.capacity)
         self.max_priority = self.rule.start  # largest raw p = max(|delta| + eps, min_priority) so far
@@ -423,9 +452,9 @@ class PrioritizedReplayBuffer(ReplayBuffer):
         return self.rule.min_priority
 
     def add(self, obs: ArrayLike, action: ArrayLike, reward: float, next_obs: ArrayLike,
-            terminated: bool) -> int:
+            terminated: bool, discount: float | None = None) -> int:
         """Store one transition at the largest priority seen so far, ``max_priority**alpha``; return its slot."""
-        transition = self._check_transition(obs, action, reward, next_obs, terminated)
+        transition = self._check_transition(obs, action, reward, next_obs, terminated, discount)
         self._slot[0] = self._next
         self._value[0] = self.max_priority ** self.alpha
         self.tree.update_unchecked(self._slot, self._value)  # first: it refuses a total that overflows
@@ -520,5 +549,6 @@ class LossAdjustedReplayBuffer(PrioritizedReplayBuffer):
     """
 
     def __init__(self, capacity: int, obs_dim: int, act_dim: int, alpha: float = 0.4,
-                 min_priority: float = 1.0, seed: int | None = None) -> None:
-        super().__init__(capacity, obs_dim, act_dim, seed=seed, rule=PriorityRule.lap(alpha, min_priority))
+                 min_priority: float = 1.0, seed: int | None = None, store_discount: bool = False) -> None:
+        super().__init__(capacity, obs_dim, act_dim, seed=seed, rule=PriorityRule.lap(alpha, min_priority),
+                         store_discount=store_discount)

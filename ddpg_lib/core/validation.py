@@ -260,7 +260,8 @@ _FLOAT32 = np.dtype(np.float32)
 
 def batch_fields(batch: Any) -> None:
     """Raise an error naming the field unless every field of ``batch`` (a ``Batch``) is a numpy array,
-    ``obs``, ``action`` and ``next_obs`` of shape ``(B, ...)``, the others of shape ``(B,)``, with one
+    ``obs``, ``action`` and ``next_obs`` of shape ``(B, ...)``, the others of shape ``(B,)`` (``discount`` may
+    be None), with one
     ``B >= 1`` throughout and ``next_obs`` of the shape of ``obs``; the float fields float32 (what the
     networks compute in), ``indices`` integers. Nothing is broadcast: a ``(1,)`` reward on an 8-row batch
     is an error, not 8 equal rewards."""
@@ -280,6 +281,11 @@ def batch_fields(batch: Any) -> None:
             raise TypeError(f"batch.{name} must be {kind}, got dtype {value.dtype}")
     if not rows:
         raise ValueError("a batch must hold at least one transition, got 0")
+    discount = batch.discount  # an n-step batch's gamma^k, else None
+    if discount is not None and (type(discount) is not np.ndarray or discount.shape != (rows,)
+                                 or discount.dtype != _FLOAT32):
+        raise TypeError(f"batch.discount must be None or a float32 numpy array of shape ({rows},), got "
+                        f"{type(discount).__name__} {getattr(discount, 'shape', '')} {getattr(discount, 'dtype', '')}")
     if batch.next_obs.shape != batch.obs.shape:
         raise ValueError(f"batch.next_obs must have the shape of batch.obs, {batch.obs.shape}; "
                          f"got {batch.next_obs.shape}")

@@ -169,6 +169,10 @@ LOCOMOTION = ("HalfCheetah-v5", "Walker2d-v5")
 EXPERIMENTS["locomotion_mujoco"] = Experiment(
     "locomotion_mujoco", "Beyond the report: does PER's effect carry to HalfCheetah and Walker2d? [MuJoCo]",
     envs=LOCOMOTION, versus=True)
+EXPERIMENTS["nstep_mujoco"] = Experiment(
+    "nstep_mujoco", "Beyond the report: 3-step returns against one-step, DDPG and DDPG + PER [MuJoCo]",
+    envs=tuple(on_simulator(env_id, "mujoco") for env_id in (PENDULUM, HOPPER)),
+    variants=((), (("n_step", 3),)), curves="variant")  # n = 1 is table1_mujoco's runs
 ALL = ("table1", "figure1")  # figure2 uses table1's runs; the ablation and the alpha0 control on request
 
 

@@ -14,12 +14,13 @@ from typing import Any
 from ddpg_lib.core.agent_config import AgentConfig, agent_fields, check_agent_fields
 from ddpg_lib.core.algorithms import ALGORITHMS
 from ddpg_lib.core.limits import MAX_BATCH, MAX_BUFFER, MAX_SEED, MAX_STEPS
+from ddpg_lib.core.nstep import MAX_N_STEP
 from ddpg_lib.core.validation import choice, integer, number, strict_flag
 
 INTEGER_RANGES = {"seed": (0, MAX_SEED), "learning_starts": (0, MAX_STEPS), "warmup_steps": (0, MAX_STEPS),
                   "checkpoint_every": (0, MAX_STEPS), "total_steps": (1, MAX_STEPS), "eval_every": (1, MAX_STEPS),
                   "eval_episodes": (1, MAX_STEPS), "log_every": (1, MAX_STEPS), "batch_size": (1, MAX_BATCH),
-                  "buffer_size": (1, MAX_BUFFER), "torch_threads": (1, 1024)}
+                  "buffer_size": (1, MAX_BUFFER), "torch_threads": (1, 1024), "n_step": (1, MAX_N_STEP)}
 # The replay buffer's numbers; the agent's are checked by check_agent_fields (ddpg_lib.core.agent_config).
 NUMBER_BOUNDS = {"eps": dict(gt=0.0, le=1.0), "alpha": dict(ge=0.0, le=10.0)}
 
@@ -81,6 +82,10 @@ class TrainConfig:
     """LAP and PAL: the exponent of the priority max(|delta|, lap_min_priority)^lap_alpha."""
     lap_min_priority: float = 1.0
     """LAP and PAL: the priority floor kappa, which is also the Huber loss's threshold."""
+    n_step: int = 1
+    """Learn from n-step returns: store G = sum_{j<n} gamma^j r_{t+j} and bootstrap from the state n steps on
+    with gamma^n (shorter where the episode ends inside the window: a termination bootstraps from nothing, a
+    truncation from the last state); 1 is one-step DDPG (see ``ddpg_lib.core.nstep``)."""
     learning_starts: int = 64
     """Updates begin once the buffer holds this many transitions (default: one batch)."""
     warmup_steps: int = 10_000
@@ -136,6 +141,8 @@ class TrainConfig:
                      "compile_update"):
             strict_flag(name, getattr(self, name))
         ALGORITHMS[self.algo].check_beta_schedule(self.beta_schedule)  # parses it, refuses it where unused
+        if self.compile_update and self.n_step > 1:
+            raise ValueError("compile_update=True needs n_step=1: the compiled update takes one-step batches only")
         if self.compile_update and self.batch_norm:
             raise ValueError("compile_update=True needs batch_norm=False: batch normalisation updates running "
                              "statistics inside the forward pass, which the compiled update does not carry")

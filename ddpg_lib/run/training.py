@@ -3,7 +3,8 @@
 Introduced in ``notebooks/02_ddpg_pendulum``. Per step ``t`` (0-based):
 
 1. act: uniformly at random while ``t < warmup_steps``, else ``mu(s) + noise``, clipped;
-2. store ``(s, a, r, s', terminated)``; only ``terminated`` will mask the bootstrap;
+2. store ``(s, a, r, s', terminated)``; only ``terminated`` will mask the bootstrap (with ``n_step > 1``,
+   the n-step transitions this step completes: :class:`~ddpg_lib.core.nstep.NStepWindow`);
 3. after the warm-up, once the buffer holds ``learning_starts`` transitions: sample a batch (PER with
    ``beta = schedule(t)``), ``stats = agent.update(batch)``, ``update_priorities(indices, stats.td_errors)``;
 4. every ``eval_every`` steps, and at the end: ``eval_episodes`` noiseless episodes on a separate env
@@ -13,7 +14,7 @@ Introduced in ``notebooks/02_ddpg_pendulum``. Per step ``t`` (0-based):
 ``eval_repeat_starts`` gives every evaluation the same episode starts (the ``td3-repo`` preset).
 
 Checkpoints (every ``checkpoint_every`` steps and on Ctrl-C) hold the networks, optimisers, replay
-buffer with priorities, every RNG state and the actions of the unfinished episode. Every episode's
+buffer with priorities, every RNG state, the n-step window and the actions of the unfinished episode. Every episode's
 reset is seeded, so a resumed run rebuilds the environment by replaying those actions and continues
 exactly as if it had never stopped.
 """
@@ -36,6 +37,7 @@ import torch
 from ddpg_lib.core.agent import DDPG, UpdateStats
 from ddpg_lib.core.algorithms import ALGORITHMS
 from ddpg_lib.core.compiled import CompiledUpdate
+from ddpg_lib.core.nstep import NStepWindow
 from ddpg_lib.core.replay import Batch, ReplayBuffer
 from ddpg_lib.core.schedules import parse_schedule
 from ddpg_lib.run.checkpoint import check_training_state, load_checkpoint, save_checkpoint
@@ -130,6 +132,10 @@ class TrainingLoop:
         self.update: Callable[[Batch], UpdateStats] = (
             CompiledUpdate(self.agent) if config.compile_update else self.agent.update)
         self.buffer = make_buffer(config, obs_dim, act_dim, seed=buffer_seed)
+        if config.n_step > 1 and self.buffer.discount is None:
+            raise ValueError(f"n_step={config.n_step} needs an n-step buffer: algo {config.algo!r} built one "
+                             "without store_discount=True")
+        self.window = NStepWindow(config.n_step, config.gamma)
         self.beta_at = parse_schedule(config.beta_schedule)
         self.best_actor_path = Path(best_actor_path) if best_actor_path is not None else None
         self._caller_threads = torch.get_num_threads()
@@ -157,7 +163,7 @@ class TrainingLoop:
         evaluation return when this step evaluated, else None."""
         action = self.act()
         next_obs, reward, terminated, truncated, _ = self.env.step(action)
-        self.store(action, reward, next_obs, terminated)
+        self.store(action, reward, next_obs, terminated, truncated)
         if self.learning_due():
             self.learn()
         self.step += 1
@@ -176,9 +182,13 @@ class TrainingLoop:
             return self.agent.random_action()
         return self.agent.act(self.obs, explore=True)
 
-    def store(self, action: np.ndarray, reward: float, next_obs: np.ndarray, terminated: bool) -> None:
-        """Store (s, a, r, s', terminated): a time-limit truncation is not terminal, so it still bootstraps."""
-        self.buffer.add(self.obs, action, reward, next_obs, terminated)
+    def store(self, action: np.ndarray, reward: float, next_obs: np.ndarray, terminated: bool,
+              truncated: bool) -> None:
+        """Store (s, a, r, s', terminated), or the n-step transitions this step completes: a time-limit
+        truncation is not terminal, so it still bootstraps."""
+        for t in self.window.push(self.obs, action, reward, next_obs, terminated, truncated):
+            discount = t.discount if self.window.n > 1 else None  # one-step buffers bootstrap with gamma
+            self.buffer.add(t.obs, t.action, t.reward, t.next_obs, t.terminated, discount)
         self.episode_actions.append(action)
         self.episode_return += float(reward)
         self.episode_length += 1
@@ -240,6 +250,7 @@ class TrainingLoop:
                 "ep_return": self.episode_return, "ep_len": self.episode_length,
                 "episode_actions": list(self.episode_actions), "obs": np.asarray(self.obs),
                 "agent": self.agent.state_dict(), "buffer": self.buffer.state_dict(),
+                "window": self.window.state_dict(),
                 "run": self.run.to_dict(), "interval": asdict(self.interval)}
 
     @classmethod
@@ -272,6 +283,8 @@ class TrainingLoop:
         check_training_state(state, self.config, self.agent.obs_dim, self.agent.act_dim)
         self.agent.load_state_dict(state["agent"])
         self.buffer.load_state_dict(state["buffer"])
+        if "window" in state or self.config.n_step > 1:  # checkpoints from before n-step returns have none
+            self.window.load_state_dict(state["window"])
         self.run = RunResult.from_dict(state["run"])
         self.run.config = self.config.to_dict()  # the execution fields (checkpoint_every, ...) may have changed
         self.step, self.episode = state["step"], state["episode"]
