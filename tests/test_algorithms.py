@@ -18,7 +18,6 @@ from ddpg_lib.core.losses import squared_td_loss
 from ddpg_lib.core.replay import PriorityRule
 from ddpg_lib.experiments import ALGO_LABELS, PENDULUM, Experiment, cell_label, group_runs, markdown_table, run_id
 from ddpg_lib.experiments.reporting import table_rows
-from ddpg_lib.run.training import make_buffer
 
 OBS, ACT = 3, 1
 
@@ -28,7 +27,8 @@ def test_the_four_built_in_records():
     assert dict(ALGO_LABELS) == {"ddpg": "DDPG", "ddpg_per": "DDPG + PER", "ddpg_lap": "DDPG + LAP",
                                  "ddpg_pal": "DDPG + PAL"}
     assert [a for a, record in ALGORITHMS.items() if record.importance_weights] == ["ddpg_per"]
-    buffers = {algo: make_buffer(TrainConfig(algo=algo, buffer_size=10), OBS, ACT) for algo in ALGORITHMS}
+    buffers = {algo: ALGORITHMS[algo].make_buffer(TrainConfig(algo=algo, buffer_size=10), OBS, ACT, 0)
+               for algo in ALGORITHMS}
     assert {algo: type(buf) for algo, buf in buffers.items()} == {
         "ddpg": ReplayBuffer, "ddpg_per": PrioritizedReplayBuffer, "ddpg_lap": LossAdjustedReplayBuffer,
         "ddpg_pal": ReplayBuffer}

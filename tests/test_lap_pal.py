@@ -13,7 +13,12 @@ from ddpg_lib.core.algorithms import ALGORITHMS
 from ddpg_lib.core.losses import huber_loss, pal_loss, squared_td_loss
 from ddpg_lib.core.networks import Critic
 from ddpg_lib.core.replay import PriorityRule, lap_priorities, sampling_probabilities
-from ddpg_lib.run.training import make_buffer
+
+
+def make_buffer(config, obs_dim, act_dim, seed=0):
+    """The buffer a run of ``config`` samples from, as the training loop builds it."""
+    return ALGORITHMS[config.algo].make_buffer(config, obs_dim, act_dim, seed)
+
 
 OBS, ACT = 3, 2
 

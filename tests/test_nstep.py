@@ -259,10 +259,8 @@ def test_the_loop_stores_n_step_transitions_of_each_episode(monkeypatch):
     (5 steps): the stored transitions are the reference ones, episode by episode."""
     buffers = []
     monkeypatch.setattr(train_module, "make_env", lambda env_id, seed=None: gym.wrappers.TimeLimit(CountingEnd(), 5))
-    real_make_buffer = train_module.make_buffer
-    monkeypatch.setattr(train_module, "make_buffer",
-                        lambda *a, **k: buffers.append(real_make_buffer(*a, **k)) or buffers[-1])
-    train(tiny(total_steps=17, eval_every=17, warmup_steps=17, learning_starts=17, gamma=0.5), progress=False)
+    train(tiny(total_steps=17, eval_every=17, warmup_steps=17, learning_starts=17, gamma=0.5), progress=False,
+          callback=lambda step, agent, buffer: buffers.append(buffer))
     want = []  # episodes: 4 steps terminated, 5 truncated, 4 terminated, then 4 steps still running
     for length, end in ((4, "terminated"), (5, "truncated"), (4, "terminated"), (4, "running")):
         want += reference_transitions([float(t + 1) for t in range(length)], 3, 0.5, end)

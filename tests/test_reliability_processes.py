@@ -32,7 +32,7 @@ def tiny_configs(count: int = 2, **kw) -> list[TrainConfig]:
 
 def _forge_lock(path: Path, **record) -> None:
     RunFiles(path).lock.parent.mkdir(parents=True, exist_ok=True)
-    RunFiles(path).lock.write_text(json.dumps({"host": socket.gethostname(), **record}))
+    RunFiles(path).lock.write_text(json.dumps({"host": socket.gethostname(), "started": time.time(), **record}))
 
 
 def _dead_pid() -> int:
@@ -73,7 +73,7 @@ def test_a_lock_of_no_live_owner_is_taken_over(tmp_path, record):
 
 def test_a_lock_this_host_cannot_vouch_for_is_left_alone(tmp_path):
     run = tmp_path / "run.json"
-    _forge_lock(run, pid=1)  # the older format: a live pid, nothing to tell its process by
+    _forge_lock(run, pid=1)  # a live pid, nothing to tell its process by
     with run_lock(run) as mine:
         assert not mine
     RunFiles(run).lock.write_text(json.dumps({"host": "elsewhere", "pid": 12, "started": time.time()}))

@@ -196,11 +196,8 @@ def test_only_terminated_is_stored_as_done_truncation_bootstraps(monkeypatch):
     flags, buffers = [], []
     monkeypatch.setattr(train_module, "make_env",
                         lambda env_id, seed=None: gym.wrappers.TimeLimit(AlternatingEnd(flags), 3))
-    real_make_buffer = train_module.make_buffer
-    monkeypatch.setattr(train_module, "make_buffer",
-                        lambda *a, **k: buffers.append(real_make_buffer(*a, **k)) or buffers[-1])
     config = tiny(total_steps=40, eval_every=40, warmup_steps=10, learning_starts=5)
-    train(config, progress=False)
+    train(config, progress=False, callback=lambda step, agent, buffer: buffers.append(buffer))
     buf = buffers[0]
     train_flags = flags[:40]  # evaluation steps on the second env come after
     np.testing.assert_array_equal(buf.terminated[:40], np.asarray(train_flags, np.float32))

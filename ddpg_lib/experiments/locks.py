@@ -18,16 +18,15 @@ import os
 import signal
 import socket
 import tempfile
-import threading
 import time
 from collections.abc import Iterator
 from contextlib import contextmanager, nullcontext
 from dataclasses import dataclass
 from datetime import datetime, timezone
 from pathlib import Path
-from typing import Any
 
 from ddpg_lib.run.files import pid_is_alive
+from ddpg_lib.run.interrupts import handling_signals, raise_interrupt
 from ddpg_lib.run.run_files import RunFiles
 
 
@@ -62,30 +61,11 @@ def run_lock(run_path: str | os.PathLike) -> Iterator[bool]:
     path.parent.mkdir(parents=True, exist_ok=True)
     acquired = _try_create(path) or (_is_stale(path) and _take_over(path))
     try:
-        with _sigterm_raises() if acquired else nullcontext():
+        with handling_signals(raise_interrupt, (signal.SIGTERM,)) if acquired else nullcontext():
             yield acquired
     finally:
         if acquired:
             path.unlink(missing_ok=True)
-
-
-@contextmanager
-def _sigterm_raises() -> Iterator[None]:
-    """SIGTERM raises ``KeyboardInterrupt`` while the block runs (main thread only; ignored stays ignored)."""
-    def interrupt(signum: int, frame: Any) -> None:
-        stop = KeyboardInterrupt(f"interrupted by {signal.Signals(signum).name}")
-        stop.signum = signum  # type: ignore[attr-defined]
-        raise stop
-
-    main = threading.current_thread() is threading.main_thread()
-    previous = signal.getsignal(signal.SIGTERM) if main else signal.SIG_IGN
-    if previous is not signal.SIG_IGN:
-        signal.signal(signal.SIGTERM, interrupt)
-    try:
-        yield
-    finally:
-        if previous is not signal.SIG_IGN:
-            signal.signal(signal.SIGTERM, signal.SIG_DFL if previous is None else previous)  # None: set outside Python
 
 
 def lock_owner(run_path: str | os.PathLike) -> LockOwner | None:
@@ -94,12 +74,10 @@ def lock_owner(run_path: str | os.PathLike) -> LockOwner | None:
 
 
 def _read_owner(path: Path) -> LockOwner | None:
-    """The owner in lock file ``path``; a lock of the older format (host and pid alone) dates from the
-    file's modification time."""
+    """The owner in lock file ``path`` (``process`` is None where the host could not record it)."""
     try:
         record = json.loads(path.read_text())
-        started = record.get("started", path.stat().st_mtime)
-        return LockOwner(host=str(record["host"]), pid=int(record["pid"]), started=float(started),
+        return LockOwner(host=str(record["host"]), pid=int(record["pid"]), started=float(record["started"]),
                          process=record.get("process"))
     except (OSError, ValueError, KeyError, TypeError, AttributeError, OverflowError):
         return None

@@ -14,10 +14,8 @@ import multiprocessing as mp
 import os
 import signal
 import sys
-import threading
 import time
-from collections.abc import Iterator, Sequence
-from contextlib import contextmanager
+from collections.abc import Sequence
 from pathlib import Path
 from typing import Any
 
@@ -29,6 +27,7 @@ from ddpg_lib.experiments.quick import QUICK_BUDGET, QUICK_RESULTS, QUICK_SEEDS,
 from ddpg_lib.experiments.ray_runner import RayOptions
 from ddpg_lib.experiments.reporting import write_outputs
 from ddpg_lib.run.config import TrainConfig, computation_differences
+from ddpg_lib.run.interrupts import handling_signals, interrupted_by
 from ddpg_lib.run.results import RunResult
 from ddpg_lib.run.run_files import RunFiles
 
@@ -91,9 +90,8 @@ class RunsNotFinished(GridIncomplete):
 
 def grid_interrupted(signum: int, interrupted: list[str]) -> KeyboardInterrupt:
     """What a grid raises when Ctrl-C (SIGINT) or SIGTERM stopped it once its runs in progress had
-    checkpointed: a ``KeyboardInterrupt`` (:func:`ddpg_lib.run.training.interrupted_by`) whose ``signum`` says
+    checkpointed: a ``KeyboardInterrupt`` (:func:`ddpg_lib.run.interrupts.interrupted_by`) whose ``signum`` says
     which signal and whose ``interrupted`` names those runs (they resume when the grid is run again)."""
-    from ddpg_lib.run.training import interrupted_by
 
     interrupt = interrupted_by(signum, f"interrupted by {signal.Signals(signum).name}: {len(interrupted)} runs "
                                "checkpointed" + (f" ({', '.join(interrupted)})" if interrupted else "")
@@ -213,7 +211,7 @@ class _Workers:
 
     def run(self, todo: Sequence[TrainConfig]) -> dict[str, RunOutcome]:
         pending, outcomes = list(todo), {}
-        with _forwarding_signals(self._forward):
+        with handling_signals(self._forward):
             while self.running or (pending and self.signum is None):
                 while pending and len(self.running) < self.jobs and self.signum is None:
                     self._start(pending.pop(0))
@@ -254,22 +252,6 @@ class _Workers:
             os.kill(process.pid, signum)
         except ProcessLookupError:
             pass
-
-
-@contextmanager
-def _forwarding_signals(handler: Any) -> Iterator[None]:
-    """``handler`` for SIGINT and SIGTERM while the block runs (main thread only; a signal the process
-    ignores stays ignored), the previous handlers after it."""
-    previous = {}
-    if threading.current_thread() is threading.main_thread():
-        for sig in (signal.SIGINT, signal.SIGTERM):
-            if signal.getsignal(sig) is not signal.SIG_IGN:
-                previous[sig] = signal.signal(sig, handler)
-    try:
-        yield
-    finally:
-        for sig, before in previous.items():
-            signal.signal(sig, before)
 
 
 # A run's lock older than its steps at this rate (and than ten minutes, for starting up) is reported as

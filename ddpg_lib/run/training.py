@@ -22,7 +22,6 @@ exactly as if it had never stopped.
 from __future__ import annotations
 
 import os
-import signal
 import tempfile
 import time
 from collections.abc import Callable, Iterator
@@ -45,21 +44,14 @@ from ddpg_lib.run.config import TrainConfig, computation_differences
 from ddpg_lib.run.envs import env_dims, make_env
 from ddpg_lib.run.evaluation import evaluate_episodes
 from ddpg_lib.run.files import remove_orphaned_temporaries
-from ddpg_lib.run.interrupts import DeferredInterrupt
+from ddpg_lib.run.interrupts import DeferredInterrupt, interrupted_by
 from ddpg_lib.run.policy import save_actor
 from ddpg_lib.run.progress import progress_bar
 from ddpg_lib.run.results import RunResult
 from ddpg_lib.run.run_files import RunFiles, check_run_file
-from ddpg_lib.run.seeding import SETUP_STREAM, TRAIN_STREAM, GeneratorSeed, episode_seed, generator_seeds
+from ddpg_lib.run.seeding import SETUP_STREAM, TRAIN_STREAM, episode_seed, generator_seeds
 
 Callback = Callable[[int, DDPG, ReplayBuffer], None]
-
-
-def make_buffer(config: TrainConfig, obs_dim: int, act_dim: int, seed: GeneratorSeed | None = None) -> ReplayBuffer:
-    """The replay buffer of ``config.algo``, which its record builds (``ALGORITHMS[algo].make_buffer``:
-    uniform for ``ddpg`` and ``ddpg_pal``, PER's for ``ddpg_per``, LAP's for ``ddpg_lap``); ``seed`` seeds
-    its generator (default: ``config.seed``)."""
-    return ALGORITHMS[config.algo].make_buffer(config, obs_dim, act_dim, config.seed if seed is None else seed)
 
 
 @dataclass
@@ -131,7 +123,8 @@ class TrainingLoop:
                               config.agent_config(), seed=agent_seed)
         self.update: Callable[[Batch], UpdateStats] = (
             CompiledUpdate(self.agent) if config.compile_update else self.agent.update)
-        self.buffer = make_buffer(config, obs_dim, act_dim, seed=buffer_seed)
+        # uniform for ddpg and ddpg_pal, PER's for ddpg_per, LAP's for ddpg_lap (ddpg_lib.core.algorithms)
+        self.buffer = ALGORITHMS[config.algo].make_buffer(config, obs_dim, act_dim, buffer_seed)
         if config.n_step > 1 and self.buffer.discount is None:
             raise ValueError(f"n_step={config.n_step} needs an n-step buffer: algo {config.algo!r} built one "
                              "without store_discount=True")
@@ -326,7 +319,7 @@ def train(config: TrainConfig, run_path: str | os.PathLike | None = None, resume
 
     Ctrl-C (SIGINT, SIGTERM, or a ``KeyboardInterrupt`` from ``callback``) finishes the current step,
     writes a checkpoint if there is a place for it, and raises ``KeyboardInterrupt`` whose ``signum``
-    says which signal (:func:`interrupted_by`). A second signal stops at once, leaving the last
+    says which signal (:func:`~ddpg_lib.run.interrupts.interrupted_by`). A second signal stops at once, leaving the last
     checkpoint as it was. The folders of the run file and the checkpoint are checked to be writable
     before the run starts; a write that fails (a full disk, ``ulimit -f``) names the file it was writing.
     """
@@ -377,7 +370,7 @@ def _run_loop(loop: TrainingLoop, ckpt: Path | None, progress: bool, callback: C
     bar = progress_bar(total=cfg.total_steps, initial=loop.step, desc=f"{cfg.env_id} {cfg.algo} seed {cfg.seed}",
                        unit="step", disable=not progress, mininterval=0.5, smoothing=0.05)
     try:
-        with _RecordingInterrupt() as stop:
+        with DeferredInterrupt() as stop:
             while not loop.finished:
                 evaluation = loop.advance()
                 if evaluation is not None:
@@ -396,25 +389,6 @@ def _run_loop(loop: TrainingLoop, ckpt: Path | None, progress: bool, callback: C
     finally:
         loop.close()
         bar.close()
-
-
-def interrupted_by(signum: int, message: str | None = None) -> KeyboardInterrupt:
-    """The ``KeyboardInterrupt`` a run (or a grid) stopped by signal ``signum`` raises once its checkpoint
-    is written, with ``signum`` as an attribute (SIGINT for a ``KeyboardInterrupt`` from the callback).
-    Of that exact type, not a subclass: uncaught, it exits the process as Ctrl-C does (status 130)."""
-    interrupt = KeyboardInterrupt(message or f"interrupted by {signal.Signals(signum).name}")
-    interrupt.signum = signum  # type: ignore[attr-defined]
-    return interrupt
-
-
-class _RecordingInterrupt(DeferredInterrupt):
-    """:class:`~ddpg_lib.run.interrupts.DeferredInterrupt` that also records which signal asked to stop."""
-
-    signum: int = signal.SIGINT
-
-    def _handle(self, signum: int, frame: Any) -> None:
-        self.signum = signum
-        super()._handle(signum, frame)
 
 
 def check_writable(folder: str | os.PathLike) -> None:
