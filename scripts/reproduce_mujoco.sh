@@ -20,3 +20,6 @@ for seed in 0 1 2; do
   python -m ddpg_lib train --env-id InvertedPendulum-v5 --algo ddpg_per --critic-decay-biases true \
     --total-steps 40000 --seed "$seed" --out results --resume --no-progress
 done
+# Beyond the report (its future work, lesson 07): two more locomotion tasks, then n-step returns: 24 more.
+run locomotion_mujoco                                           # DDPG, DDPG + PER on HalfCheetah-v5, Walker2d-v5: 12
+run nstep_mujoco                                                # n = 3 against n = 1 (Table 1's runs): 12

@@ -81,6 +81,29 @@ def against_ddpg(name: str, task: str, algo: str,
     return lambda sim, runs: _pair(versus, cell(name, sim, runs, task, algo), cell(name, sim, runs, task, "ddpg"), key)
 
 
+def mujoco_only(name: str, env_id: str, algo: str, **fields: object) -> Callable[[str, Sequence[RunResult]], list]:
+    """The seeds 0-2 runs of one cell of experiment ``name``, run on MuJoCo alone (the report's future work):
+    nothing on PyBullet, which reads ``not run``."""
+    experiment = get_experiment(name)
+    return lambda sim, runs: (find_cell(experiment, [r for r in runs if r.seed in DEFAULT_SEEDS], env_id, algo,
+                                        **fields) if sim == "mujoco" else [])
+
+
+def beyond(ours: Callable, theirs: Callable) -> Callable[[str, Sequence[RunResult]], str]:
+    """:func:`versus` of the best evaluations of two :func:`mujoco_only` cells."""
+    return lambda sim, runs: _pair(versus, ours(sim, runs), theirs(sim, runs), attrgetter("best"))
+
+
+def _locomotion(env_id: str) -> Callable[[str, Sequence[RunResult]], str]:
+    name = "locomotion_mujoco"
+    return beyond(mujoco_only(name, env_id, "ddpg_per"), mujoco_only(name, env_id, "ddpg"))
+
+
+def _three_step(env_id: str, algo: str) -> Callable[[str, Sequence[RunResult]], str]:
+    name = "nstep_mujoco"
+    return beyond(mujoco_only(name, env_id, algo, n_step=3), mujoco_only(name, env_id, algo, n_step=1))
+
+
 # (finding, measure, how to compute it on one simulator from its runs)
 FINDINGS: list[tuple[str, str, Callable[[str, Sequence[RunResult]], str]]] = [
     ("DDPG reaches 1000 on the pendulum", "seeds reaching 1000",
@@ -104,6 +127,14 @@ FINDINGS: list[tuple[str, str, Callable[[str, Sequence[RunResult]], str]]] = [
      against_ddpg("table1", "hopper", "ddpg_per", attrgetter("best"))),
     ("PER's rank on Hopper under the td3-repo preset", "max, DDPG + PER vs DDPG",
      against_ddpg("td3repo", "hopper", "ddpg_per", attrgetter("best"))),
+    # Beyond the report: its future work, run on MuJoCo alone (locomotion_mujoco, nstep_mujoco)
+    ("PER's rank on HalfCheetah", "max, DDPG + PER vs DDPG", _locomotion("HalfCheetah-v5")),
+    ("PER's rank on Walker2d", "max, DDPG + PER vs DDPG", _locomotion("Walker2d-v5")),
+    ("3-step returns help DDPG on the pendulum", "max, n = 3 vs n = 1", _three_step("InvertedPendulum-v5", "ddpg")),
+    ("3-step returns help DDPG + PER on the pendulum", "max, n = 3 vs n = 1",
+     _three_step("InvertedPendulum-v5", "ddpg_per")),
+    ("3-step returns help DDPG on Hopper", "max, n = 3 vs n = 1", _three_step("Hopper-v5", "ddpg")),
+    ("3-step returns help DDPG + PER on Hopper", "max, n = 3 vs n = 1", _three_step("Hopper-v5", "ddpg_per")),
 ]
 
 
@@ -125,8 +156,9 @@ def cross_simulator_rows(runs: Sequence[RunResult]) -> list[dict[str, str]]:
 NOTE = ("Seeds 0-2 of each experiment, as the report ran them; max: each run's best 10-episode evaluation mean, "
         "mean ± std over seeds with the seeds in brackets; final: the last evaluation. PyBullet: "
         "InvertedPendulumBulletEnv-v0 and HopperBulletEnv-v0 (the report's tasks); MuJoCo: InvertedPendulum-v5 "
-        "and Hopper-v5 (what Colab runs). The two simulators' returns are on similar scales (1 per step alive, "
-        "1000 steps at most) but the tasks differ: read the rows within a column first. "
+        "and Hopper-v5 (what Colab runs); the last six rows, the report's future work (HalfCheetah-v5, Walker2d-v5, "
+        "3-step returns), are run on MuJoCo alone. The two simulators' returns are on similar scales (1 per step "
+        "alive, 1000 steps at most) but the tasks differ: read the rows within a column first. "
         "`python -m ddpg_lib report` rebuilds this table from the run files.\n")
 
 

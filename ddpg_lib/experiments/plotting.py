@@ -106,7 +106,8 @@ def curve_band(runs: Sequence[RunResult]) -> tuple[np.ndarray, np.ndarray, np.nd
 
 
 def plot_groups(panels: Mapping[str, Mapping[str, Sequence[RunResult]]], title: str = "") -> plt.Figure:
-    """One panel per key of ``panels``; in each, one mean curve with a +-1 std band per group."""
+    """One panel per key of ``panels``; in each, one mean curve with a +-1 std band per group, its label
+    saying over how many seeds."""
     fig, axes = plt.subplots(1, len(panels), figsize=(PANEL_SIZE[0] * len(panels), PANEL_SIZE[1]), squeeze=False,
                              FigureClass=ReproducibleFigure)
     for ax, (panel, groups) in zip(axes[0], panels.items()):
@@ -114,7 +115,8 @@ def plot_groups(panels: Mapping[str, Mapping[str, Sequence[RunResult]]], title: 
             if not runs:
                 continue
             steps, mean, std = curve_band(runs)
-            line, = ax.plot(steps, mean, label=f"{label} (n={len(runs)})")
+            seeds = f"{len(runs)} seed{'s' if len(runs) != 1 else ''}"  # not "n=": n also names n-step returns
+            line, = ax.plot(steps, mean, label=f"{label} ({seeds})")
             ax.fill_between(steps, mean - std, mean + std, color=line.get_color(), alpha=0.2)
         ax.set(title=panel, xlabel="environment steps", ylabel="average evaluation return")
         ax.grid(alpha=0.3)

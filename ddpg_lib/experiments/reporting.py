@@ -266,12 +266,13 @@ def write_behaviour_table(out_dir: str | os.PathLike, runs: Sequence[RunResult])
 
 
 def behaviour_rows(runs: Sequence[RunResult]) -> list[dict[str, object]]:
-    """One row per run with the measurements (Hopper's, in practice): what the policy of its best
-    evaluation does (:func:`ddpg_lib.experiments.gaits.best_evaluation_behaviour`), with the reward parts."""
+    """One row per Hopper run with the measurements (the classes are a hopper's gaits): what the policy of
+    its best evaluation does (:func:`ddpg_lib.experiments.gaits.best_evaluation_behaviour`), with the reward
+    parts."""
     from ddpg_lib.experiments.gaits import best_evaluation_behaviour
 
     rows = []
-    for run in runs:
+    for run in (r for r in runs if r.config["env_id"].startswith("Hopper")):
         found = best_evaluation_behaviour(run)
         if found is None:
             continue
