@@ -187,7 +187,7 @@ def _train(args: argparse.Namespace) -> int:
             owner = lock_owner(files.run_file)
             who = owner.describe() if owner is not None else "owner unknown"
             raise UsageError(f"{files.run_file} is being trained by another process ({who}): wait for it, or "
-                             f"delete {files.lock} if that process is gone")
+                             "stop that process")
         return _train_locked(args, config, files)
 
 

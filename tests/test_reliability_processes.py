@@ -1,7 +1,7 @@
-"""Nothing lost between processes, round two: a lock says who holds it and since when, and a grid that skips
-a run for a lock it cannot vouch for says so and exits non-zero; ``reproduce`` forwards SIGTERM and Ctrl-C to
-its runs, waits for their checkpoints and exits 143 / 130 naming what to resume; ``train`` takes the per-run
-lock too."""
+"""Nothing lost between processes, round two: a lock says who holds it and since when, a lock no live process
+holds is taken, and a grid that skips a run for a lock says so and exits non-zero; ``reproduce`` forwards SIGTERM
+and Ctrl-C to its runs, waits for their checkpoints and exits 143 / 130 naming what to resume; ``train`` takes the
+per-run lock too."""
 
 from __future__ import annotations
 
@@ -20,7 +20,7 @@ from holding import holding_env, wait_until_held
 from ddpg_lib import RunResult, TrainConfig
 from ddpg_lib.__main__ import main
 from ddpg_lib.experiments import experiment_configs, run_configs, run_file_path
-from ddpg_lib.experiments.locks import lock_owner, owner_is_running, run_lock
+from ddpg_lib.experiments.locks import lock_is_held, lock_owner, run_lock
 from ddpg_lib.experiments.running import RunsNotFinished
 from ddpg_lib.run.run_files import RunFiles
 
@@ -31,6 +31,7 @@ def tiny_configs(count: int = 2, **kw) -> list[TrainConfig]:
 
 
 def _forge_lock(path: Path, **record) -> None:
+    """A lock file that no process holds, recording ``record``."""
     RunFiles(path).lock.parent.mkdir(parents=True, exist_ok=True)
     RunFiles(path).lock.write_text(json.dumps({"host": socket.gethostname(), "started": time.time(), **record}))
 
@@ -40,66 +41,85 @@ def _dead_pid() -> int:
                               text=True).stdout)
 
 
-# -- what a lock records, and when it is stale ---------------------------------------------------------------
-def test_a_lock_records_host_pid_start_time_and_process(tmp_path):
+HOLDER = ("import sys, time\nfrom ddpg_lib.experiments.locks import run_lock\n"
+          "with run_lock(sys.argv[1]) as mine:\n    print(mine, flush=True)\n    time.sleep(float(sys.argv[2]))\n")
+
+
+def _hold_lock(run: Path, seconds: float) -> subprocess.Popen:
+    """Another process holding the lock of ``run`` for ``seconds`` (it has taken it when this returns)."""
+    run.parent.mkdir(parents=True, exist_ok=True)
+    proc = subprocess.Popen([sys.executable, "-c", HOLDER, str(run), str(seconds)], stdout=subprocess.PIPE, text=True)
+    assert proc.stdout.readline().strip() == "True"
+    return proc
+
+
+def _backdate_lock(run: Path, days: float) -> None:
+    """Rewrite the held lock's record as taken ``days`` ago (the holder keeps the lock: same file)."""
+    record = json.loads(RunFiles(run).lock.read_text())
+    RunFiles(run).lock.write_text(json.dumps({**record, "started": time.time() - days * 86400}))
+
+
+# -- what a lock records, and who may take it ----------------------------------------------------------------
+def test_a_lock_records_host_pid_and_start_time(tmp_path):
     run = tmp_path / "run.json"
     before = time.time()
     with run_lock(run) as mine:
         record = json.loads(RunFiles(run).lock.read_text())
-        owner = lock_owner(run)
-    assert mine and record["host"] == socket.gethostname() and record["pid"] == os.getpid()
+        owner, held = lock_owner(run), lock_is_held(run)
+    assert mine and held and record["host"] == socket.gethostname() and record["pid"] == os.getpid()
     assert before - 1 <= record["started"] <= time.time() + 1
-    assert owner is not None and owner.pid == os.getpid() and owner_is_running(owner)
+    assert owner is not None and owner.pid == os.getpid()
     assert str(os.getpid()) in owner.describe() and "since" in owner.describe()
+    assert not lock_is_held(run) and not RunFiles(run).lock.exists()
 
 
-@pytest.mark.parametrize("record", [dict(pid=1, process="0:0"), dict(pid=os.getppid(), process="not-that-process")],
-                         ids=["pid-1-reused", "parent-pid-reused"])
-def test_a_lock_whose_pid_now_belongs_to_another_process_is_taken_over(tmp_path, record):
+@pytest.mark.parametrize("record", [dict(pid=1), dict(pid=os.getppid()), dict(pid=_dead_pid(), started=0.0),
+                                    dict(pid=-4), dict(pid=2**80), dict(pid="x"), dict(host="elsewhere", pid=7)],
+                         ids=["live-pid-1", "parent-pid", "dead", "negative", "huge", "text", "another-host"])
+def test_a_lock_file_no_process_holds_is_taken_whatever_it_records(tmp_path, record):
     run = tmp_path / "run.json"
-    _forge_lock(run, started=time.time(), **record)
+    _forge_lock(run, **record)
+    assert not lock_is_held(run)
     with run_lock(run) as mine:
         assert mine and lock_owner(run).pid == os.getpid()
 
 
-@pytest.mark.parametrize("record", [dict(pid=_dead_pid(), started=0.0), dict(pid=-4), dict(pid=0),
-                                    dict(pid=2**80), dict(pid="x")], ids=["dead", "negative", "zero", "huge", "text"])
-def test_a_lock_of_no_live_owner_is_taken_over(tmp_path, record):
+def test_a_lock_another_process_holds_is_left_alone_until_that_process_dies(tmp_path):
     run = tmp_path / "run.json"
-    _forge_lock(run, **record)
+    holder = _hold_lock(run, 60)
+    try:
+        with run_lock(run) as mine:
+            assert not mine and lock_is_held(run) and lock_owner(run).pid == holder.pid
+        assert RunFiles(run).lock.exists()  # left as it was
+    finally:
+        holder.kill()  # SIGKILL: no chance to clean up, the lock file stays
+        holder.wait()
+    assert RunFiles(run).lock.exists() and not lock_is_held(run)
     with run_lock(run) as mine:
-        assert mine
-
-
-def test_a_lock_this_host_cannot_vouch_for_is_left_alone(tmp_path):
-    run = tmp_path / "run.json"
-    _forge_lock(run, pid=1)  # a live pid, nothing to tell its process by
-    with run_lock(run) as mine:
-        assert not mine
-    RunFiles(run).lock.write_text(json.dumps({"host": "elsewhere", "pid": 12, "started": time.time()}))
-    with run_lock(run) as mine:
-        assert not mine and not owner_is_running(lock_owner(run))
-    assert RunFiles(run).lock.exists()  # left as it was
+        assert mine  # the system released the dead holder's lock
 
 
 # -- a grid that skips a locked run says so -----------------------------------------------------------------
-@pytest.mark.parametrize("record,words", [
-    (dict(pid=1), ["pid 1", "delete the lock"]),
-    (dict(pid=1, started=time.time() - 3 * 86400), ["pid 1", "stale"]),
-    (dict(pid=7, started=time.time()), []),  # another host's: see below
-], ids=["forged-live-pid", "older-than-a-run", "another-host"])
-def test_a_run_skipped_for_a_lock_is_named_and_the_grid_fails(tmp_path, record, words):
+@pytest.mark.parametrize("hold_seconds, backdate, words", [
+    (60, 3, ["held longer than", "stop that process"]),  # held by a live process for longer than a run takes
+    (1.5, 0, ["released the lock before the run finished"]),  # let go without training it
+], ids=["held-too-long", "released-unfinished"])
+def test_a_run_skipped_for_a_lock_is_named_and_the_grid_fails(tmp_path, hold_seconds, backdate, words):
     configs = tiny_configs()
     locked = run_file_path(configs[1], tmp_path)
-    _forge_lock(locked, **record)
-    if not words:
-        RunFiles(locked).lock.write_text(json.dumps({"host": "elsewhere", **record}))
-        words = ["host elsewhere", "pid 7"]
-    with pytest.raises(RunsNotFinished, match="1 skipped, locked by another process") as caught:
-        run_configs(configs, tmp_path, jobs=1, progress=False)
+    holder = _hold_lock(locked, hold_seconds)
+    try:
+        if backdate:
+            _backdate_lock(locked, backdate)
+        with pytest.raises(RunsNotFinished, match="1 skipped, locked by another process") as caught:
+            run_configs(configs, tmp_path, jobs=1, progress=False)
+    finally:
+        holder.kill()
+        holder.wait()
     message = str(caught.value)
-    assert locked.stem in message and str(RunFiles(locked).lock) in message
-    assert all(word in message for word in words), message
+    assert locked.stem in message and all(word in message for word in words), message
+    if backdate:
+        assert f"pid {holder.pid}" in message and str(RunFiles(locked).lock) in message
     assert run_file_path(configs[0], tmp_path).exists() and not locked.exists()  # the other run was trained
 
 
@@ -109,10 +129,15 @@ def test_cli_reproduce_that_skips_a_locked_run_exits_2_naming_it(tmp_path, capsy
 
     args = ["reproduce", "alpha0", "--total-steps", "150", "--jobs", "1", "--out", str(tmp_path), "--no-progress"]
     config = experiment_configs("alpha0", seeds=[0], **{**QUICK_BUDGET, "total_steps": 150})[0]  # as reproduce does
-    _forge_lock(run_file_path(config, tmp_path), pid=1)
-    assert main(args) == 2
+    holder = _hold_lock(run_file_path(config, tmp_path), 60)
+    try:
+        _backdate_lock(run_file_path(config, tmp_path), 3)
+        assert main(args) == 2
+    finally:
+        holder.kill()
+        holder.wait()
     err = capsys.readouterr().err.strip().splitlines()[-1]
-    assert err.startswith("error:") and run_file_path(config, tmp_path).stem in err and "pid 1" in err
+    assert err.startswith("error:") and run_file_path(config, tmp_path).stem in err and f"pid {holder.pid}" in err
 
 
 @pytest.mark.slow
@@ -297,32 +322,30 @@ def test_a_signal_that_lands_while_a_run_starts_still_reaches_that_run(tmp_path,
     assert not run_file_path(config, tmp_path).exists()  # stopped, not trained to the end
 
 
-def test_a_lock_is_never_seen_without_its_owner(tmp_path):
-    """The lock appears with its record in one step (a hard link of a written file): a process that finds
-    it never reads an empty lock, which it would take for garbage and take over (two owners of one run;
-    seen as a run trained twice by two concurrent grids on a loaded machine)."""
+def test_a_lock_never_has_two_holders(tmp_path):
+    """Four threads take and release one run's lock 300 times each, as fast as they can: at no moment do two
+    hold it (a holder removes the file before it releases it, and a taker checks that the file it locked is
+    still the lock: no one locks a removed file while another locks the new one)."""
     import threading
 
     run = tmp_path / "run.json"
-    lock = RunFiles(run).lock
-    seen, stop = [], threading.Event()
+    holders, most, taken, guard = [0], [0], [0], threading.Lock()
 
-    def read_while_it_changes():
-        while not stop.is_set():
-            try:
-                seen.append(lock.read_text())
-            except FileNotFoundError:
-                pass
-
-    reader = threading.Thread(target=read_while_it_changes)
-    reader.start()
-    try:
+    def take_and_release():
         for _ in range(300):
             with run_lock(run) as mine:
-                assert mine
-                time.sleep(0.0005)  # the reader runs while the lock is held, and wherever it is released
-    finally:
-        stop.set()
-        reader.join()
-    assert seen and all(json.loads(text)["pid"] == os.getpid() for text in seen)
-    assert sorted(p.name for p in tmp_path.iterdir()) == []  # no lock left, no temporary either
+                if mine:
+                    with guard:
+                        holders[0] += 1
+                        most[0], taken[0] = max(most[0], holders[0]), taken[0] + 1
+                    time.sleep(0.0002)
+                    with guard:
+                        holders[0] -= 1
+
+    threads = [threading.Thread(target=take_and_release) for _ in range(4)]
+    for thread in threads:
+        thread.start()
+    for thread in threads:
+        thread.join()
+    assert most[0] == 1 and taken[0] > 10  # one holder at a time, and the lock changed hands
+    assert sorted(p.name for p in tmp_path.iterdir()) == []  # no lock file left

@@ -254,16 +254,16 @@ class _Workers:
             pass
 
 
-# A run's lock older than its steps at this rate (and than ten minutes, for starting up) is reported as
-# stale: full-protocol runs do 100-300 steps/s, which leaves room for a machine many times slower or busier.
+# A grid waits for a run another process holds no longer than its steps take at this rate (and ten minutes,
+# for starting up): full-protocol runs do 100-300 steps/s, which leaves room for a machine many times slower.
 SLOWEST_STEPS_PER_SECOND = 5.0
 SHORTEST_RUN_SECONDS = 600.0
 LOCK_POLL_SECONDS = 2.0
 
 
 def _settle_locked(configs: Sequence[TrainConfig], out_dir: str | os.PathLike) -> list[str]:
-    """Wait for the runs of ``configs`` that another process of this host verifiably trains; describe those
-    still unfinished after that (who holds the lock, and whether it is stale), skipping those now done."""
+    """Wait for the runs of ``configs`` that other processes hold; describe those still unfinished after that
+    (who holds the lock, or that it was released), skipping those now done."""
     unsettled = []
     for config in configs:
         path = run_file_path(config, out_dir)
@@ -279,12 +279,12 @@ def _longest_run_seconds(config: TrainConfig) -> float:
 
 
 def _wait_for_owner(path: Path, longest: float) -> Any:
-    """The lock's owner once it is no longer one to wait for (None: the lock is gone): it has released the
-    lock, cannot be verified as running, or has held it for longer than ``longest`` seconds."""
-    from ddpg_lib.experiments.locks import lock_owner, owner_is_running
+    """The lock's recorded owner once it is no longer one to wait for: the lock is no longer held, or has
+    been held for longer than ``longest`` seconds."""
+    from ddpg_lib.experiments.locks import lock_is_held, lock_owner
 
     owner = lock_owner(path)
-    while owner is not None and owner_is_running(owner) and owner.age() < longest:
+    while lock_is_held(path) and (owner is None or owner.age() < longest):
         time.sleep(LOCK_POLL_SECONDS)
         owner = lock_owner(path)
     return owner
@@ -292,15 +292,15 @@ def _wait_for_owner(path: Path, longest: float) -> Any:
 
 def _describe_lock(path: Path, config: TrainConfig, owner: Any) -> str:
     """``<run id> (<owner>; what to do)`` for a run that another process locked and did not finish."""
-    lock = RunFiles(path).lock
-    if owner is None:
+    from ddpg_lib.experiments.locks import lock_is_held
+
+    if not lock_is_held(path):
         return f"{path.stem} (its owner released the lock before the run finished: run the grid again to resume it)"
     longest = _longest_run_seconds(config)
-    if owner.age() >= longest:
-        took = f"{longest / 3600:.1f} h" if longest >= 3600 else f"{longest / 60:.0f} min"
-        return (f"{path.stem} (lock {lock}: {owner.describe()}; stale: older than the {took} a run of "
-                f"{config.total_steps} steps can take; delete the lock if that process is not training it)")
-    return f"{path.stem} (lock {lock}: {owner.describe()}; if that process is not training it, delete the lock)"
+    took = f"{longest / 3600:.1f} h" if longest >= 3600 else f"{longest / 60:.0f} min"
+    who = owner.describe() if owner is not None else "owner unrecorded"
+    return (f"{path.stem} (lock {RunFiles(path).lock}: {who}; held longer than the {took} a run of "
+            f"{config.total_steps} steps can take: stop that process if it is not training this run)")
 
 
 def reproduce(name: str, seeds: Sequence[int] | None = None, total_steps: int | None = None,
