@@ -340,7 +340,7 @@ def test_non_numeric_alpha_or_eps_named():
     with pytest.raises(TypeError, match="alpha"):
         PrioritizedReplayBuffer(4, OBS, ACT, alpha="x")
     with pytest.raises(TypeError, match="eps"):
-        PrioritizedReplayBuffer(4, OBS, ACT, eps=None)
+        PrioritizedReplayBuffer(4, OBS, ACT, eps="x")  # None means "not given": the default 1e-6
 
 
 def test_priority_overflow_is_refused_and_changes_nothing():

@@ -414,22 +414,22 @@ class PrioritizedReplayBuffer(ReplayBuffer):
     Args:
         capacity: number of transitions kept (FIFO overwrite).
         obs_dim, act_dim: sizes of the observation and action vectors.
-        alpha: prioritisation exponent, ``>= 0``; 0 gives uniform (stratified) sampling.
-        eps: ``> 0``, added to ``|delta|`` so that no transition gets zero probability.
+        alpha: prioritisation exponent, ``>= 0`` (0.6 where not given); 0 gives uniform (stratified) sampling.
+        eps: ``> 0``, added to ``|delta|`` so that no transition gets zero probability (1e-6 where not given).
         seed: seeds the buffer's own ``np.random.Generator``.
         skip_newest: never sample the last filled slot ``len(buffer) - 1`` (the newest transition
             until the buffer is full), as the OpenAI baselines buffer does: its sum over
             ``[0, len - 1)`` leaves that slot's mass out. Off by default; the ``td3-repo`` preset
             turns it on. The IS weights still use the full total, as baselines' do.
         rule: the priority rule; by default PER's, ``PriorityRule.per(alpha, eps)``. Given, it replaces
-            ``alpha`` and ``eps``, which must then stay at their defaults.
+            ``alpha`` and ``eps``, which must then not be given.
         store_discount: an n-step buffer (:class:`ReplayBuffer`); its priorities are the n-step TD errors'.
     """
 
     _extra_state_keys = ("priorities", "max_priority", "alpha", "eps")  # and min_priority (0 where missing)
 
-    def __init__(self, capacity: int, obs_dim: int, act_dim: int, alpha: float = 0.6,
-                 eps: float = 1e-6, seed: int | None = None, skip_newest: bool = False,
+    def __init__(self, capacity: int, obs_dim: int, act_dim: int, alpha: float | None = None,
+                 eps: float | None = None, seed: int | None = None, skip_newest: bool = False,
                  rule: PriorityRule | None = None, store_discount: bool = False) -> None:
         self.rule = _priority_rule(alpha, eps, rule)
         super().__init__(capacity, obs_dim, act_dim, seed, store_discount)
@@ -523,13 +523,14 @@ class PrioritizedReplayBuffer(ReplayBuffer):
         self.max_priority = float(state["max_priority"])
 
 
-def _priority_rule(alpha: float, eps: float, rule: PriorityRule | None) -> PriorityRule:
-    """PER's rule from ``alpha`` and ``eps``, or ``rule`` where one is given (with both left at their defaults)."""
+def _priority_rule(alpha: float | None, eps: float | None, rule: PriorityRule | None) -> PriorityRule:
+    """PER's rule from ``alpha`` and ``eps`` (0.6 and 1e-6 where not given), or ``rule`` where one is given
+    (and neither of them)."""
     if rule is None:
-        return PriorityRule.per(alpha, eps)
+        return PriorityRule.per(0.6 if alpha is None else alpha, 1e-6 if eps is None else eps)
     if not isinstance(rule, PriorityRule):
         raise TypeError(f"rule must be a PriorityRule or None, got {type(rule).__name__}")
-    if (alpha, eps) != (0.6, 1e-6):
+    if alpha is not None or eps is not None:
         raise ValueError(f"give rule or alpha and eps, not both: rule={rule} replaces alpha={alpha}, eps={eps}")
     return rule
 
