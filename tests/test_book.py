@@ -85,7 +85,7 @@ def test_every_readme_heading_has_a_home():
 
 def test_every_lesson_is_in_the_book():
     lessons = sorted(p.stem for p in (ROOT / "notebooks").glob("[0-9][0-9]_*.ipynb"))
-    assert len(lessons) == 6, lessons
+    assert len(lessons) == 7, lessons
     index = (DOCS / "index.md").read_text(encoding="utf-8")
     assert [name for name in lessons if f"lessons/{name}" not in index] == []
 

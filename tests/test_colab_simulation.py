@@ -54,9 +54,9 @@ pytestmark = [pytest.mark.slow,
 
 
 def test_every_lesson_is_simulated():
-    assert len(LESSONS) == 6, LESSONS
+    assert len(LESSONS) == 7, LESSONS
     assert WITH_RESULTS == ["02_ddpg_pendulum", "03_adding_per", "04_beta_schedules", "05_hopper_comparison",
-                            "06_lap_pal"]
+                            "06_lap_pal", "07_does_it_carry"]
     assert WITH_SIMULATOR == WITH_RESULTS  # a lesson shows the results of the simulator it asks for
 
 

@@ -1,4 +1,4 @@
-"""The six lessons exist, are paired with their .py source, in sync, and collected by nbmake."""
+"""The seven lessons exist, are paired with their .py source, in sync, and collected by nbmake."""
 
 from __future__ import annotations
 
@@ -10,10 +10,10 @@ import jupytext
 
 NOTEBOOKS = Path(__file__).resolve().parent.parent / "notebooks"
 LESSONS = ["01_sum_tree", "02_ddpg_pendulum", "03_adding_per", "04_beta_schedules", "05_hopper_comparison",
-           "06_lap_pal"]
+           "06_lap_pal", "07_does_it_carry"]
 
 
-def test_all_six_lessons_are_paired_and_in_sync():
+def test_all_seven_lessons_are_paired_and_in_sync():
     assert sorted(p.stem for p in NOTEBOOKS.glob("[0-9]*.ipynb")) == LESSONS
     assert sorted(p.stem for p in NOTEBOOKS.glob("[0-9]*.py")) == LESSONS
     def cells(path):

@@ -99,6 +99,19 @@ def test_both_simulators_name_what_is_committed_and_what_is_missing(capsys):
         for algo in ("ddpg", "ddpg_per__beta-constant_0")]
 
 
+def test_a_grid_of_mujoco_alone_is_made_by_its_own_name():
+    from ddpg_lib.experiments import get_experiment
+    from ddpg_lib.lessons.committed import committed_line
+
+    runs = [_fake_run("HalfCheetah-v5", "ddpg", seed, 500.0) for seed in (0, 1, 2)]
+    line = committed_line(get_experiment("locomotion_mujoco"), runs)
+    assert line == ("MuJoCo: experiment locomotion_mujoco, 9 of its 12 runs not committed yet "
+                    "(HalfCheetah-v5__ddpg_per__beta-constant_0__seed0, "
+                    "HalfCheetah-v5__ddpg_per__beta-constant_0__seed1, "
+                    "HalfCheetah-v5__ddpg_per__beta-constant_0__seed2 and 6 more); `python -m ddpg_lib reproduce "
+                    "locomotion_mujoco` makes them.")
+
+
 def _runs_on_both_simulators():
     """Table 1's pendulum cells on both simulators: DDPG 1000 on PyBullet, 500 on MuJoCo; PER 50 / 150 / 250."""
     runs = []

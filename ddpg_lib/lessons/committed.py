@@ -14,7 +14,7 @@ from collections.abc import Sequence
 from typing import Any
 
 from ddpg_lib.experiments.cells import find_cell, group_runs
-from ddpg_lib.experiments.grids import MUJOCO_SUFFIX, Experiment, get_experiment
+from ddpg_lib.experiments.grids import EXPERIMENTS, MUJOCO_SUFFIX, Experiment, get_experiment
 from ddpg_lib.experiments.naming import cell_key, run_id
 from ddpg_lib.run.results import RunResult
 from ddpg_lib.run.tasks import task_id
@@ -53,10 +53,11 @@ def committed_line(experiment: Experiment, runs: Sequence[RunResult], seeds: Seq
     if not missing:
         return f"{simulator}: experiment {experiment.name}, all {total} runs committed (results/{experiment.name}/)."
     named = ", ".join(missing[:3]) + (f" and {len(missing) - 3} more" if len(missing) > 3 else "")
-    flag = " --simulator mujoco" if experiment.simulator == "mujoco" else ""
+    base = experiment.name.removesuffix(MUJOCO_SUFFIX)
+    twinned = base != experiment.name and base in EXPERIMENTS  # else a grid of MuJoCo's alone, named as it is
+    command = f"{base} --simulator mujoco" if twinned else experiment.name
     return (f"{simulator}: experiment {experiment.name}, {len(missing)} of its {total} runs not committed yet "
-            f"({named}); `python -m ddpg_lib reproduce {experiment.name.removesuffix(MUJOCO_SUFFIX)}{flag}` makes "
-            "them.")
+            f"({named}); `python -m ddpg_lib reproduce {command}` makes them.")
 
 
 def cell_runs(experiment: Experiment, runs: Sequence[RunResult], task: str, algo: str,
