@@ -292,3 +292,19 @@ def test_every_algorithm_trains_with_n_step_and_resumes_mid_window_bit_for_bit(t
     for key in ("critic_loss", "actor_loss", "mean_abs_td", "mean_q", "episode_return_mean"):
         np.testing.assert_array_equal(np.asarray(reference.log[key]), np.asarray(resumed.log[key]), err_msg=key)
     assert RunResult.load(path).config["n_step"] == 3
+
+
+def test_an_algorithm_whose_buffer_stores_no_discount_is_refused_n_step():
+    from ddpg_lib.core.algorithms import Algorithm, register_algorithm, squared_critic_loss, unregister_algorithm
+
+    def one_step_buffer(config, obs_dim, act_dim, seed):
+        return ReplayBuffer(config.buffer_size, obs_dim, act_dim, seed=seed)  # ignores config.n_step
+
+    register_algorithm(Algorithm("ddpg_one_step", "DDPG one step", one_step_buffer, squared_critic_loss))
+    try:
+        with pytest.raises(ValueError, match="n_step=3 needs an n-step buffer: algo 'ddpg_one_step'"):
+            train(tiny(algo="ddpg_one_step"), progress=False)
+        assert train(tiny(algo="ddpg_one_step", n_step=1, total_steps=130), progress=False).status == "complete"
+    finally:
+        unregister_algorithm("ddpg_one_step")
+

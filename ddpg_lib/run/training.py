@@ -126,6 +126,8 @@ class TrainingLoop:
         # uniform for ddpg and ddpg_pal, PER's for ddpg_per, LAP's for ddpg_lap (ddpg_lib.core.algorithms)
         self.buffer = ALGORITHMS[config.algo].make_buffer(config, obs_dim, act_dim, buffer_seed)
         if config.n_step > 1 and self.buffer.discount is None:
+            self.env.close()
+            self.eval_env.close()
             raise ValueError(f"n_step={config.n_step} needs an n-step buffer: algo {config.algo!r} built one "
                              "without store_discount=True")
         self.window = NStepWindow(config.n_step, config.gamma)
