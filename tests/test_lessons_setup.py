@@ -39,7 +39,7 @@ def code_cells(path: Path) -> list[str]:
 
 
 def test_every_lesson_starts_with_the_same_setup_cell_and_slug():
-    assert len(NOTEBOOKS) == 6
+    assert len(NOTEBOOKS) == 7
     first = {code_cells(nb)[0] for nb in NOTEBOOKS}
     assert len(first) == 1, "the setup cells differ"
     cell = first.pop()
