@@ -253,6 +253,14 @@ def _alive(pid: int) -> bool:
     return not (stat.exists() and stat.read_text().rsplit(")", 1)[1].split()[0] == "Z")  # a zombie has exited
 
 
+def _as_from_a_terminal() -> None:
+    """In the child before it starts: SIGINT and SIGTERM at their defaults, as a shell starts a command. A
+    process started while they are ignored inherits that, and the library leaves an ignored signal ignored
+    (nohup's meaning); a test runner may have them ignored."""
+    signal.signal(signal.SIGINT, signal.SIG_DFL)
+    signal.signal(signal.SIGTERM, signal.SIG_DFL)
+
+
 def _owners(runs: Path) -> list[int]:
     """The pids in the runs' locks (a lock being written is skipped)."""
     pids = []
@@ -273,7 +281,7 @@ def test_a_signal_to_reproduce_reaches_its_runs_which_checkpoint_and_resume(tmp_
     held = tmp_path / "held"
     holding = holding_env(env, held, 1500)  # past the first checkpoint
     proc = subprocess.Popen([sys.executable, "-c", GRID, str(tmp_path), jobs], env=holding, stdout=subprocess.PIPE,
-                            stderr=subprocess.PIPE, text=True)
+                            stderr=subprocess.PIPE, text=True, preexec_fn=_as_from_a_terminal)
     runs, owners = tmp_path / "runs", []
     try:
         held_pids = wait_until_held(held, int(jobs), proc)
