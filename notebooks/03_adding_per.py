@@ -72,7 +72,7 @@ from ddpg_lib.core.replay import is_weights, plain_add, plain_sample, plain_upda
 from ddpg_lib.experiments import load_runs, markdown_table
 from ddpg_lib.experiments.plotting import plot_seeds
 from ddpg_lib.experiments.quick import quick_mode, quick_run
-from ddpg_lib.experiments.stats import probability_of_improvement, welch_p_value
+from ddpg_lib.experiments.statistics import probability_of_improvement, welch_p_value
 from ddpg_lib.lessons.committed import SIMULATOR_NAMES, both_simulators, cell_runs
 from ddpg_lib.lessons.notebook_setup import task_env
 from ddpg_lib.lessons.paths import find_results_dir

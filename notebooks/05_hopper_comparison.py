@@ -69,10 +69,10 @@ import torch
 from IPython.display import Markdown, display
 
 from ddpg_lib.experiments import load_runs, markdown_table
-from ddpg_lib.experiments.aggregate import iqm_interval, iqm_rows, performance_profile, plot_performance_profiles
 from ddpg_lib.experiments.naming import ALGO_LABELS, setting_label
-from ddpg_lib.experiments.plotting import plot_seeds
+from ddpg_lib.experiments.plotting import plot_performance_profiles, plot_seeds
 from ddpg_lib.experiments.quick import reduce_in_quick
+from ddpg_lib.experiments.statistics import iqm_interval, iqm_rows, performance_profile
 from ddpg_lib.lessons import hopper as lesson
 from ddpg_lib.lessons.committed import SIMULATOR_NAMES, twins
 from ddpg_lib.lessons.notebook_setup import task_env
@@ -182,7 +182,7 @@ if RERUN:
 # Three seeds cannot settle a gap of a few hundred when one algorithm's seeds differ among themselves by
 # as much. Both simulators' Hopper cells were run on ten seeds (0–9), and with that many the field's
 # tools apply (Agarwal et al., NeurIPS 2021, "Deep RL at the edge of the statistical precipice";
-# `ddpg_lib.experiments.aggregate` implements them with numpy):
+# `ddpg_lib.experiments.statistics` implements them with numpy):
 #
 # - the **interquartile mean** (IQM), `scipy.stats.trim_mean(x, 0.25)`: sort the runs, cut
 #   ⌊0.25·n⌋ from each end, and average the rest. Of our n = 10 runs that cuts the 2 lowest and the 2
@@ -419,14 +419,13 @@ if animation is not None:
 #
 # 1. Do seeds 3–9 alone tell the algorithms apart? For each simulator, compute P(DDPG + PER > DDPG) of
 #    the best evaluations over seeds 3–9 only. *Hint:* `ten[sim]` holds a simulator's cells;
-#    `[r for r in ten[sim]["DDPG"] if r.seed >= 3]`, the scores with `ddpg_lib.experiments.aggregate.scores`,
-#    and `ddpg_lib.experiments.stats.probability_of_improvement(a, b)` for P(b > a).
+#    `[r for r in ten[sim]["DDPG"] if r.seed >= 3]`, the scores with `ddpg_lib.experiments.statistics.scores`,
+#    and `ddpg_lib.experiments.statistics.probability_of_improvement(a, b)` for P(b > a).
 #
 # <details><summary>Solution</summary>
 #
 # ```python
-# from ddpg_lib.experiments.aggregate import scores
-# from ddpg_lib.experiments.stats import probability_of_improvement
+# from ddpg_lib.experiments.statistics import probability_of_improvement, scores
 #
 # p_late = {}
 # for sim, cells in ten.items():
@@ -445,7 +444,7 @@ p_late = None  # {simulator: P(DDPG + PER > DDPG) over seeds 3-9}
 if p_late is None:
     print("Exercise 1: fill in `p_late`, then rerun this cell.")
 else:
-    from ddpg_lib.experiments.stats import probability_of_improvement as _pi
+    from ddpg_lib.experiments.statistics import probability_of_improvement as _pi
 
     for _sim, _cells in ten.items():
         _late = {label: [r.best for r in members if r.seed >= 3] for label, members in _cells.items()}
@@ -456,7 +455,7 @@ else:
 # %% [markdown]
 # 2. Replace the max by the mean of each run's last five evaluations (`run.eval_means[-5:]`), and give
 #    each algorithm's IQM of it with its interval, on this kernel's simulator (`ten[SIM]`). *Hint:* build
-#    `{label: array}` from `ten[SIM].items()`, then `ddpg_lib.experiments.aggregate.iqm_interval(values)`
+#    `{label: array}` from `ten[SIM].items()`, then `ddpg_lib.experiments.statistics.iqm_interval(values)`
 #    returns `(IQM, low, high)`.
 #
 # <details><summary>Solution</summary>
@@ -475,7 +474,7 @@ late_iqm = None  # {label: (IQM, low, high)} of the mean of the last five evalua
 if late_iqm is None:
     print("Exercise 2: fill in `late_iqm`, then rerun this cell.")
 else:
-    from ddpg_lib.experiments.aggregate import iqm as _iqm
+    from ddpg_lib.experiments.statistics import iqm as _iqm
 
     for label, members in ten[SIM].items():
         assert np.isclose(late_iqm[label][0], _iqm([r.eval_means[-5:].mean() for r in members])), label

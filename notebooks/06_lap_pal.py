@@ -76,11 +76,10 @@ from ddpg_lib import LossAdjustedReplayBuffer, TrainConfig, train
 from ddpg_lib.core.losses import huber_loss, pal_loss
 from ddpg_lib.core.replay import PriorityRule, is_weights, lap_priorities, sampling_probabilities
 from ddpg_lib.experiments import load_runs, markdown_table
-from ddpg_lib.experiments.aggregate import scores
 from ddpg_lib.experiments.naming import ALGO_LABELS
 from ddpg_lib.experiments.plotting import plot_seeds
 from ddpg_lib.experiments.quick import quick_run, reduce_in_quick
-from ddpg_lib.experiments.stats import welch_p_value
+from ddpg_lib.experiments.statistics import scores, welch_p_value
 from ddpg_lib.lessons import lap as lesson
 from ddpg_lib.lessons.committed import SIMULATOR_NAMES, both_simulators, missing_runs
 from ddpg_lib.lessons.notebook_setup import task_env

@@ -84,13 +84,19 @@ from ddpg_lib import TrainConfig, train
 from ddpg_lib.core.agent import DDPG
 from ddpg_lib.core.nstep import NStepWindow
 from ddpg_lib.experiments import get_experiment, load_runs, markdown_table, run_id
-from ddpg_lib.experiments.aggregate import iqm_rows, p_text, scores
 from ddpg_lib.experiments.cells import find_cell
 from ddpg_lib.experiments.naming import ALGO_LABELS
 from ddpg_lib.experiments.plotting import plot_seeds
 from ddpg_lib.experiments.quick import quick_mode, quick_run
 from ddpg_lib.experiments.reporting import MIN_SEEDS_FOR_INTERVAL
-from ddpg_lib.experiments.stats import bootstrap_diff_ci, probability_of_improvement, welch_p_value
+from ddpg_lib.experiments.statistics import (
+    bootstrap_diff_ci,
+    iqm_rows,
+    p_text,
+    probability_of_improvement,
+    scores,
+    welch_p_value,
+)
 from ddpg_lib.lessons.committed import SIMULATOR_NAMES, both_simulators, cell_runs, committed_line, missing_runs
 from ddpg_lib.lessons.notebook_setup import task_env
 from ddpg_lib.lessons.paths import find_results_dir

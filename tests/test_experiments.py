@@ -34,7 +34,7 @@ from ddpg_lib.experiments import (
     run_id,
     write_outputs,
 )
-from ddpg_lib.experiments.stats import bootstrap_diff_ci, bootstrap_mean_ci, welch_p_value
+from ddpg_lib.experiments.statistics import bootstrap_diff_ci, bootstrap_mean_ci, welch_p_value
 
 running_module = importlib.import_module("ddpg_lib.experiments.running")
 
@@ -265,7 +265,7 @@ def test_find_results_dir_looks_upwards(tmp_path):
 
 
 def test_probability_of_improvement_counts_pairs():
-    from ddpg_lib.experiments.stats import probability_of_improvement
+    from ddpg_lib.experiments.statistics import probability_of_improvement
 
     # b beats a in 6 of the 9 pairs and ties in 2 (counted half): 7 / 9
     assert probability_of_improvement([1.0, 2.0, 3.0], [2.0, 3.0, 5.0]) == pytest.approx(7 / 9)

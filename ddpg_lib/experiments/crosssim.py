@@ -66,8 +66,7 @@ def gaits(members: Sequence[RunResult]) -> str:
 
 def versus(ours: Sequence[RunResult], theirs: Sequence[RunResult], key: Callable[[RunResult], float]) -> str:
     """The means of ``key`` over two groups of runs, their difference, Welch's p and the seed counts."""
-    from ddpg_lib.experiments.aggregate import p_text
-    from ddpg_lib.experiments.stats import welch_p_value
+    from ddpg_lib.experiments.statistics import p_text, welch_p_value
 
     a, b = np.array([key(r) for r in ours]), np.array([key(r) for r in theirs])
     welch = p_text(welch_p_value(a, b))

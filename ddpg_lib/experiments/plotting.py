@@ -1,5 +1,6 @@
 """Learning-curve plots: one run, a group of seeds as a mean with a +-1 std band (as in Figure 2), or
-every seed of a group as its own curve with a marker at its maximum (what Table 1 takes).
+every seed of a group as its own curve with a marker at its maximum (what Table 1 takes); and the
+performance profiles of :mod:`~ddpg_lib.experiments.statistics`.
 
 Every figure made here is a :class:`ReproducibleFigure`: saved twice, it writes the same bytes, so
 that rebuilding the committed figures from unchanged run files leaves the git tree clean.
@@ -17,7 +18,9 @@ import matplotlib.pyplot as plt
 import numpy as np
 from matplotlib.axes import Axes
 from matplotlib.figure import Figure
+from numpy.typing import ArrayLike
 
+from ddpg_lib.experiments.statistics import performance_profile, scores
 from ddpg_lib.run.results import RunResult
 
 # The SVG backend names its clip paths and glyphs after hashes salted with a random uuid unless
@@ -147,4 +150,29 @@ def plot_seeds(panels: Mapping[str, Mapping[str, Sequence[RunResult]]], title: s
         ax.grid(alpha=0.3)
         _legend_below(ax, fontsize=7)
     _finish_panels(fig, title)
+    return fig
+
+
+def plot_performance_profiles(cells: Mapping[str, Sequence[RunResult]], metrics: Sequence[str] = ("best", "final"),
+                              thresholds: ArrayLike | None = None, title: str = "") -> plt.Figure:
+    """One panel per metric: each cell's performance profile (fraction of runs above a return) with its
+    95% bootstrap band. ``thresholds`` default to 0 up to the largest score."""
+    fig, axes = plt.subplots(1, len(metrics), figsize=(6.0 * len(metrics), 3.8), squeeze=False, sharey=True)
+    everything = np.concatenate([scores(runs, m) for runs in cells.values() if runs for m in metrics])
+    taus = np.linspace(0.0, everything.max() * 1.02, 200) if thresholds is None else np.asarray(thresholds)
+    for ax, metric in zip(axes[0], metrics):
+        for k, (label, runs) in enumerate(cells.items()):
+            if not runs:
+                continue
+            profile, low, high = performance_profile(scores(runs, metric), taus)
+            ax.step(taus, profile, where="post", color=f"C{k}", label=f"{label} ({len(runs)} runs)")
+            ax.fill_between(taus, low, high, step="post", color=f"C{k}", alpha=0.15)
+        ax.set(xlabel=f"return τ ({metric} evaluation of a run)", title=f"{metric} evaluation",
+               ylim=(-0.02, 1.02))
+        ax.grid(alpha=0.3)
+        ax.legend(fontsize=8, loc="lower left")
+    axes[0][0].set_ylabel("fraction of runs with a return above τ")
+    if title:
+        fig.suptitle(title)
+    fig.tight_layout()
     return fig

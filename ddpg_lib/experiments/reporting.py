@@ -52,7 +52,7 @@ def _summary(runs: Sequence[RunResult], prefix: str = "") -> dict[str, str]:
 def _spread(values: np.ndarray) -> str:
     """Each seed's value in seed order, with fewer than ``MIN_SEEDS_FOR_INTERVAL`` seeds; otherwise the
     95% percentile bootstrap interval of their mean."""
-    from ddpg_lib.experiments.stats import bootstrap_mean_ci
+    from ddpg_lib.experiments.statistics import bootstrap_mean_ci
 
     if values.size < MIN_SEEDS_FOR_INTERVAL:
         return ", ".join(f"{v:.1f}" for v in values)
@@ -105,8 +105,7 @@ def _comparison(baseline: Sequence[RunResult] | None, runs: Sequence[RunResult],
     of the means (with its 95% bootstrap CI where both groups have ``MIN_SEEDS_FOR_INTERVAL`` seeds),
     Welch's p, and the probability that a run of ``runs`` beats one of ``baseline``; ``-`` throughout
     where there is no baseline."""
-    from ddpg_lib.experiments.aggregate import p_text
-    from ddpg_lib.experiments.stats import bootstrap_diff_ci, probability_of_improvement, welch_p_value
+    from ddpg_lib.experiments.statistics import bootstrap_diff_ci, p_text, probability_of_improvement, welch_p_value
 
     keys = (f"{ours} − {theirs} max (95% CI from {MIN_SEEDS_FOR_INTERVAL} seeds)", "Welch p", f"P({ours} > {theirs})")
     if not baseline:

@@ -7,9 +7,9 @@ from collections.abc import Mapping, Sequence
 import matplotlib.pyplot as plt
 import numpy as np
 
-from ddpg_lib.experiments.aggregate import seed_rows
 from ddpg_lib.experiments.cells import group_runs
 from ddpg_lib.experiments.grids import Experiment
+from ddpg_lib.experiments.statistics import seed_rows
 from ddpg_lib.run.config import PRESETS, TrainConfig
 from ddpg_lib.run.results import RunResult
 
@@ -64,7 +64,7 @@ def one_at_a_time_cells(experiment: Experiment, runs: Sequence[RunResult]) -> di
 
 
 def reach_rows(cells: Mapping[str, Sequence[RunResult]], threshold: float = PERFECT) -> list[dict[str, str]]:
-    """:func:`~ddpg_lib.experiments.aggregate.seed_rows` (each seed's best evaluation) with a last column:
+    """:func:`~ddpg_lib.experiments.statistics.seed_rows` (each seed's best evaluation) with a last column:
     how many seeds reached ``threshold``."""
     return [{**row, f"seeds at {threshold:.0f}": f"{sum(r.best >= threshold for r in m)} of {len(m)}"}
             for row, m in zip(seed_rows(cells), (m for m in cells.values() if m))]

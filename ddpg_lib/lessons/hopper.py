@@ -8,11 +8,10 @@ from pathlib import Path
 
 import numpy as np
 
-from ddpg_lib.experiments.aggregate import p_text, scores, seed_rows
 from ddpg_lib.experiments.gaits import CLASSES, classify_episode
 from ddpg_lib.experiments.grids import MUJOCO_SUFFIX, Experiment
 from ddpg_lib.experiments.naming import ALGO_LABELS, run_file_path, setting_label
-from ddpg_lib.experiments.stats import probability_of_improvement, welch_p_value
+from ddpg_lib.experiments.statistics import p_text, probability_of_improvement, scores, seed_rows, welch_p_value
 from ddpg_lib.lessons.committed import SIMULATOR_NAMES, cell_runs
 from ddpg_lib.run.config import TrainConfig
 from ddpg_lib.run.envs import make_env

@@ -2,11 +2,10 @@
 
 from collections.abc import Mapping, Sequence
 
-from ddpg_lib.experiments.aggregate import p_text, scores
 from ddpg_lib.experiments.gaits import describe
 from ddpg_lib.experiments.grids import Experiment
 from ddpg_lib.experiments.naming import ALGO_LABELS
-from ddpg_lib.experiments.stats import probability_of_improvement, welch_p_value
+from ddpg_lib.experiments.statistics import p_text, probability_of_improvement, scores, welch_p_value
 from ddpg_lib.lessons.committed import SIMULATOR_NAMES, cell_runs
 from ddpg_lib.run.results import RunResult
 

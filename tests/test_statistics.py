@@ -5,13 +5,13 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from ddpg_lib.experiments.aggregate import (
+from ddpg_lib.experiments.plotting import plot_performance_profiles
+from ddpg_lib.experiments.statistics import (
     iqm,
     iqm_interval,
     iqm_rows,
     p_text,
     performance_profile,
-    plot_performance_profiles,
     scores,
     seed_rows,
     stratified_resamples,

@@ -1,28 +1,81 @@
-"""Results over seeds, reported the way Agarwal et al. (NeurIPS 2021, "Deep Reinforcement Learning at
-the Edge of the Statistical Precipice") recommend; their estimators, written with numpy.
+"""Statistics across seeds, the report's and the field's, written with numpy and SciPy.
+
+- The report's: mean and std; with them, as tables show them, percentile bootstrap intervals of a mean
+  and of a difference of means (``scipy.stats.bootstrap``), Welch's t-test, and the probability of
+  improvement P(B > A), how often a run of one beats a run of the other (``notebooks/05``).
+- Agarwal et al. (NeurIPS 2021, "Deep Reinforcement Learning at the Edge of the Statistical Precipice"):
+  the interquartile mean (IQM) — the mean of the middle half of the runs, robust to one lucky or unlucky
+  seed and less noisy than the median — with a stratified bootstrap interval, and performance profiles,
+  the fraction of runs scoring above each threshold, with pointwise bootstrap bands. *Stratified*: a
+  resample draws each task's runs from that task's runs only; with one task (Hopper) it is the plain
+  bootstrap over runs.
 
 With three seeds an interval says little: a 95% percentile bootstrap over three values is their
 min-max (a resample of three copies of the smallest value has probability 1/27, more than 2.5%, and
-likewise for the largest), so :func:`seed_rows` shows the seeds themselves. With ten seeds,
-:func:`iqm_interval` gives the interquartile mean — the mean of the middle half of the runs, robust
-to one lucky or unlucky seed and less noisy than the median — with a stratified bootstrap interval,
-and :func:`performance_profile` the fraction of runs scoring above each threshold, with pointwise
-bootstrap bands. *Stratified*: a resample draws each task's runs from that task's runs only; with
-one task (Hopper) it is the plain bootstrap over runs.
-
-Introduced in ``notebooks/05_hopper_comparison``.
+likewise for the largest), so :func:`seed_rows` shows the seeds themselves.
 """
 
 from __future__ import annotations
 
+import warnings
 from collections.abc import Callable, Mapping, Sequence
 
-import matplotlib.pyplot as plt
 import numpy as np
 from numpy.typing import ArrayLike
 from scipy import stats
 
 from ddpg_lib.run.results import RunResult
+
+
+def bootstrap_mean_ci(values: ArrayLike, level: float = 0.95, n_resamples: int = 10_000,
+                      seed: int = 0) -> tuple[float, float]:
+    """Percentile bootstrap interval of the mean over seeds (``scipy.stats.bootstrap``): resample
+    ``values`` with replacement, take each resample's mean, report the ``(1 -+ level) / 2`` quantiles."""
+    x = np.asarray(values, dtype=np.float64)
+    if x.ndim != 1 or x.size == 0:
+        raise ValueError(f"values must be a non-empty 1-D array, got shape {x.shape}")
+    _check_level(level)
+    if np.all(x == x[0]):  # every resample has the same mean
+        return float(x[0]), float(x[0])
+    ci = stats.bootstrap((x,), np.mean, confidence_level=level, n_resamples=n_resamples, method="percentile",
+                         random_state=np.random.default_rng(seed)).confidence_interval
+    return float(ci.low), float(ci.high)
+
+
+def bootstrap_diff_ci(a: ArrayLike, b: ArrayLike, level: float = 0.95, n_resamples: int = 10_000,
+                      seed: int = 0) -> tuple[float, float]:
+    """Percentile bootstrap interval of ``mean(b) - mean(a)``, each group resampled on its own
+    (``scipy.stats.bootstrap`` with two independent samples)."""
+    x, y = np.asarray(a, dtype=np.float64), np.asarray(b, dtype=np.float64)
+    if x.size == 0 or y.size == 0:
+        raise ValueError("both groups need at least one value")
+    _check_level(level)
+    if np.all(x == x[0]) and np.all(y == y[0]):
+        return float(y[0] - x[0]), float(y[0] - x[0])
+    ci = stats.bootstrap((x, y), lambda u, v, axis=-1: v.mean(axis=axis) - u.mean(axis=axis),
+                         confidence_level=level, n_resamples=n_resamples, method="percentile",
+                         random_state=np.random.default_rng(seed)).confidence_interval
+    return float(ci.low), float(ci.high)
+
+
+def probability_of_improvement(a: ArrayLike, b: ArrayLike) -> float:
+    """P(B > A): the chance that a random run of ``b`` beats a random run of ``a`` (ties count half),
+    i.e. the Mann-Whitney U statistic of ``b`` divided by ``len(a) * len(b)`` (Agarwal et al., 2021)."""
+    x, y = np.asarray(a, dtype=np.float64), np.asarray(b, dtype=np.float64)
+    if x.size == 0 or y.size == 0:
+        raise ValueError("both groups need at least one value")
+    return float(stats.mannwhitneyu(y, x).statistic / (x.size * y.size))
+
+
+def welch_p_value(a: ArrayLike, b: ArrayLike) -> float:
+    """Two-sided p-value of Welch's t-test (unequal variances); NaN when it is undefined."""
+    x, y = np.asarray(a, dtype=np.float64), np.asarray(b, dtype=np.float64)
+    if x.size < 2 or y.size < 2 or (x.std() == 0 and y.std() == 0):
+        return float("nan")
+    with warnings.catch_warnings():  # one group of identical values (e.g. all 1000) is fine here
+        warnings.simplefilter("ignore", RuntimeWarning)
+        return float(stats.ttest_ind(x, y, equal_var=False).pvalue)
+
 
 METRICS: dict[str, Callable[[RunResult], float]] = {"best": lambda r: r.best, "final": lambda r: r.final}
 """What a run scores: ``best``, the max over evaluations (Table 1's), or ``final``, the last evaluation."""
@@ -62,9 +115,13 @@ def stratified_resamples(values: ArrayLike, n_resamples: int = 10_000, seed: int
     return np.take_along_axis(np.broadcast_to(x, picks.shape), picks, axis=1)
 
 
-def _percentiles(samples: np.ndarray, level: float) -> tuple[np.ndarray, np.ndarray]:
+def _check_level(level: float) -> None:
     if not 0.0 < level < 1.0:
         raise ValueError(f"level must lie in (0, 1), got {level}")
+
+
+def _percentiles(samples: np.ndarray, level: float) -> tuple[np.ndarray, np.ndarray]:
+    _check_level(level)
     low, high = np.percentile(samples, [50 * (1 - level), 50 * (1 + level)], axis=0)
     return low, high
 
@@ -119,28 +176,3 @@ def iqm_rows(cells: Mapping[str, Sequence[RunResult]], metrics: Sequence[str] = 
             row[f"IQM of {metric} [{level:.0%} CI]"] = f"{point:.0f} [{low:.0f}, {high:.0f}]"
         rows.append(row)
     return rows
-
-
-def plot_performance_profiles(cells: Mapping[str, Sequence[RunResult]], metrics: Sequence[str] = ("best", "final"),
-                              thresholds: ArrayLike | None = None, title: str = "") -> plt.Figure:
-    """One panel per metric: each cell's performance profile (fraction of runs above a return) with its
-    95% bootstrap band. ``thresholds`` default to 0 up to the largest score."""
-    fig, axes = plt.subplots(1, len(metrics), figsize=(6.0 * len(metrics), 3.8), squeeze=False, sharey=True)
-    everything = np.concatenate([scores(runs, m) for runs in cells.values() if runs for m in metrics])
-    taus = np.linspace(0.0, everything.max() * 1.02, 200) if thresholds is None else np.asarray(thresholds)
-    for ax, metric in zip(axes[0], metrics):
-        for k, (label, runs) in enumerate(cells.items()):
-            if not runs:
-                continue
-            profile, low, high = performance_profile(scores(runs, metric), taus)
-            ax.step(taus, profile, where="post", color=f"C{k}", label=f"{label} ({len(runs)} runs)")
-            ax.fill_between(taus, low, high, step="post", color=f"C{k}", alpha=0.15)
-        ax.set(xlabel=f"return τ ({metric} evaluation of a run)", title=f"{metric} evaluation",
-               ylim=(-0.02, 1.02))
-        ax.grid(alpha=0.3)
-        ax.legend(fontsize=8, loc="lower left")
-    axes[0][0].set_ylabel("fraction of runs with a return above τ")
-    if title:
-        fig.suptitle(title)
-    fig.tight_layout()
-    return fig
