@@ -16,7 +16,10 @@ from ddpg_lib.core.algorithms import (
 )
 from ddpg_lib.core.losses import squared_td_loss
 from ddpg_lib.core.replay import PriorityRule
-from ddpg_lib.experiments import ALGO_LABELS, PENDULUM, Experiment, cell_label, group_runs, markdown_table, run_id
+from ddpg_lib.experiments import Experiment, markdown_table, run_id
+from ddpg_lib.experiments.cells import group_runs
+from ddpg_lib.experiments.grids import PENDULUM
+from ddpg_lib.experiments.naming import ALGO_LABELS, cell_label
 from ddpg_lib.experiments.reporting import table_rows
 
 OBS, ACT = 3, 1

@@ -14,18 +14,10 @@ from scipy import stats
 from ddpg_lib import RunResult, TrainConfig, train
 from ddpg_lib.__main__ import main
 from ddpg_lib.experiments import (
-    ALGO_LABELS,
-    BUDGET_FIELDS,
     EXPERIMENTS,
-    FIELD_ROLES,
-    HOPPER,
-    PENDULUM,
     Experiment,
-    cell_label,
     experiment_configs,
     get_experiment,
-    group_runs,
-    is_done,
     load_runs,
     report,
     reproduce,
@@ -34,6 +26,10 @@ from ddpg_lib.experiments import (
     run_id,
     write_outputs,
 )
+from ddpg_lib.experiments.cells import group_runs
+from ddpg_lib.experiments.grids import HOPPER, PENDULUM
+from ddpg_lib.experiments.naming import ALGO_LABELS, BUDGET_FIELDS, FIELD_ROLES, cell_label
+from ddpg_lib.experiments.running import is_done
 from ddpg_lib.experiments.statistics import bootstrap_diff_ci, bootstrap_mean_ci, welch_p_value
 
 running_module = importlib.import_module("ddpg_lib.experiments.running")

@@ -14,7 +14,8 @@ from ddpg_lib import DDPG, Batch, PrioritizedReplayBuffer, TrainConfig, train
 from ddpg_lib.__main__ import _config_from_args as config_from_args
 from ddpg_lib.__main__ import build_parser
 from ddpg_lib.core.agent_config import AgentConfig
-from ddpg_lib.experiments import EXPERIMENTS, TD3_REPO_TRAINING, run_id
+from ddpg_lib.experiments import EXPERIMENTS, run_id
+from ddpg_lib.experiments.grids import TD3_REPO_TRAINING
 from ddpg_lib.run.config import PRESETS, with_preset
 
 OBS, ACT, B = 5, 1, 64

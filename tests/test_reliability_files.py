@@ -21,7 +21,8 @@ import torch
 
 from ddpg_lib import RunResult, TrainConfig, train
 from ddpg_lib.__main__ import main
-from ddpg_lib.experiments import is_done, load_runs, run_file_path, write_outputs
+from ddpg_lib.experiments import load_runs, run_file_path, write_outputs
+from ddpg_lib.experiments.running import is_done
 from ddpg_lib.run.checkpoint import check_training_state, load_checkpoint, save_checkpoint
 from ddpg_lib.run.config import EXECUTION_FIELDS, computation_differences
 from ddpg_lib.run.results import UncheckedRunFile, content_digest

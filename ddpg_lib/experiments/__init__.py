@@ -8,48 +8,27 @@ resumes from its checkpoint, and runs shared by several experiments (identical c
 - :mod:`~ddpg_lib.experiments.grids`: the :class:`Experiment` dataclass, with its layout, and the registry;
 - :mod:`~ddpg_lib.experiments.naming`: run ids, cell keys and labels, and the roles of config fields;
 - :mod:`~ddpg_lib.experiments.running`: running a grid (processes or Ray) and :func:`reproduce`;
-- :mod:`~ddpg_lib.experiments.reporting`: tables and figures from run files, and :func:`report`.
+- :mod:`~ddpg_lib.experiments.reporting`: tables and figures from run files, and :func:`report`;
+- :mod:`~ddpg_lib.experiments.statistics`: statistics across seeds.
+
+This package exports what a user of the grids calls; everything else is imported from its module.
 """
 
-from ddpg_lib.experiments.cells import Groups, group_runs, load_runs, markdown_table
+from ddpg_lib.experiments.cells import load_runs, markdown_table
 from ddpg_lib.experiments.grids import (
-    ALL,
-    DEFAULT_SEEDS,
     EXPERIMENTS,
     FIGURE1_SCHEDULES,
-    HOPPER,
-    PENDULUM,
-    REPORT_FIGURE1,
-    REPORT_TABLE1,
-    TD3_REPO,
-    TD3_REPO_TRAINING,
     Experiment,
     experiment_configs,
     experiment_names,
     get_experiment,
 )
-from ddpg_lib.experiments.naming import (
-    ALGO_LABELS,
-    BUDGET_FIELDS,
-    FIELD_ROLES,
-    MAX_TAGS_LENGTH,
-    cell_key,
-    cell_label,
-    fields_with,
-    run_file_path,
-    run_id,
-    setting_label,
-    short_env,
-    variant_label,
-)
-from ddpg_lib.experiments.reporting import behaviour_counts, behaviour_rows, report, table_rows, write_outputs
-from ddpg_lib.experiments.running import GridIncomplete, is_done, reproduce, run_configs, run_one
+from ddpg_lib.experiments.naming import run_file_path, run_id
+from ddpg_lib.experiments.reporting import report, write_outputs
+from ddpg_lib.experiments.running import GridIncomplete, reproduce, run_configs
 
 __all__ = [
-    "ALGO_LABELS", "ALL", "BUDGET_FIELDS", "DEFAULT_SEEDS", "EXPERIMENTS", "FIELD_ROLES", "FIGURE1_SCHEDULES",
-    "HOPPER", "MAX_TAGS_LENGTH", "PENDULUM", "REPORT_FIGURE1", "REPORT_TABLE1", "TD3_REPO", "TD3_REPO_TRAINING",
-    "Experiment", "GridIncomplete", "Groups", "behaviour_counts", "behaviour_rows", "cell_key", "cell_label",
-    "experiment_configs", "experiment_names", "fields_with", "get_experiment", "group_runs", "is_done",
-    "load_runs", "markdown_table", "report", "reproduce", "run_configs", "run_file_path", "run_id", "run_one",
-    "setting_label", "short_env", "table_rows", "variant_label", "write_outputs",
+    "EXPERIMENTS", "FIGURE1_SCHEDULES", "Experiment", "GridIncomplete", "experiment_configs", "experiment_names",
+    "get_experiment", "load_runs", "markdown_table", "report", "reproduce", "run_configs", "run_file_path",
+    "run_id", "write_outputs",
 ]
