@@ -25,7 +25,7 @@ incrementally, from its sum tree. Arguments are checked with :mod:`ddpg_lib.core
 from __future__ import annotations
 
 from dataclasses import dataclass
-from typing import Any
+from typing import Any, ClassVar
 
 import numpy as np
 from numpy.typing import ArrayLike
@@ -166,6 +166,7 @@ class Batch:
     weights: np.ndarray  # (B,) float32
     indices: np.ndarray  # (B,) int64
     discount: np.ndarray | None = None  # (B,) float32, n-step buffers only
+    MATRICES: ClassVar[tuple[str, ...]] = ("obs", "action", "next_obs")  # (B, n); every other field is (B,)
 
     def __post_init__(self) -> None:
         batch_fields(self)

@@ -18,6 +18,7 @@ without numba; a numpy ``isfinite(...).all()`` costs more for the short arrays o
 
 from __future__ import annotations
 
+import dataclasses
 import math
 import numbers
 from typing import Any
@@ -252,40 +253,35 @@ def strict_flag(name: str, value: Any) -> bool:
     return value
 
 
-# A minibatch's fields: (name, number of dimensions, dtype kinds allowed), in the order of ``Batch``.
-_BATCH_FIELDS = (("obs", 2, "f"), ("action", 2, "f"), ("reward", 1, "f"), ("next_obs", 2, "f"),
-                 ("terminated", 1, "f"), ("weights", 1, "f"), ("indices", 1, "iu"))
 _FLOAT32 = np.dtype(np.float32)
 
 
 def batch_fields(batch: Any) -> None:
-    """Raise an error naming the field unless every field of ``batch`` (a ``Batch``) is a numpy array,
-    ``obs``, ``action`` and ``next_obs`` of shape ``(B, ...)``, the others of shape ``(B,)`` (``discount`` may
-    be None), with one
-    ``B >= 1`` throughout and ``next_obs`` of the shape of ``obs``; the float fields float32 (what the
-    networks compute in), ``indices`` integers. Nothing is broadcast: a ``(1,)`` reward on an 8-row batch
-    is an error, not 8 equal rewards."""
+    """Raise an error naming the field unless every field of ``batch`` (a ``Batch``, whose dataclass fields
+    this walks) is a numpy array: those of ``batch.MATRICES`` of shape ``(B, n)``, the others ``(B,)``, with
+    one ``B >= 1`` throughout and ``next_obs`` of the shape of ``obs``; ``indices`` integers, the others
+    float32 (what the networks compute in); a field whose default is None (``discount``) may be None.
+    Nothing is broadcast: a ``(1,)`` reward on an 8-row batch is an error, not 8 equal rewards."""
     rows = None
-    for name, ndim, kinds in _BATCH_FIELDS:
-        value = getattr(batch, name)
+    for field in dataclasses.fields(batch):
+        name, value = field.name, getattr(batch, field.name)
+        if value is None and field.default is None:
+            continue
         if type(value) is not np.ndarray:
             raise TypeError(f"batch.{name} must be a numpy array, got {type(value).__name__}")
+        ndim = 2 if name in batch.MATRICES else 1
         if rows is None:
             rows = value.shape[0] if value.ndim == ndim else None
         if value.ndim != ndim or value.shape[0] != rows:
             b = "B" if rows is None else rows
-            want = f"({b}, n)" if ndim == 2 else f"({b},)"
-            raise ValueError(f"batch.{name} must have shape {want}, one row per transition; got {value.shape}")
-        if value.dtype.kind not in kinds or (kinds == "f" and value.dtype != _FLOAT32):
-            kind = "float32" if kinds == "f" else "integers"
+            raise ValueError(f"batch.{name} must have shape {f'({b}, n)' if ndim == 2 else f'({b},)'}, one row "
+                             f"per transition; got {value.shape}")
+        integers = name == "indices"
+        if (value.dtype.kind not in "iu") if integers else (value.dtype != _FLOAT32):
+            kind = "integers" if integers else "float32"
             raise TypeError(f"batch.{name} must be {kind}, got dtype {value.dtype}")
     if not rows:
         raise ValueError("a batch must hold at least one transition, got 0")
-    discount = batch.discount  # an n-step batch's gamma^k, else None
-    if discount is not None and (type(discount) is not np.ndarray or discount.shape != (rows,)
-                                 or discount.dtype != _FLOAT32):
-        raise TypeError(f"batch.discount must be None or a float32 numpy array of shape ({rows},), got "
-                        f"{type(discount).__name__} {getattr(discount, 'shape', '')} {getattr(discount, 'dtype', '')}")
     if batch.next_obs.shape != batch.obs.shape:
         raise ValueError(f"batch.next_obs must have the shape of batch.obs, {batch.obs.shape}; "
                          f"got {batch.next_obs.shape}")
