@@ -129,7 +129,8 @@ BAD_BATCHES = [
     ("next_obs", np.zeros((7, 3), np.float32)), ("next_obs", np.zeros((8, 4), np.float32)),
     ("action", np.zeros(8, np.float32)), ("obs", np.zeros((8, 3))), ("reward", [0.0] * 8),
     ("indices", np.arange(8.0)), ("weights", torch.ones(8)), ("obs", np.float32(0.0)),
-    ("indices", np.arange(4)),
+    ("indices", np.arange(4)), ("discount", np.ones(8)), ("discount", np.ones(7, np.float32)),
+    ("discount", [0.99] * 8),
 ]
 
 
@@ -137,6 +138,11 @@ BAD_BATCHES = [
 def test_a_malformed_batch_is_refused_where_it_is_built_naming_the_field(name, value):
     with pytest.raises((TypeError, ValueError), match=f"batch.{name}"):
         Batch(**{**_fields(), name: value})
+
+
+def test_a_one_step_batch_has_no_discount_and_an_n_step_batch_one_float32_per_row():
+    assert Batch(**_fields()).discount is None
+    assert Batch(**_fields(), discount=np.full(8, 0.99**3, np.float32)).discount.shape == (8,)
 
 
 def test_an_empty_batch_is_refused():
