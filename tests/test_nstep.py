@@ -131,6 +131,9 @@ def test_window_arguments_and_states_are_checked():
     window = NStepWindow(3, 0.9)
     with pytest.raises(TypeError, match="truncated"):
         window.push([0.0], [0.0], 1.0, [1.0], terminated=False, truncated="no")
+    with pytest.raises(TypeError, match="truncated"):  # checked even where terminated ends the episode anyway
+        window.push([0.0], [0.0], 1.0, [1.0], terminated=True, truncated="no")
+    assert len(window) == 0  # a refused step is not stored
     big = NStepWindow(5, 0.9)
     for t in range(4):
         big.push([t], [0.0], 1.0, [t + 1], False, False)

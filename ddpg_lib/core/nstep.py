@@ -57,13 +57,14 @@ class NStepWindow:
     def push(self, obs: ArrayLike, action: ArrayLike, reward: float, next_obs: ArrayLike,
              terminated: bool, truncated: bool) -> list[NStepTransition]:
         """Add the step ``(s_t, a_t, r_t, s_{t+1})``; return the transitions that are now complete."""
-        ended = flag("terminated", terminated) or flag("truncated", truncated)
+        terminated, truncated = flag("terminated", terminated), flag("truncated", truncated)  # both checked
+        ended = terminated or truncated
         self.steps.append((np.array(obs, dtype=np.float32), np.array(action, dtype=np.float32),
                            number("reward", reward)))
         next_obs = np.array(next_obs, dtype=np.float32)
         done = []
         while self.steps and (ended or len(self.steps) == self.n):
-            done.append(self._oldest(next_obs, bool(terminated)))
+            done.append(self._oldest(next_obs, terminated))
             self.steps.popleft()
         return done
 
