@@ -114,3 +114,14 @@ def long_functions(path: Path) -> list[str]:
 def test_no_function_is_longer_than_sixty_lines(module):
     """Short enough to read at a glance: docstring included, at most ``MAX_FUNCTION_LINES`` lines."""
     assert not long_functions(modules()[module]), f"{module}: {long_functions(modules()[module])}"
+
+
+RUN_LEVEL_NAMES = ("TrainConfig", "eval_every", "eval_episodes", "checkpoint_every", "run_id")
+"""What a run is made of: core's agent, buffers and algorithms neither import nor name it (a beta
+schedule's horizon, ``total_steps``, is its own argument)."""
+
+
+@pytest.mark.parametrize("module", [name for name in sorted(modules()) if layer_of(name) == 0])
+def test_core_knows_nothing_about_runs(module):
+    text = modules()[module].read_text()
+    assert not [name for name in RUN_LEVEL_NAMES if name in text], module

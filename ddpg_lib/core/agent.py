@@ -66,7 +66,7 @@ class DDPG:
         action_low, action_high: the environment's action bounds (arrays of ``act_dim``).
         config: the agent's own settings (:class:`~ddpg_lib.core.agent_config.AgentConfig`: ``gamma``,
             ``tau``, learning rates, noise, ...); the report's if omitted. A run passes
-            ``TrainConfig.agent_config()``.
+            its config's ``agent_config()``.
         seed: seeds the exploration noise and random warm-up actions (a run passes its own, see
             :func:`ddpg_lib.run.seeding.generator_seeds`).
             Network initialisation uses torch's global RNG: seed it with ``torch.manual_seed`` first.
@@ -76,7 +76,7 @@ class DDPG:
                  config: AgentConfig | None = None, seed: int | np.random.SeedSequence = 0) -> None:
         self.config = config = config if config is not None else AgentConfig()
         if not isinstance(config, AgentConfig):
-            hint = "; a run's TrainConfig gives it with .agent_config()" if hasattr(config, "agent_config") else ""
+            hint = "; a run's config gives it with .agent_config()" if hasattr(config, "agent_config") else ""
             raise TypeError(f"config must be an AgentConfig, got {type(config).__name__}{hint}")
         self.device = resolve_device(config.device)
         self.obs_dim, self.act_dim = integer("obs_dim", obs_dim, 1, MAX_DIM), integer("act_dim", act_dim, 1, MAX_DIM)

@@ -4,8 +4,8 @@ Networks (batch norm, the output layers' init), the two Adam optimisers (learnin
 L2 decay and its scope), the Bellman target and the soft update (gamma, tau), the critic's loss (by
 algorithm; LAP and PAL use their priority floor kappa as the Huber threshold), the exploration noise and
 the device. Defaults are the report's protocol. A run's config
-(:class:`ddpg_lib.run.config.TrainConfig`) holds these fields among its own and gives them to the agent
-with :meth:`~ddpg_lib.run.config.TrainConfig.agent_config`.
+(:mod:`ddpg_lib.run.config`) holds these fields among its own and gives them to the agent with its
+``agent_config()``.
 """
 
 from __future__ import annotations
@@ -20,7 +20,7 @@ from ddpg_lib.core.validation import choice, number, strict_flag
 NOISES = ("gaussian", "ou")
 DEVICES = ("auto", "cpu", "cuda")
 FINAL_INITS = ("small", "torch")
-# The bounds of the agent's numbers (TrainConfig checks the same fields against the same table).
+# The bounds of the agent's numbers (a run's config checks the same fields against the same table).
 AGENT_NUMBER_BOUNDS = {
     "gamma": dict(ge=0.0, le=1.0), "tau": dict(gt=0.0, le=1.0), "actor_lr": dict(gt=0.0, le=1.0),
     "critic_lr": dict(gt=0.0, le=1.0), "critic_weight_decay": dict(ge=0.0, le=1.0),

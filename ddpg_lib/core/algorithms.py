@@ -1,4 +1,4 @@
-"""One record per algorithm: everything the library asks about the algorithm ``TrainConfig.algo`` names.
+"""One record per algorithm: everything the library asks about the algorithm a config's ``algo`` names.
 
 An :class:`Algorithm` holds its label (in tables and legends), its replay buffer and its critic loss,
 and whether it weights that loss by importance-sampling weights, which is what a beta schedule sets
@@ -14,14 +14,15 @@ and whether it weights that loss by importance-sampling weights, which is what a
 ============  ==========================  ==============================  ================================
 
 LAP and PAL: Fujimoto, Meger & Precup (2020), see :mod:`ddpg_lib.core.losses`. A new algorithm is one
-record, here or in user code, given to :func:`register_algorithm`: from then on ``TrainConfig(algo=name)``
-is valid, ``train`` builds its buffer and loss, grids iterate its beta schedules (or not), and run
+record, here or in user code, given to :func:`register_algorithm`: from then on a run's config
+takes ``algo=name``, ``train`` builds its buffer and loss, grids iterate its beta schedules (or not), and run
 names, tables and legends carry its label.
 
 The built-in records import their buffers and losses when they build one, so that checking a config
 (which looks up ``ALGORITHMS``) loads neither numba nor torch. A record's ``config`` arguments are
-:class:`~ddpg_lib.run.config.TrainConfig` instances, typed ``Any`` here because ``config.py`` imports
-this module to check ``algo``.
+settings read by name: the buffer factories read a run's buffer fields (``buffer_size``, ``alpha``,
+``eps``, ``per_skip_newest``, ``lap_alpha``, ``lap_min_priority``, ``n_step``), the loss factories an
+:class:`~ddpg_lib.core.agent_config.AgentConfig`'s (``lap_alpha``, ``lap_min_priority``).
 """
 
 from __future__ import annotations
@@ -47,10 +48,10 @@ NAME_PATTERN = re.compile(r"[a-z][a-z0-9]*(_[a-z0-9]+)*")
 
 @dataclass(frozen=True)
 class Algorithm:
-    """What one value of ``TrainConfig.algo`` is. Checked at construction; see :func:`register_algorithm`."""
+    """What one value of a config's ``algo`` is. Checked at construction; see :func:`register_algorithm`."""
 
     name: str
-    """The value of ``TrainConfig.algo`` (and the second part of every run id)."""
+    """The value of a config's ``algo`` (and the second part of every run id)."""
     label: str
     """How tables and legends name it, e.g. ``DDPG + PER``."""
     make_buffer: BufferFactory
@@ -154,8 +155,8 @@ ALGORITHMS: Mapping[str, Algorithm] = MappingProxyType(_REGISTRY)
 
 
 def register_algorithm(algorithm: Algorithm) -> Algorithm:
-    """Add ``algorithm`` to :data:`ALGORITHMS` and return it; ``TrainConfig(algo=algorithm.name)`` then
-    trains it. Refuses a name or a label that another algorithm has (labels key tables and legends).
+    """Add ``algorithm`` to :data:`ALGORITHMS` and return it; a run's config with ``algo=algorithm.name``
+    then trains it. Refuses a name or a label that another algorithm has (labels key tables and legends).
 
     The registry is the process's: runs trained in other processes (``--jobs``, Ray) see an algorithm
     registered where they import it, e.g. by the module that defines it."""

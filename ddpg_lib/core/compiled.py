@@ -1,4 +1,4 @@
-"""The update with its forward and backward passes compiled: ``TrainConfig(compile_update=True)``.
+"""The update with its forward and backward passes compiled: a run's ``compile_update=True``.
 
 The four steps of :meth:`ddpg_lib.core.agent.DDPG.update`, with the two gradient computations written as
 functions of the parameters (``torch.func.functional_call`` and ``grad_and_value``), traced once into
@@ -45,7 +45,7 @@ class CompiledUpdate:
     """``DDPG.update`` for one agent, with compiled gradient passes: ``CompiledUpdate(agent)(batch)`` does
     what ``agent.update(batch)`` does, to float rounding, and returns the same :class:`UpdateStats`.
 
-    ``TrainConfig`` refuses ``compile_update`` with ``batch_norm``: batch normalisation updates running
+    A run's config refuses ``compile_update`` with ``batch_norm``: batch normalisation updates running
     statistics inside the forward pass, which these functional passes do not carry."""
 
     def __init__(self, agent: DDPG) -> None:

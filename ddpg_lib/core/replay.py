@@ -44,7 +44,7 @@ from ddpg_lib.core.validation import (
     seed_value,
 )
 
-# The largest sizes a buffer accepts (TrainConfig's bounds for the capacity and the batch, and a bound on
+# The largest sizes a buffer accepts (a run config's bounds for the capacity and the batch, and a bound on
 # a vector's length): beyond them an argument is a mistake, which numpy would answer with a MemoryError.
 MAX_CAPACITY, MAX_SAMPLE, MAX_DIM = MAX_BUFFER, MAX_BATCH, 100_000
 
@@ -57,7 +57,7 @@ def sampling_probabilities(td_errors: ArrayLike, alpha: float, eps: float = 1e-6
     ``alpha = 0`` is uniform, ``alpha = 1`` proportional to ``|delta|``. The buffer keeps the
     numerators ``p_i^alpha`` in its sum tree and the denominator is the tree's total.
     """
-    alpha = number("alpha", alpha, ge=0.0, le=10.0)  # TrainConfig's range: 0 uniform, 1 proportional
+    alpha = number("alpha", alpha, ge=0.0, le=10.0)  # a run config's range: 0 uniform, 1 proportional
     eps = number("eps", eps, ge=0.0)
     p = (np.abs(np.asarray(td_errors, dtype=np.float64)) + eps) ** alpha
     return p / p.sum()
