@@ -59,6 +59,7 @@ if "google.colab" in sys.modules:
         subprocess.run(["git", "clone", "--depth", "1", "--quiet", url, "ddpg-per"], check=True)
         subprocess.run([sys.executable, "-m", "pip", "install", "--quiet", "-e", "ddpg-per"], check=True)
     sys.path.insert(0, os.path.abspath("ddpg-per"))
+from ddpg_lib.core.algorithms import ALGORITHMS
 from ddpg_lib.lessons.notebook_setup import prepare_notebook
 
 prepare_notebook()
@@ -69,7 +70,7 @@ import torch
 from IPython.display import Markdown, display
 
 from ddpg_lib.experiments import load_runs, markdown_table
-from ddpg_lib.experiments.naming import ALGO_LABELS, setting_label
+from ddpg_lib.experiments.naming import setting_label
 from ddpg_lib.experiments.plotting import plot_performance_profiles, plot_seeds
 from ddpg_lib.experiments.quick import reduce_in_quick
 from ddpg_lib.experiments.statistics import iqm_interval, iqm_rows, performance_profile
@@ -362,7 +363,7 @@ for sim, policies in shown.items():
         for episodes, ev in (("best evaluation in training", lesson.recorded(run)),
                              ("10 fresh episodes", lesson.replay(run, results))):
             if ev is not None:
-                rows.append({"simulator": sim, "policy": f"{kind}: {ALGO_LABELS[run.config['algo']]}, seed "
+                rows.append({"simulator": sim, "policy": f"{kind}: {ALGORITHMS[run.config['algo']].label}, seed "
                              f"{run.seed}, {setting_label(TrainConfig.from_dict(run.config))}",
                              "episodes": episodes, "gait": lesson.gait(ev), "return": f"{ev.returns.mean():.0f}",
                              "length": f"{ev.lengths.mean():.0f}", "forward (m)": f"{ev.distances.mean():.2f}",
@@ -391,7 +392,7 @@ from ddpg_lib.run.policy import load_policy
 kinds = sorted(shown[SIM], reverse=True)  # standing, then hopping
 animation, returns = animate_side_by_side(
     [load_policy(lesson.committed_actor(shown[SIM][kind], results)) for kind in kinds],
-    [f"{kind}: {ALGO_LABELS[shown[SIM][kind].config['algo']]}, seed {shown[SIM][kind].seed}" for kind in kinds],
+    [f"{kind}: {ALGORITHMS[shown[SIM][kind].config['algo']].label}, seed {shown[SIM][kind].seed}" for kind in kinds],
     HOPPER_ENV, seed=0, max_steps=reduce_in_quick(1000, 40), every=25, fps=8, size=(240, 180)) if kinds else (None, [])
 if animation is not None:
     print("this episode's returns: " + ", ".join(f"{kind} {ret:.0f}" for kind, ret in zip(kinds, returns)))

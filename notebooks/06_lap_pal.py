@@ -60,6 +60,7 @@ if "google.colab" in sys.modules:
         subprocess.run(["git", "clone", "--depth", "1", "--quiet", url, "ddpg-per"], check=True)
         subprocess.run([sys.executable, "-m", "pip", "install", "--quiet", "-e", "ddpg-per"], check=True)
     sys.path.insert(0, os.path.abspath("ddpg-per"))
+from ddpg_lib.core.algorithms import ALGORITHMS
 from ddpg_lib.lessons.notebook_setup import prepare_notebook
 
 prepare_notebook()
@@ -76,7 +77,6 @@ from ddpg_lib import LossAdjustedReplayBuffer, TrainConfig, train
 from ddpg_lib.core.losses import huber_loss, pal_loss
 from ddpg_lib.core.replay import PriorityRule, is_weights, lap_priorities, sampling_probabilities
 from ddpg_lib.experiments import load_runs, markdown_table
-from ddpg_lib.experiments.naming import ALGO_LABELS
 from ddpg_lib.experiments.plotting import plot_seeds
 from ddpg_lib.experiments.quick import quick_run, reduce_in_quick
 from ddpg_lib.experiments.statistics import scores, welch_p_value
@@ -275,7 +275,7 @@ for algo in ("ddpg_lap", "ddpg_pal"):
 committed = {algo: lesson.cells(pair[SIMULATOR], runs, "pendulum", seeds=(0,))[algo] for algo in live}
 fig, axes = plt.subplots(1, 2, figsize=(12, 3.8))
 for k, (algo, run) in enumerate(live.items()):
-    label = ALGO_LABELS[algo]
+    label = ALGORITHMS[algo].label
     axes[0].plot(run.eval_steps, run.eval_means, "o", ms=4, color=f"C{k}", label=f"{label}, live")
     for full in committed[algo]:
         axes[0].plot(full.eval_steps, full.eval_means, color=f"C{k}", lw=1, label=f"{label}, committed run")
@@ -292,10 +292,10 @@ for algo, run in live.items():
     for full in committed[algo]:
         same = [np.array_equal(a, b) for a, b in zip(run.eval_returns, full.eval_returns)]
         first_diff = same.index(False) if False in same else len(same)
-        print(f"{ALGO_LABELS[algo]}: the first {first_diff} of the live run's {len(same)} evaluations equal "
+        print(f"{ALGORITHMS[algo].label}: the first {first_diff} of the live run's {len(same)} evaluations equal "
               "the committed run's")
     if not committed[algo]:
-        print(f"{ALGO_LABELS[algo]}: the committed run of seed 0 is missing (see the line above the live run)")
+        print(f"{ALGORITHMS[algo].label}: the committed run of seed 0 is missing (see the line above the live run)")
 
 # %% [markdown]
 # **What a live run shows at this budget.** On both simulators the committed runs learn the pendulum
@@ -352,7 +352,7 @@ if RERUN:
 # %%
 for task in ("pendulum", "hopper"):
     plot_seeds({f"{SIMULATOR_NAMES[sim]}: {task_id(task, sim)}":
-                {ALGO_LABELS[algo]: members for algo, members in lesson.cells(experiment, runs, task).items()}
+                {ALGORITHMS[algo].label: members for algo, members in lesson.cells(experiment, runs, task).items()}
                 for sim, experiment in pair.items()})
     plt.show()
 
@@ -611,7 +611,7 @@ else:
             if members:
                 ratio = np.median(scores(members, "final") / scores(members, "best"))
                 assert np.isclose(kept[(simulator, algo)], ratio), (simulator, algo)
-    print("Correct: " + "; ".join(f"{SIMULATOR_NAMES[s]} {ALGO_LABELS[a]} {v:.2f}" for (s, a), v in kept.items()))
+    print("Correct: " + "; ".join(f"{SIMULATOR_NAMES[s]} {ALGORITHMS[a].label} {v:.2f}" for (s, a), v in kept.items()))
 
 # %% [markdown]
 # 4. Lesson 3's trap began with terminal transitions taking a large share of the priority mass. Give one

@@ -68,6 +68,7 @@ if "google.colab" in sys.modules:
         subprocess.run(["git", "clone", "--depth", "1", "--quiet", url, "ddpg-per"], check=True)
         subprocess.run([sys.executable, "-m", "pip", "install", "--quiet", "-e", "ddpg-per"], check=True)
     sys.path.insert(0, os.path.abspath("ddpg-per"))
+from ddpg_lib.core.algorithms import ALGORITHMS
 from ddpg_lib.lessons.notebook_setup import prepare_notebook
 
 prepare_notebook()
@@ -85,7 +86,6 @@ from ddpg_lib.core.agent import DDPG
 from ddpg_lib.core.nstep import NStepWindow
 from ddpg_lib.experiments import get_experiment, load_runs, markdown_table, run_id
 from ddpg_lib.experiments.cells import find_cell
-from ddpg_lib.experiments.naming import ALGO_LABELS
 from ddpg_lib.experiments.plotting import plot_seeds
 from ddpg_lib.experiments.quick import quick_mode, quick_run
 from ddpg_lib.experiments.reporting import MIN_SEEDS_FOR_INTERVAL
@@ -512,7 +512,7 @@ def comparison_table(cells, metric="best"):
 
 def versus(experiment, env_id, seeds=SEEDS):
     """{"DDPG": runs, "DDPG + PER": runs} of `experiment` on `env_id`, seeds `seeds`."""
-    return {ALGO_LABELS[a]: on_seeds(find_cell(experiment, runs, env_id, a), seeds) for a in ("ddpg", "ddpg_per")}
+    return {ALGORITHMS[a].label: on_seeds(find_cell(experiment, runs, env_id, a), seeds) for a in ("ddpg", "ddpg_per")}
 
 
 # %% [markdown]
@@ -598,7 +598,7 @@ display(Markdown(markdown_table(comparison_table(enough) + comparison_table(enou
 # the first update: the seeds are paired only that far, so the comparison treats them as two groups.
 
 # %%
-nstep = {f"{env_id}, {ALGO_LABELS[algo]}": {f"n = {n}": on_seeds(find_cell(NSTEP, runs, env_id, algo, n_step=n))
+nstep = {f"{env_id}, {ALGORITHMS[algo].label}": {f"n = {n}": on_seeds(find_cell(NSTEP, runs, env_id, algo, n_step=n))
                                             for n in (1, 3)}
          for env_id in NSTEP.envs for algo in NSTEP.algos}
 display(Markdown("**Each seed, seeds 0–2**\n\n" + markdown_table(seed_table(nstep))))

@@ -19,7 +19,7 @@ from ddpg_lib.core.replay import PriorityRule
 from ddpg_lib.experiments import Experiment, markdown_table, run_id
 from ddpg_lib.experiments.cells import group_runs
 from ddpg_lib.experiments.grids import PENDULUM
-from ddpg_lib.experiments.naming import ALGO_LABELS, cell_label
+from ddpg_lib.experiments.naming import cell_label
 from ddpg_lib.experiments.reporting import table_rows
 
 OBS, ACT = 3, 1
@@ -27,8 +27,7 @@ OBS, ACT = 3, 1
 
 def test_the_four_built_in_records():
     assert list(ALGORITHMS) == ["ddpg", "ddpg_per", "ddpg_lap", "ddpg_pal"]
-    assert dict(ALGO_LABELS) == {"ddpg": "DDPG", "ddpg_per": "DDPG + PER", "ddpg_lap": "DDPG + LAP",
-                                 "ddpg_pal": "DDPG + PAL"}
+    assert [a.label for a in ALGORITHMS.values()] == ["DDPG", "DDPG + PER", "DDPG + LAP", "DDPG + PAL"]
     assert [a for a, record in ALGORITHMS.items() if record.importance_weights] == ["ddpg_per"]
     buffers = {algo: ALGORITHMS[algo].make_buffer(TrainConfig(algo=algo, buffer_size=10), OBS, ACT, 0)
                for algo in ALGORITHMS}
@@ -116,7 +115,7 @@ def test_a_registered_toy_algorithm_trains_and_is_named_labelled_and_gridded(toy
     assert seen["min_weights"][0] == 1.0 and min(seen["min_weights"]) < 1.0  # IS weights, beta rising from 0
     assert run.log["beta"][-1] == pytest.approx(299 / 300)
 
-    assert ALGO_LABELS["ddpg_toy"] == "DDPG + toy"
+    assert ALGORITHMS["ddpg_toy"].label == "DDPG + toy"
     assert run_id(config).startswith(f"{PENDULUM}__ddpg_toy__beta-linear_0_1__")
     grid = Experiment("toy", "DDPG + toy beside DDPG", envs=(PENDULUM,), algos=("ddpg", "ddpg_toy"),
                       schedules=("constant:0", "linear:0:1"), fixed=tiny, baseline="ddpg")
@@ -135,6 +134,6 @@ def test_an_unregistered_algorithm_is_refused_again(toy):
     try:
         with pytest.raises(ValueError, match="algo must be one of \\['ddpg', 'ddpg_per', 'ddpg_lap', 'ddpg_pal'\\]"):
             TrainConfig(algo="ddpg_toy")
-        assert "ddpg_toy" not in ALGO_LABELS
+        assert "ddpg_toy" not in ALGORITHMS
     finally:
         register_algorithm(toy[0])  # for the fixture to remove

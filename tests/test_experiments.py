@@ -13,6 +13,7 @@ from scipy import stats
 
 from ddpg_lib import RunResult, TrainConfig, train
 from ddpg_lib.__main__ import main
+from ddpg_lib.core.algorithms import ALGORITHMS
 from ddpg_lib.experiments import (
     EXPERIMENTS,
     Experiment,
@@ -28,7 +29,7 @@ from ddpg_lib.experiments import (
 )
 from ddpg_lib.experiments.cells import group_runs
 from ddpg_lib.experiments.grids import HOPPER, PENDULUM
-from ddpg_lib.experiments.naming import ALGO_LABELS, BUDGET_FIELDS, FIELD_ROLES, cell_label
+from ddpg_lib.experiments.naming import BUDGET_FIELDS, FIELD_ROLES, cell_label
 from ddpg_lib.experiments.running import is_done
 from ddpg_lib.experiments.statistics import bootstrap_diff_ci, bootstrap_mean_ci, welch_p_value
 
@@ -303,11 +304,11 @@ def test_cell_labels_are_derived_from_each_experiments_configs(name):
         assert panel.startswith(config.env_id.replace("BulletEnv-v0", "").replace("-v5", ""))
         assert ("(MuJoCo)" in panel) == config.env_id.endswith("-v5")
         if experiment.curves == "algo":
-            assert curve == ALGO_LABELS[config.algo]
+            assert curve == ALGORITHMS[config.algo].label
         elif experiment.curves == "beta":
             assert curve == "beta " + config.beta_schedule.replace(":", " ")
         else:  # the fields the cell changes from the defaults, each with its value; else the defaults
-            assert panel.endswith(ALGO_LABELS[config.algo]) and experiment.varied
+            assert panel.endswith(ALGORITHMS[config.algo].label) and experiment.varied
             changed = _changed_fields(config, experiment.varied)
             if changed:
                 assert curve == ", ".join(f"{k}={getattr(config, k)}" for k in sorted(changed))

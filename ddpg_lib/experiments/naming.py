@@ -10,7 +10,6 @@ from __future__ import annotations
 import dataclasses
 import hashlib
 import os
-from collections.abc import Iterator, Mapping
 from pathlib import Path
 from typing import Any
 
@@ -44,24 +43,6 @@ POSITIONAL_FIELDS = fields_with("grid", "seed")  # in every run id, never as a t
 BUDGET_FIELDS = fields_with("seed", "budget", "execution")  # runs differing only in these share a cell
 
 MAX_TAGS_LENGTH = 120  # longer tag lists are shortened to a digest: file names stay under 255 bytes
-
-
-class _AlgoLabels(Mapping[str, str]):
-    """Each registered algorithm's label, ``ALGORITHMS[algo].label``, read at every access (so that an
-    algorithm registered later is labelled too)."""
-
-    def __getitem__(self, algo: str) -> str:
-        return ALGORITHMS[algo].label
-
-    def __iter__(self) -> Iterator[str]:
-        return iter(ALGORITHMS)
-
-    def __len__(self) -> int:
-        return len(ALGORITHMS)
-
-
-ALGO_LABELS: Mapping[str, str] = _AlgoLabels()
-"""``algo`` -> its label in tables and legends (``ddpg_per`` -> ``DDPG + PER``)."""
 
 
 def run_id(config: TrainConfig) -> str:
@@ -108,8 +89,8 @@ def cell_label(config: TrainConfig, experiment: Experiment) -> tuple[str, str]:
     if experiment.curves == "beta":
         return env, f"beta {config.beta_schedule.replace(':', ' ')}"
     if experiment.curves == "variant":
-        return f"{env}, {ALGO_LABELS[config.algo]}", variant_label(config, experiment.varied)
-    return env, ALGO_LABELS[config.algo]
+        return f"{env}, {ALGORITHMS[config.algo].label}", variant_label(config, experiment.varied)
+    return env, ALGORITHMS[config.algo].label
 
 
 def variant_label(config: TrainConfig, fields: tuple[str, ...]) -> str:

@@ -16,11 +16,12 @@ from typing import Any
 
 import numpy as np
 
+from ddpg_lib.core.algorithms import ALGORITHMS
 from ddpg_lib.experiments.cells import Groups, group_runs, load_runs, markdown_table
 from ddpg_lib.experiments.crosssim import write_cross_simulator_table
 from ddpg_lib.experiments.gaits import CLASSES as BEHAVIOURS
 from ddpg_lib.experiments.grids import DEFAULT_SEEDS, EXPERIMENTS, Experiment, get_experiment
-from ddpg_lib.experiments.naming import ALGO_LABELS, cell_label, setting_label, short_env
+from ddpg_lib.experiments.naming import cell_label, setting_label, short_env
 from ddpg_lib.run.config import TrainConfig
 from ddpg_lib.run.results import RunResult
 from ddpg_lib.run.run_files import RUNS_FOLDER
@@ -90,10 +91,10 @@ def _versus_row(experiment: Experiment, env_id: str, cells: dict[str, list[RunRe
         return None
     row: dict[str, Any] = {"environment": short_env(env_id)}
     for algo in algos:
-        row.update(_summary(cells[algo], prefix=f"{ALGO_LABELS[algo]} "))
+        row.update(_summary(cells[algo], prefix=f"{ALGORITHMS[algo].label} "))
         if experiment.report_returns is not None:
             reported = experiment.report_returns.get(env_id, {}).get(algo)
-            row[f"report {ALGO_LABELS[algo]}"] = _fmt(*reported) if reported else "-"
+            row[f"report {ALGORITHMS[algo].label}"] = _fmt(*reported) if reported else "-"
     row.update(_comparison(cells["ddpg"], cells["ddpg_per"], "PER", "DDPG"))
     row["seeds"] = f"{len(cells['ddpg'])} / {len(cells['ddpg_per'])}"
     return row
@@ -128,7 +129,7 @@ def _cell_row(experiment: Experiment, template: TrainConfig, runs: list[RunResul
     if experiment.report_outcomes is not None:
         row["report"] = experiment.report_outcomes.get(template.beta_schedule, "-")
     if experiment.baseline is not None:
-        row.update(_comparison(baseline, runs, "this", ALGO_LABELS[experiment.baseline]))
+        row.update(_comparison(baseline, runs, "this", ALGORITHMS[experiment.baseline].label))
     return row
 
 
@@ -248,7 +249,7 @@ def write_behaviour_table(out_dir: str | os.PathLike, runs: Sequence[RunResult])
     if not rows:
         return None
     tasks = sorted({str(row["task"]) for row in rows})
-    counts = [{"task": task, "algo": ALGO_LABELS[algo], "setting": setting, **cell, "runs": sum(cell.values())}
+    counts = [{"task": task, "algo": ALGORITHMS[algo].label, "setting": setting, **cell, "runs": sum(cell.values())}
               for task in tasks
               for (algo, setting), cell in behaviour_counts([r for r in rows if r["task"] == task]).items()]
     whole = f"{STAND_FRACTION * EPISODE_STEPS:.0f} of {EPISODE_STEPS} steps"

@@ -8,9 +8,10 @@ from pathlib import Path
 
 import numpy as np
 
+from ddpg_lib.core.algorithms import ALGORITHMS
 from ddpg_lib.experiments.gaits import CLASSES, classify_episode
 from ddpg_lib.experiments.grids import MUJOCO_SUFFIX, Experiment
-from ddpg_lib.experiments.naming import ALGO_LABELS, run_file_path, setting_label
+from ddpg_lib.experiments.naming import run_file_path, setting_label
 from ddpg_lib.experiments.statistics import p_text, probability_of_improvement, scores, seed_rows, welch_p_value
 from ddpg_lib.lessons.committed import SIMULATOR_NAMES, cell_runs
 from ddpg_lib.run.config import TrainConfig
@@ -33,7 +34,7 @@ def versus(pair: Mapping[str, Experiment], runs: Sequence[RunResult], seeds: Seq
     config ``fields``) on ``seeds``, after printing per simulator how many are committed, how to make the rest."""
     out = {}
     for sim, ex in pair.items():
-        out[SIMULATOR_NAMES[sim]] = cells = {ALGO_LABELS[a]: [r for r in cell_runs(ex, runs, "hopper", a, **fields)
+        out[SIMULATOR_NAMES[sim]] = cells = {ALGORITHMS[a].label: [r for r in cell_runs(ex, runs, "hopper", a, **fields)
                                                               if r.seed in seeds] for a in ("ddpg", "ddpg_per")}
         gone = [f"{label} seed {s}" for label, m in cells.items() for s in seeds if s not in {r.seed for r in m}]
         make = (f"; missing {', '.join(gone[:4])}{', ...' * (len(gone) > 4)}: `python -m ddpg_lib reproduce "
@@ -105,7 +106,7 @@ def gait_counts(runs: Sequence[RunResult], results: str | Path) -> list[dict[str
     (the run file's best evaluation, else a :func:`replay`), and how many cannot be measured here."""
     counts: Counter[tuple] = Counter()
     for run in (r for r in runs if "Hopper" in r.config["env_id"]):
-        cell = (SIMULATOR_NAMES[simulator_of(run.config["env_id"])], ALGO_LABELS[run.config["algo"]],
+        cell = (SIMULATOR_NAMES[simulator_of(run.config["env_id"])], ALGORITHMS[run.config["algo"]].label,
                 setting_label(TrainConfig.from_dict(run.config)))
         counts[cell, gait(ev) if (ev := recorded(run) or replay(run, results)) else "not measured"] += 1
     cells = sorted({cell for cell, _ in counts}, key=lambda cell: (cell[0] == "MuJoCo", *cell[1:]))

@@ -2,9 +2,9 @@
 
 from collections.abc import Mapping, Sequence
 
+from ddpg_lib.core.algorithms import ALGORITHMS
 from ddpg_lib.experiments.gaits import describe
 from ddpg_lib.experiments.grids import Experiment
-from ddpg_lib.experiments.naming import ALGO_LABELS
 from ddpg_lib.experiments.statistics import p_text, probability_of_improvement, scores, welch_p_value
 from ddpg_lib.lessons.committed import SIMULATOR_NAMES, cell_runs
 from ddpg_lib.run.results import RunResult
@@ -26,7 +26,7 @@ def seed_rows(pair: Mapping[str, Experiment], runs: Sequence[RunResult], task: s
         found = cells(pair[simulator], runs, task, seeds)
         x, base = scores(found[algo], metric), scores(found["ddpg"], metric)
         versus = algo != "ddpg" and x.size > 0 and base.size > 0
-        rows.append({"simulator": SIMULATOR_NAMES[simulator], "metric": metric, "algorithm": ALGO_LABELS[algo],
+        rows.append({"simulator": SIMULATOR_NAMES[simulator], "metric": metric, "algorithm": ALGORITHMS[algo].label,
                      "each seed": ", ".join(f"{v:.0f}" for v in x) or "none committed",
                      "range": f"{x.min():.0f} to {x.max():.0f}" if x.size else "-",
                      "Welch p vs DDPG": p_text(welch_p_value(base, x)) if versus else "-",
@@ -42,7 +42,7 @@ def policy(run: RunResult, k: int) -> str:
 
 def behaviour_rows(pair: Mapping[str, Experiment], runs: Sequence[RunResult]) -> list[dict]:
     """A row per Hopper run of seeds 0-2 with the measurements: :func:`policy` at its best and final evaluation."""
-    return [{"simulator": SIMULATOR_NAMES[sim], "algorithm": ALGO_LABELS[algo], "seed": run.seed,
+    return [{"simulator": SIMULATOR_NAMES[sim], "algorithm": ALGORITHMS[algo].label, "seed": run.seed,
              "best policy": policy(run, run.best_index), "final policy": policy(run, -1)}
             for sim, experiment in pair.items() for algo, members in cells(experiment, runs, "hopper").items()
             for run in members if run.eval_distances.size]
