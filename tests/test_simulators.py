@@ -148,3 +148,27 @@ def test_report_writes_the_cross_simulator_table_only_with_mujoco_runs(tmp_path)
     text = (tmp_path / "crosssim" / "table.md").read_text()
     assert "| DDPG reaches 1000 on the pendulum | seeds reaching 1000 | 3 of 3 reach 1000" in text
     assert "0 of 3 reach 1000; max 500 ± 0 (500, 500, 500) |" in text
+
+
+def test_three_step_rows_measure_how_soon_on_the_pendulum_and_the_best_on_hopper():
+    """Every pendulum run reaches 1000, so the pendulum's rows compare the step of the first 1000; a group in
+    which a run never gets there is counted instead. The fake runs rise linearly to their best at step 100,000."""
+    from ddpg_lib.experiments.crosssim import cross_simulator_rows
+
+    def three_step(run):
+        run.config = {**run.config, "n_step": 3}
+        return run
+
+    def rows(n3_bests):
+        tasks = ("InvertedPendulum-v5", "Hopper-v5")
+        runs = [_fake_run(env, "ddpg", seed, 1000.0) for env in tasks for seed in (0, 1, 2)]
+        runs += [three_step(_fake_run(env, "ddpg", seed, best)) for env in tasks
+                 for seed, best in zip((0, 1, 2), n3_bests)]
+        return {r["finding"]: r["MuJoCo"] for r in cross_simulator_rows(runs)}
+
+    found = rows((2000.0, 2000.0, 4000.0))  # the first 1000 at 50,000, 50,000, 26,000 against 100,000
+    # Welch's t = -58000 / 8000 with 2 degrees of freedom (the n = 1 group does not vary): p = 0.018
+    assert found["3-step returns help DDPG on the pendulum"] == "42000 vs 100000 (-58000, Welch p 0.018; 3 vs 3 seeds)"
+    assert found["3-step returns help DDPG on Hopper"].startswith("2667 vs 1000 (+1667, Welch p ")  # the best
+    assert found["3-step returns help DDPG + PER on the pendulum"] == "not run"
+    assert rows((2000.0, 2000.0, 500.0))["3-step returns help DDPG on the pendulum"] == "2 of 3 vs 3 of 3 reach 1000"

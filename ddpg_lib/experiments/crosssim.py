@@ -12,6 +12,7 @@ import os
 from collections.abc import Callable, Sequence
 from operator import attrgetter
 from pathlib import Path
+from typing import Any
 
 import numpy as np
 
@@ -73,6 +74,21 @@ def versus(ours: Sequence[RunResult], theirs: Sequence[RunResult], key: Callable
     return f"{a.mean():.0f} vs {b.mean():.0f} ({a.mean() - b.mean():+.0f}, Welch p {welch}; {a.size} vs {b.size} seeds)"
 
 
+def first_perfect(run: RunResult) -> int | None:
+    """The step of the run's first evaluation at ``PERFECT`` (None where it never gets there)."""
+    return run.first_step_reaching(PERFECT)
+
+
+def steps_to_perfect(ours: Sequence[RunResult], theirs: Sequence[RunResult],
+                     key: Callable[[RunResult], int | None] = first_perfect) -> str:
+    """:func:`versus` of ``key``, the step of each run's first evaluation at ``PERFECT``, where every run gets
+    there; else how many of each group do."""
+    reached = [sum(key(r) is not None for r in group) for group in (ours, theirs)]
+    if reached != [len(ours), len(theirs)]:
+        return f"{reached[0]} of {len(ours)} vs {reached[1]} of {len(theirs)} reach {PERFECT:.0f}"
+    return versus(ours, theirs, key)
+
+
 def against_ddpg(name: str, task: str, algo: str,
                  key: Callable[[RunResult], float]) -> Callable[[str, Sequence[RunResult]], str]:
     """How a finding compares ``algo`` with DDPG in experiment ``name`` on ``task``: :func:`versus` of ``key``
@@ -80,7 +96,11 @@ def against_ddpg(name: str, task: str, algo: str,
     return lambda sim, runs: _pair(versus, cell(name, sim, runs, task, algo), cell(name, sim, runs, task, "ddpg"), key)
 
 
-def mujoco_only(name: str, env_id: str, algo: str, **fields: object) -> Callable[[str, Sequence[RunResult]], list]:
+CellOf = Callable[[str, Sequence[RunResult]], list[RunResult]]
+"""``(simulator, runs) -> the runs of one cell on that simulator``."""
+
+
+def mujoco_only(name: str, env_id: str, algo: str, **fields: object) -> CellOf:
     """The seeds 0-2 runs of one cell of experiment ``name``, run on MuJoCo alone (the report's future work):
     nothing on PyBullet, which reads ``not run``."""
     experiment = get_experiment(name)
@@ -88,9 +108,10 @@ def mujoco_only(name: str, env_id: str, algo: str, **fields: object) -> Callable
                                         **fields) if sim == "mujoco" else [])
 
 
-def beyond(ours: Callable, theirs: Callable) -> Callable[[str, Sequence[RunResult]], str]:
-    """:func:`versus` of the best evaluations of two :func:`mujoco_only` cells."""
-    return lambda sim, runs: _pair(versus, ours(sim, runs), theirs(sim, runs), attrgetter("best"))
+def beyond(ours: CellOf, theirs: CellOf, measure: Callable[..., str] = versus,
+           key: Callable[[RunResult], Any] = attrgetter("best")) -> Callable[[str, Sequence[RunResult]], str]:
+    """``measure`` of ``key`` over two :func:`mujoco_only` cells (:func:`versus` of the best evaluations)."""
+    return lambda sim, runs: _pair(measure, ours(sim, runs), theirs(sim, runs), key)
 
 
 def _locomotion(env_id: str) -> Callable[[str, Sequence[RunResult]], str]:
@@ -99,8 +120,11 @@ def _locomotion(env_id: str) -> Callable[[str, Sequence[RunResult]], str]:
 
 
 def _three_step(env_id: str, algo: str) -> Callable[[str, Sequence[RunResult]], str]:
-    name = "nstep_mujoco"
-    return beyond(mujoco_only(name, env_id, algo, n_step=3), mujoco_only(name, env_id, algo, n_step=1))
+    """n = 3 against n = 1: on the pendulum, where every run reaches 1000, how soon; elsewhere the best."""
+    cells = (mujoco_only("nstep_mujoco", env_id, algo, n_step=n) for n in (3, 1))
+    if env_id == on_simulator(REPORT_TASKS["pendulum"], "mujoco"):
+        return beyond(*cells, measure=steps_to_perfect, key=first_perfect)
+    return beyond(*cells)
 
 
 # (finding, measure, how to compute it on one simulator from its runs)
@@ -129,8 +153,9 @@ FINDINGS: list[tuple[str, str, Callable[[str, Sequence[RunResult]], str]]] = [
     # Beyond the report: its future work, run on MuJoCo alone (locomotion_mujoco, nstep_mujoco)
     ("PER's rank on HalfCheetah", "max, DDPG + PER vs DDPG", _locomotion("HalfCheetah-v5")),
     ("PER's rank on Walker2d", "max, DDPG + PER vs DDPG", _locomotion("Walker2d-v5")),
-    ("3-step returns help DDPG on the pendulum", "max, n = 3 vs n = 1", _three_step("InvertedPendulum-v5", "ddpg")),
-    ("3-step returns help DDPG + PER on the pendulum", "max, n = 3 vs n = 1",
+    ("3-step returns help DDPG on the pendulum", "step of the first 1000, n = 3 vs n = 1",
+     _three_step("InvertedPendulum-v5", "ddpg")),
+    ("3-step returns help DDPG + PER on the pendulum", "step of the first 1000, n = 3 vs n = 1",
      _three_step("InvertedPendulum-v5", "ddpg_per")),
     ("3-step returns help DDPG on Hopper", "max, n = 3 vs n = 1", _three_step("Hopper-v5", "ddpg")),
     ("3-step returns help DDPG + PER on Hopper", "max, n = 3 vs n = 1", _three_step("Hopper-v5", "ddpg_per")),
