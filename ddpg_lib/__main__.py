@@ -221,20 +221,11 @@ def _train_locked(args: argparse.Namespace, config: TrainConfig, files: RunFiles
 
 
 def _show(args: argparse.Namespace) -> int:
-    import warnings
-
     from ddpg_lib.experiments.plotting import plot_run
-    from ddpg_lib.run.results import RunResult, UncheckedRunFile
+    from ddpg_lib.run.results import RunResult
 
     run_file = resolve_run_file(args.run_file)
-    with warnings.catch_warnings(record=True) as caught:  # a file without checksum: said in one line
-        warnings.simplefilter("always", UncheckedRunFile)
-        run = RunResult.load(run_file)
-    for warning in caught:
-        if issubclass(warning.category, UncheckedRunFile):
-            print(f"warning: {warning.message}", file=sys.stderr)
-        else:
-            warnings.showwarning(warning.message, warning.category, warning.filename, warning.lineno)
+    run = RunResult.load(run_file)
     if run_file != args.run_file:
         print(f"run file: {run_file}")
     print(run.summary())

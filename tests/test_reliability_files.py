@@ -25,7 +25,7 @@ from ddpg_lib.experiments import load_runs, run_file_path, write_outputs
 from ddpg_lib.experiments.running import is_done
 from ddpg_lib.run.checkpoint import check_training_state, load_checkpoint, save_checkpoint
 from ddpg_lib.run.config import EXECUTION_FIELDS, computation_differences
-from ddpg_lib.run.results import UncheckedRunFile, content_digest
+from ddpg_lib.run.results import content_digest
 
 REPO = Path(__file__).resolve().parent.parent
 PENDULUM, HOPPER = "InvertedPendulumBulletEnv-v0", "HopperBulletEnv-v0"
@@ -118,22 +118,20 @@ def test_a_run_file_no_run_writes_is_refused_behind_a_valid_checksum(good, forge
     assert str(forged) in str(caught.value)
 
 
-def test_a_run_file_without_its_checksum_is_named_not_trusted(good, capsys):
+def test_a_run_file_without_its_checksum_is_refused_naming_it(good, capsys):
     data = json.loads(good.read_text())
     del data["sha256"]
     good.write_text(json.dumps(data, indent=1))
-    with pytest.warns(UncheckedRunFile, match="no sha256 checksum") as caught:
-        run = RunResult.load(good)  # the API still reads it, saying so
-    assert str(good) in str(caught[0].message) and run.best == pytest.approx(300.0)
-    with pytest.raises(ValueError, match="no sha256 checksum"):
-        RunResult.load(good, require_checksum=True)
+    with pytest.raises(ValueError, match="no sha256 checksum") as caught:
+        RunResult.load(good)
+    assert str(good) in str(caught.value)
     (good.parent / "runs").mkdir()
     in_results = shutil.copy(good, good.parent / "runs" / good.name)
-    assert load_runs(good.parent) == []  # report does not trust it
+    assert load_runs(good.parent) == []  # report leaves it out, naming it
     assert str(in_results) in capsys.readouterr().err
-    assert main(["show", str(good), "--png", str(good.parent / "x.png")]) == 0
+    assert main(["show", str(good), "--png", str(good.parent / "x.png")]) == 2
     err = capsys.readouterr().err.strip()
-    assert err.startswith("warning:") and "no sha256 checksum" in err and "\n" not in err
+    assert "no sha256 checksum" in err and str(good) in err and "\n" not in err and not (good.parent / "x.png").exists()
 
 
 def test_every_committed_run_file_carries_a_valid_checksum():
@@ -142,7 +140,7 @@ def test_every_committed_run_file_carries_a_valid_checksum():
     unchecked = [f.name for f in files if "sha256" not in json.loads(f.read_text())]
     assert unchecked == []
     for f in files:
-        RunResult.load(f, require_checksum=True)  # valid checksum and content
+        RunResult.load(f)  # valid checksum and content
 
 
 def test_a_nan_run_is_left_out_of_the_table_and_named(tmp_path, capsys, monkeypatch):

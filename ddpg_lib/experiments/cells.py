@@ -59,7 +59,7 @@ def _load_or_name(path: Path) -> RunResult | None:
         print(f"skipping {path}: {odd}", file=sys.stderr)
         return None
     try:
-        run = RunResult.load(path, require_checksum=True)
+        run = RunResult.load(path)
         run.config = TrainConfig.from_dict(run.config).to_dict()
     except ValueError as err:
         print(f"skipping {err}", file=sys.stderr)

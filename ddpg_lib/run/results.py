@@ -170,27 +170,24 @@ class RunResult:
         return path
 
     @classmethod
-    def load(cls, path: str | os.PathLike, require_checksum: bool = False) -> RunResult:
+    def load(cls, path: str | os.PathLike) -> RunResult:
         """Read a run file; ``ValueError`` naming the file if it is not one, is of another format
-        version, fails its checksum or holds values no run can have (:func:`check_run_data`).
-
-        Every run file of this format is written with a checksum. One without (written before
-        checksums existed, or with the key removed) is refused with ``require_checksum`` (what
-        ``report`` does) and otherwise loaded with an :class:`UncheckedRunFile` warning naming it.
-        """
+        version, has no checksum or fails it (every run file of this format is written with one), or
+        holds values no run can have (:func:`check_run_data`)."""
         try:
             data = _read_json(path)
             if data.get("format_version") != FORMAT_VERSION:
                 raise ValueError(f"format version {data.get('format_version')!r}, this library reads {FORMAT_VERSION}")
             stored = data.pop("sha256", None)
-            if stored is not None and stored != content_digest(data):
+            if stored is None:
+                raise ValueError("no sha256 checksum, so its content cannot be verified (every run file of format "
+                                 f"{FORMAT_VERSION} is written with one); train the run again for a verified file")
+            if stored != content_digest(data):
                 raise ValueError("checksum mismatch: the file was changed or is corrupted")
             check_run_data(data)
             run = cls.from_dict(data)
         except (ValueError, KeyError, TypeError, OverflowError, RecursionError) as err:
             raise ValueError(f"{path}: not a readable run file ({type(err).__name__}: {err})") from None
-        if stored is None:
-            _unchecked(path, require_checksum)
         return run
 
     def summary(self) -> str:
@@ -231,10 +228,6 @@ STATUSES = ("partial", "complete")
 REQUIRED_CONFIG = ("env_id", "algo", "seed", "beta_schedule", "total_steps", "eval_every", "eval_episodes")
 
 
-class UncheckedRunFile(UserWarning):
-    """A run file without a checksum was loaded: nothing vouches for its content."""
-
-
 def _read_json(path: str | os.PathLike) -> dict[str, Any]:
     """The JSON object in ``path`` (``ValueError`` if it holds something else, ``RecursionError`` if
     nested too deeply; ``OSError`` as ``open`` raises it)."""
@@ -243,17 +236,6 @@ def _read_json(path: str | os.PathLike) -> dict[str, Any]:
     if not isinstance(data, dict):
         raise ValueError("the file holds no JSON object")
     return data
-
-
-def _unchecked(path: str | os.PathLike, require_checksum: bool) -> None:
-    """Refuse (``require_checksum``) or warn about a run file that has no checksum, naming it."""
-    message = (f"{path}: no sha256 checksum, so its content cannot be verified (every run file of format "
-               f"{FORMAT_VERSION} is written with one); train the run again for a verified file")
-    if require_checksum:
-        raise ValueError(message)
-    import warnings
-
-    warnings.warn(message, UncheckedRunFile, stacklevel=3)
 
 
 def check_run_data(data: dict[str, Any]) -> None:
