@@ -394,18 +394,17 @@ def test_load_state_dict_refuses_other_alpha():
         PrioritizedReplayBuffer(6, OBS, ACT, alpha=0.5).load_state_dict(a.state_dict())
 
 
-def test_a_per_state_from_before_the_priority_rule_loads_without_min_priority():
-    """PER states saved before the buffers had a ``PriorityRule`` hold no ``min_priority``: PER's is 0."""
+def test_a_per_state_without_its_priority_floor_is_refused_and_the_buffer_kept():
+    """Every PER state holds its rule's ``min_priority`` (PER's is 0); one without is refused, naming it."""
     old = PrioritizedReplayBuffer(8, OBS, ACT, seed=0)
     for k in range(5):
         old.add(np.full(OBS, k), np.zeros(ACT), 1.0, np.zeros(OBS), False)
-    old.update_priorities([0, 3], [2.0, -0.5])
     state = old.state_dict()
     assert state.pop("min_priority") == 0.0
     new = PrioritizedReplayBuffer(8, OBS, ACT, seed=1)
-    new.load_state_dict(state)
-    np.testing.assert_array_equal(new.priorities(), old.priorities())
-    assert new.sample(4).indices.tolist() == old.sample(4).indices.tolist()
+    with pytest.raises(ValueError, match="min_priority"):
+        new.load_state_dict(state)
+    assert len(new) == 0
 
 
 @pytest.mark.parametrize("prioritized", [False, True])

@@ -427,7 +427,7 @@ class PrioritizedReplayBuffer(ReplayBuffer):
         store_discount: an n-step buffer (:class:`ReplayBuffer`); its priorities are the n-step TD errors'.
     """
 
-    _extra_state_keys = ("priorities", "max_priority", "alpha", "eps")  # and min_priority (0 where missing)
+    _extra_state_keys = ("priorities", "max_priority", "alpha", "eps", "min_priority")
 
     def __init__(self, capacity: int, obs_dim: int, act_dim: int, alpha: float | None = None,
                  eps: float | None = None, seed: int | None = None, skip_newest: bool = False,
@@ -513,7 +513,7 @@ class PrioritizedReplayBuffer(ReplayBuffer):
 
     def load_state_dict(self, state: dict[str, Any]) -> None:
         self._check_state(state)
-        saved = (float(state["alpha"]), float(state["eps"]), float(state.get("min_priority", 0.0)))
+        saved = (float(state["alpha"]), float(state["eps"]), float(state["min_priority"]))
         if saved != (self.alpha, self.eps, self.min_priority):
             raise ValueError(f"state has alpha={saved[0]}, eps={saved[1]}, min_priority={saved[2]}; buffer has "
                              f"alpha={self.alpha}, eps={self.eps}, min_priority={self.min_priority}")

@@ -278,8 +278,7 @@ class TrainingLoop:
         check_training_state(state, self.config, self.agent.obs_dim, self.agent.act_dim)
         self.agent.load_state_dict(state["agent"])
         self.buffer.load_state_dict(state["buffer"])
-        if "window" in state or self.config.n_step > 1:  # checkpoints from before n-step returns have none
-            self.window.load_state_dict(state["window"])
+        self.window.load_state_dict(state["window"])
         self.run = RunResult.from_dict(state["run"])
         self.run.config = self.config.to_dict()  # the execution fields (checkpoint_every, ...) may have changed
         self.step, self.episode = state["step"], state["episode"]
