@@ -373,8 +373,9 @@ if all(len(steps) == 3 for steps in reach.values()):  # the numbers the next par
 # - Before learning begins (step 10,000) the two runs are the same run: the same seed gives the same first
 #   actor and the same random warm-up, and the window only changes what is stored. Their first five
 #   evaluations are equal, and equal to the committed run's (the lines under the figure count them). After
-#   that a live MuJoCo run drifts from the committed one, as lesson 6 explains; on PyBullet lesson 6 found
-#   live runs repeating the committed ones exactly, and the line under the figure says whether this one does.
+#   that a live run repeats its committed twin only where the CPU computes alike (torch picks its kernels
+#   by CPU, lesson 6): when these outputs were stored the n = 3 run repeated all ten of its twin's
+#   evaluations and the n = 1 run drifted after the fifth. The lines under the figure say what yours do.
 # - What n-step returns change first is the critic. Its mean $Q$ over the training batches is the middle
 #   panel: with n = 3 every target carries up to three real rewards and a bootstrap weighted by
 #   $\gamma^3$, and the batches come from the same buffer, at first mostly the warm-up's transitions, whose
@@ -599,7 +600,7 @@ display(Markdown(markdown_table(comparison_table(enough) + comparison_table(enou
 
 # %%
 nstep = {f"{env_id}, {ALGORITHMS[algo].label}": {f"n = {n}": on_seeds(find_cell(NSTEP, runs, env_id, algo, n_step=n))
-                                            for n in (1, 3)}
+                                                   for n in (1, 3)}
          for env_id in NSTEP.envs for algo in NSTEP.algos}
 display(Markdown("**Each seed, seeds 0–2**\n\n" + markdown_table(seed_table(nstep))))
 display(Markdown("**n = 3 against n = 1, seeds 0–2**\n\n"
@@ -612,6 +613,18 @@ if any(cells["n = 3"] for cells in nstep.values()):
 else:
     print("No n_step=3 run is committed yet: the figures are drawn once they are (the line above names the "
           "missing runs and the command that makes them).")
+
+# %% [markdown]
+# On the pendulum every run of the grid reaches 1000 and ends there, so its best and final evaluations
+# cannot tell n = 3 from n = 1: how soon a run gets there can. Each seed's first evaluation of 1000, and in
+# brackets how many of its 50 evaluations score 1000.
+
+# %%
+MUJOCO_PENDULUM = task_id("pendulum", "mujoco")
+display(Markdown(markdown_table([
+    {"task": task, "": label, **{f"seed {r.seed}": f"{r.first_step_reaching(1000):,} ({sum(r.eval_means >= 1000)})"
+                                 if r.first_step_reaching(1000) else "never" for r in members}}
+    for task, cells in nstep.items() if task.startswith(MUJOCO_PENDULUM) for label, members in cells.items()])))
 
 # %% [markdown]
 # ## What the runs say
@@ -673,24 +686,51 @@ if not RERUN and all(values.size == 10 for values in hopper_mujoco.values()):
 # %% [markdown]
 # ### n-step returns
 #
-# The twelve `n_step=3` runs of `nstep_mujoco` were still running when this lesson was written, and none
-# had been committed when its claims were: the line printed before the tables says how many are in now,
-# names the missing ones and gives the command that makes them (about two hours of runs, as their n = 1
-# twins took, two at a time on a 2-core CPU). Until the grid is complete this lesson says nothing about
-# whether n = 3 helps DDPG or DDPG + PER on either task — the tables above show whatever seeds are in, as
-# numbers — and the toy says only which way each effect pushes, not which wins. This section will state
-# what the runs show once all twelve are committed. Meanwhile the next cell only counts them; once the grid
-# is complete it prints, per task and algorithm, each seed's best evaluation with n = 3 beside the same
-# seed's with n = 1 — numbers, not yet claims.
+# - **On the pendulum, n = 3 gets there sooner, for both algorithms.** Every run of the grid reaches 1000
+#   and ends there, so best and final cannot separate them, but every n = 3 seed first scores 1000 before
+#   every n = 1 seed does: DDPG at 26,000–32,000 steps against 66,000–84,000, DDPG + PER at 22,000–28,000
+#   against 56,000–62,000, in less than half the steps. Welch's p on the step of the first 1000 is 0.007 for
+#   DDPG and below 0.001 for DDPG + PER; the n = 3 runs then hold 1000 on 33–40 of their 50 evaluations,
+#   the n = 1 runs on 5–22. Three seeds against three split this cleanly with probability 0.10 were the two
+#   settings alike, for each algorithm; both algorithms splitting the same way makes it the clearest effect
+#   in this lesson, and still one task, one simulator, three seeds.
+# - **That is the toy's propagation winning** on a task whose reward is 1 per step alive: a target that
+#   carries three real rewards moves the critic three steps at a time. The bias the toy predicts did not
+#   stop it within 100,000 steps.
+# - **On Hopper, the seeds cannot tell n = 3 from n = 1.** DDPG's best evaluations are +198 higher with
+#   n = 3 on average (p = 0.620), its final ones −114 (p = 0.441); DDPG + PER's +85 (p = 0.357) and +10
+#   (p = 0.977). DDPG's n = 3 seed 1 never learned: its best, 219, came at step 6,000, in the warm-up. Every
+#   DDPG + PER n = 3 seed scored 1000 at 50,000–54,000 steps, but on Hopper 1000 is a stand (lesson 5):
+#   their best evaluations last 864–1000 steps and move 0.2–1.7 m.
+#
+# So n = 3 helps DDPG and DDPG + PER alike on the pendulum, in speed, and neither detectably on Hopper;
+# nothing here says whether it helps on PyBullet, where these runs have not been made.
 
 # %%
-n3 = {task: cells["n = 3"] for task, cells in nstep.items()}
-print(f"nstep_mujoco: {sum(map(len, n3.values()))} of the 12 n_step=3 runs (seeds 0-2) committed")
-if not missing_runs(NSTEP, runs):
-    for task, cells in nstep.items():
-        one, three_step = ({r.seed: r for r in cells[f"n = {n}"]} for n in (1, 3))
-        print(f"{task}: best with n = 3 (n = 1) per seed: "
-              + ", ".join(f"{three_step[s].best:.0f} ({one[s].best:.0f})" for s in SEEDS))
+# The claims above, checked against the committed runs (skipped while runs are missing, or after RERUN)
+if not RERUN and not missing_runs(NSTEP, runs):
+    first = {task: {label: [r.first_step_reaching(1000) for r in members] for label, members in cells.items()}
+             for task, cells in nstep.items() if task.startswith(MUJOCO_PENDULUM)}
+    assert all(r.best == r.final == 1000 for task, cells in nstep.items() if task.startswith(MUJOCO_PENDULUM)
+               for members in cells.values() for r in members)
+    assert [(sorted(f["n = 3"]), sorted(f["n = 1"])) for f in first.values()] == [
+        ([26_000, 28_000, 32_000], [66_000, 78_000, 84_000]), ([22_000, 24_000, 28_000], [56_000, 60_000, 62_000])]
+    assert all(max(f["n = 3"]) < min(f["n = 1"]) and 2 * np.mean(f["n = 3"]) < np.mean(f["n = 1"]) for f in first.values())
+    assert [p_text(welch_p_value(f["n = 1"], f["n = 3"])) for f in first.values()] == ["0.007", "< 0.001"]
+    at_1000 = {n: [sum(r.eval_means >= 1000) for task, cells in nstep.items() if task.startswith(MUJOCO_PENDULUM)
+                   for r in cells[n]] for n in ("n = 1", "n = 3")}
+    assert (min(at_1000["n = 3"]), max(at_1000["n = 3"]), min(at_1000["n = 1"]), max(at_1000["n = 1"])) == (33, 40, 5, 22)
+    hopper_nstep = {task: cells for task, cells in nstep.items() if not task.startswith(MUJOCO_PENDULUM)}
+    gaps = [(round(scores(c["n = 3"], m).mean() - scores(c["n = 1"], m).mean()),
+             p_text(welch_p_value(scores(c["n = 1"], m), scores(c["n = 3"], m))))
+            for c in hopper_nstep.values() for m in ("best", "final")]
+    assert gaps == [(198, "0.620"), (-114, "0.441"), (85, "0.357"), (10, "0.977")]
+    ddpg3, per3 = (cells["n = 3"] for cells in hopper_nstep.values())
+    assert [(round(r.best), r.eval_steps[r.best_index]) for r in ddpg3 if r.seed == 1] == [(219, 6_000)]
+    assert sorted(r.first_step_reaching(1000) for r in per3) == [50_000, 50_000, 54_000]
+    assert all(863.5 <= np.mean(r.eval_lengths[r.best_index]) <= 1000 and 0.2 <= np.mean(r.eval_distances[r.best_index]) < 1.75
+               for r in per3)
+    print("The claims about n-step returns hold for the committed runs.")
 
 # %% [markdown]
 # ## Summary
@@ -707,8 +747,9 @@ if not missing_runs(NSTEP, runs):
 # - On MuJoCo, PER's effect on DDPG depends on the task: a clean split on HalfCheetah's three seeds (weak
 #   evidence, p = 0.039, with every run still improving), none on Walker2d (p = 0.267, no run walks), and
 #   on Hopper a lead on seeds 0–2 that ten seeds reduce to a tendency.
-# - Whether n = 3 helps DDPG or DDPG + PER, the committed runs will say once they are in; nothing here
-#   claims it. Nothing here is PyBullet's: those runs have not been made.
+# - n = 3 reaches 1000 on the MuJoCo pendulum in less than half the steps, on every seed of DDPG and of
+#   DDPG + PER; on Hopper three seeds cannot tell it from n = 1. Nothing here is PyBullet's: those runs have
+#   not been made.
 #
 # ## Exercises
 #
