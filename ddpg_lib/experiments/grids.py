@@ -163,16 +163,16 @@ def mujoco_twin(experiment: Experiment) -> Experiment:
         runs_of=None if experiment.runs_of is None else experiment.runs_of + MUJOCO_SUFFIX)
 
 
+# The report's future work on the report's tasks: n = 3 beside n = 1 (Table 1's runs), with its MuJoCo twin.
+EXPERIMENTS["nstep"] = Experiment(
+    "nstep", "Beyond the report: 3-step returns against one-step, DDPG and DDPG + PER", envs=(PENDULUM, HOPPER),
+    variants=((), (("n_step", 3),)), curves="variant")  # n = 1 is table1's runs
 EXPERIMENTS.update({twin.name: twin for twin in map(mujoco_twin, list(EXPERIMENTS.values()))})
-# The report's future work, on MuJoCo alone (the simulator students run; no twin, no report numbers).
+# More locomotion tasks, on MuJoCo alone (the simulator students run; no twin, no report numbers).
 LOCOMOTION = ("HalfCheetah-v5", "Walker2d-v5")
 EXPERIMENTS["locomotion_mujoco"] = Experiment(
     "locomotion_mujoco", "Beyond the report: does PER's effect carry to HalfCheetah and Walker2d? [MuJoCo]",
     envs=LOCOMOTION, versus=True)
-EXPERIMENTS["nstep_mujoco"] = Experiment(
-    "nstep_mujoco", "Beyond the report: 3-step returns against one-step, DDPG and DDPG + PER [MuJoCo]",
-    envs=tuple(on_simulator(env_id, "mujoco") for env_id in (PENDULUM, HOPPER)),
-    variants=((), (("n_step", 3),)), curves="variant")  # n = 1 is table1_mujoco's runs
 ALL = ("table1", "figure1")  # figure2 uses table1's runs; the ablation and the alpha0 control on request
 
 
