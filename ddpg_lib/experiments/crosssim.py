@@ -12,7 +12,6 @@ import os
 from collections.abc import Callable, Sequence
 from operator import attrgetter
 from pathlib import Path
-from typing import Any
 
 import numpy as np
 
@@ -108,10 +107,9 @@ def mujoco_only(name: str, env_id: str, algo: str, **fields: object) -> CellOf:
                                         **fields) if sim == "mujoco" else [])
 
 
-def beyond(ours: CellOf, theirs: CellOf, measure: Callable[..., str] = versus,
-           key: Callable[[RunResult], Any] = attrgetter("best")) -> Callable[[str, Sequence[RunResult]], str]:
-    """``measure`` of ``key`` over two :func:`mujoco_only` cells (:func:`versus` of the best evaluations)."""
-    return lambda sim, runs: _pair(measure, ours(sim, runs), theirs(sim, runs), key)
+def beyond(ours: CellOf, theirs: CellOf) -> Callable[[str, Sequence[RunResult]], str]:
+    """:func:`versus` of the best evaluations of two :func:`mujoco_only` cells."""
+    return lambda sim, runs: _pair(versus, ours(sim, runs), theirs(sim, runs), attrgetter("best"))
 
 
 def _locomotion(env_id: str) -> Callable[[str, Sequence[RunResult]], str]:
@@ -119,12 +117,12 @@ def _locomotion(env_id: str) -> Callable[[str, Sequence[RunResult]], str]:
     return beyond(mujoco_only(name, env_id, "ddpg_per"), mujoco_only(name, env_id, "ddpg"))
 
 
-def _three_step(env_id: str, algo: str) -> Callable[[str, Sequence[RunResult]], str]:
-    """n = 3 against n = 1: on the pendulum, where every run reaches 1000, how soon; elsewhere the best."""
-    cells = (mujoco_only("nstep_mujoco", env_id, algo, n_step=n) for n in (3, 1))
-    if env_id == on_simulator(REPORT_TASKS["pendulum"], "mujoco"):
-        return beyond(*cells, measure=steps_to_perfect, key=first_perfect)
-    return beyond(*cells)
+def _three_step(task: str, algo: str) -> Callable[[str, Sequence[RunResult]], str]:
+    """n = 3 against n = 1 in ``nstep`` (and its twin): on the pendulum, where every run reaches 1000, how
+    soon; on Hopper the best evaluations."""
+    measure, key = (steps_to_perfect, first_perfect) if task == "pendulum" else (versus, attrgetter("best"))
+    return lambda sim, runs: _pair(measure, cell("nstep", sim, runs, task, algo, n_step=3),
+                                   cell("nstep", sim, runs, task, algo, n_step=1), key)
 
 
 # (finding, measure, how to compute it on one simulator from its runs)
@@ -150,15 +148,16 @@ FINDINGS: list[tuple[str, str, Callable[[str, Sequence[RunResult]], str]]] = [
      against_ddpg("table1", "hopper", "ddpg_per", attrgetter("best"))),
     ("PER's rank on Hopper under the td3-repo preset", "max, DDPG + PER vs DDPG",
      against_ddpg("td3repo", "hopper", "ddpg_per", attrgetter("best"))),
-    # Beyond the report: its future work, run on MuJoCo alone (locomotion_mujoco, nstep_mujoco)
+    # Beyond the report, its future work: two more locomotion tasks on MuJoCo alone (locomotion_mujoco), and
+    # n-step returns on both simulators (nstep and its twin nstep_mujoco)
     ("PER's rank on HalfCheetah", "max, DDPG + PER vs DDPG", _locomotion("HalfCheetah-v5")),
     ("PER's rank on Walker2d", "max, DDPG + PER vs DDPG", _locomotion("Walker2d-v5")),
     ("3-step returns help DDPG on the pendulum", "step of the first 1000, n = 3 vs n = 1",
-     _three_step("InvertedPendulum-v5", "ddpg")),
+     _three_step("pendulum", "ddpg")),
     ("3-step returns help DDPG + PER on the pendulum", "step of the first 1000, n = 3 vs n = 1",
-     _three_step("InvertedPendulum-v5", "ddpg_per")),
-    ("3-step returns help DDPG on Hopper", "max, n = 3 vs n = 1", _three_step("Hopper-v5", "ddpg")),
-    ("3-step returns help DDPG + PER on Hopper", "max, n = 3 vs n = 1", _three_step("Hopper-v5", "ddpg_per")),
+     _three_step("pendulum", "ddpg_per")),
+    ("3-step returns help DDPG on Hopper", "max, n = 3 vs n = 1", _three_step("hopper", "ddpg")),
+    ("3-step returns help DDPG + PER on Hopper", "max, n = 3 vs n = 1", _three_step("hopper", "ddpg_per")),
 ]
 
 
@@ -180,9 +179,9 @@ def cross_simulator_rows(runs: Sequence[RunResult]) -> list[dict[str, str]]:
 NOTE = ("Seeds 0-2 of each experiment, as the report ran them; max: each run's best 10-episode evaluation mean, "
         "mean ± std over seeds with the seeds in brackets; final: the last evaluation. PyBullet: "
         "InvertedPendulumBulletEnv-v0 and HopperBulletEnv-v0 (the report's tasks); MuJoCo: InvertedPendulum-v5 "
-        "and Hopper-v5 (what Colab runs); the last six rows, the report's future work (HalfCheetah-v5, Walker2d-v5, "
-        "3-step returns), are run on MuJoCo alone. The two simulators' returns are on similar scales (1 per step "
-        "alive, 1000 steps at most) but the tasks differ: read the rows within a column first. "
+        "and Hopper-v5 (what Colab runs); the last six rows are the report's future work: HalfCheetah-v5 and "
+        "Walker2d-v5 are run on MuJoCo alone, 3-step returns on both. The two simulators' returns are on similar "
+        "scales (1 per step alive, 1000 steps at most) but the tasks differ: read the rows within a column first. "
         "`python -m ddpg_lib report` rebuilds this table from the run files.\n")
 
 
