@@ -39,10 +39,10 @@
 # - read the committed grid seed by seed: the field's statistics where there are enough seeds (Hopper's
 #   ten), the plain seeds where there are three, and claims no stronger than three seeds allow.
 #
-# **This lesson's evidence is MuJoCo's only**, unlike lessons 2–6: the PyBullet twins of these runs
-# (`HalfCheetahBulletEnv-v0`, `Walker2DBulletEnv-v0`, and n = 3 on the report's two PyBullet tasks) have
-# not been run. The MuJoCo runs came first, because Colab trains on MuJoCo; the section on the committed
-# grid gives the commands that would make the PyBullet ones.
+# **n-step returns were run on both simulators; HalfCheetah and Walker2d on MuJoCo only**: their PyBullet
+# twins (`HalfCheetahBulletEnv-v0`, `Walker2DBulletEnv-v0`) have not been run. The MuJoCo runs came first,
+# because Colab trains on MuJoCo; the section on the committed grid gives the commands that would make the
+# PyBullet ones.
 
 # %% [markdown]
 # **Setup** (the same cell in every lesson). Locally, install the library with the lessons' extras from
@@ -314,17 +314,17 @@ for n in (1, 3):
 # %% [markdown]
 # The live runs (dots) beside the committed 100,000-step runs of seed 0 on the same simulator (lines)
 # where they exist: n = 1 is Table 1's run (`table1`, or its twin `table1_mujoco`), n = 3 is the
-# `nstep_mujoco` grid's, which has no PyBullet twin. The middle panel is the critic's mean $Q$ over the
+# `nstep` grid's (its twin `nstep_mujoco` on MuJoCo). The middle panel is the critic's mean $Q$ over the
 # training batches, from the runs' logs: the quantity n-step returns change first. The right panel is the
 # live runs' training episode length (how long the pole stays up while the agent explores).
 
 # %%
 runs = load_runs(find_results_dir())  # every committed run file, both simulators
 TABLE1 = {"pybullet": get_experiment("table1"), "mujoco": get_experiment("table1_mujoco")}
-NSTEP = get_experiment("nstep_mujoco")  # MuJoCo only: InvertedPendulum-v5 and Hopper-v5, n = 1 (Table 1's runs) and 3
+NSTEPS = {"pybullet": get_experiment("nstep"), "mujoco": get_experiment("nstep_mujoco")}  # n = 1 (Table 1's) and 3
+NSTEP = NSTEPS["mujoco"]
 committed = {1: [r for r in cell_runs(TABLE1[SIMULATOR], runs, "pendulum", "ddpg") if r.seed == 0],
-             3: [r for r in cell_runs(NSTEP, runs, "pendulum", "ddpg", n_step=3) if r.seed == 0]
-             if SIMULATOR == "mujoco" else []}
+             3: [r for r in cell_runs(NSTEPS[SIMULATOR], runs, "pendulum", "ddpg", n_step=3) if r.seed == 0]}
 fig, axes = plt.subplots(1, 3, figsize=(16, 3.8))
 for k, (n, run) in enumerate(live.items()):
     axes[0].plot(run.eval_steps, run.eval_means, "o", ms=4, color=f"C{k}", label=f"n = {n}, live")
@@ -348,8 +348,7 @@ for n, run in live.items():
         first_diff = same.index(False) if False in same else len(same)
         print(f"n = {n}: the first {first_diff} of the live run's {len(same)} evaluations equal the committed run's")
     if not committed[n]:
-        print(f"n = {n}: no committed run of seed 0 on {SIMULATOR_NAMES[SIMULATOR]}"
-              + (" (n-step runs exist on MuJoCo only)" if SIMULATOR == "pybullet" else " yet (see below)"))
+        print(f"n = {n}: no committed run of seed 0 on {SIMULATOR_NAMES[SIMULATOR]} yet (see below)")
 same = [np.array_equal(a, b) for a, b in zip(live[1].eval_returns, live[3].eval_returns)]
 print(f"n = 1 and n = 3: the first {same.index(False) if False in same else len(same)} of {len(same)} live evaluations "
       "are equal")
@@ -401,33 +400,31 @@ if all(len(steps) == 3 for steps in reach.values()):  # the numbers the next par
 #   seeds 0–2 and on Hopper seeds 0–9 — where the question starts;
 # - `locomotion_mujoco`: DDPG and DDPG + PER on `HalfCheetah-v5` and `Walker2d-v5`, seeds 0–2;
 # - `nstep_mujoco`: DDPG and DDPG + PER with `n_step=3` on `InvertedPendulum-v5` and `Hopper-v5`, seeds 0–2,
-#   beside their `n_step=1` runs, which are `table1_mujoco`'s.
+#   beside their `n_step=1` runs, which are `table1_mujoco`'s; and its PyBullet twin `nstep`, the same on
+#   the report's tasks beside `table1`'s runs.
 #
 # The next cell prints, for each, whether its runs are committed, or which are missing and the command that
 # makes them. Where runs are missing, their rows read *not committed*, their curves are absent, and the
 # checks of the last section skip the claims about them.
 #
-# **Not run: PyBullet.** HalfCheetah and Walker2d have PyBullet twins (`HalfCheetahBulletEnv-v0`,
-# `Walker2DBulletEnv-v0`), and n-step returns work on the report's PyBullet tasks, but no experiment of the
-# library holds these runs and none has been made. These commands would make them, into the same
-# `results/runs/` layout (`train` names each file as `reproduce` does), a run at a time:
+# **Not run: HalfCheetah and Walker2d on PyBullet.** They have PyBullet twins (`HalfCheetahBulletEnv-v0`,
+# `Walker2DBulletEnv-v0`), but no experiment of the library holds these runs and none has been made. These
+# commands would make them, into the same `results/runs/` layout (`train` names each file as `reproduce`
+# does), a run at a time:
 #
 # ```bash
 # for env in HalfCheetahBulletEnv-v0 Walker2DBulletEnv-v0; do for algo in ddpg ddpg_per; do for seed in 0 1 2; do
 #     python -m ddpg_lib train --env-id $env --algo $algo --seed $seed --out results --no-progress
-# done; done; done
-# for env in InvertedPendulumBulletEnv-v0 HopperBulletEnv-v0; do for algo in ddpg ddpg_per; do for seed in 0 1 2; do
-#     python -m ddpg_lib train --env-id $env --algo $algo --n-step 3 --seed $seed --out results --no-progress
 # done; done; done
 # ```
 
 # %%
 table1 = both_simulators("table1", runs)  # {"pybullet": table1, "mujoco": table1_mujoco}, and a line for each
 LOCO = get_experiment("locomotion_mujoco")
-for experiment in (LOCO, NSTEP):
+for experiment in (LOCO, *NSTEPS.values()):
     print(committed_line(experiment, runs))
-print("PyBullet: HalfCheetahBulletEnv-v0, Walker2DBulletEnv-v0 and n_step=3 not run (no experiment holds them; "
-      "the commands above make them).")
+print("PyBullet: HalfCheetahBulletEnv-v0 and Walker2DBulletEnv-v0 not run (no experiment holds them; the commands "
+      "above make them).")
 
 # %% [markdown]
 # `RERUN = True` runs both MuJoCo grids again into `my_results/` (the committed `results/` stays as it is;
@@ -615,16 +612,41 @@ else:
           "missing runs and the command that makes them).")
 
 # %% [markdown]
-# On the pendulum every run of the grid reaches 1000 and ends there, so its best and final evaluations
-# cannot tell n = 3 from n = 1: how soon a run gets there can. Each seed's first evaluation of 1000, and in
-# brackets how many of its 50 evaluations score 1000.
+# The same on PyBullet: the `nstep` grid on the report's tasks, beside Table 1's PyBullet runs.
+
+# %%
+PYBULLET_NSTEP = NSTEPS["pybullet"]
+nstep_pybullet = {f"{env_id}, {ALGORITHMS[algo].label}": {
+    f"n = {n}": on_seeds(find_cell(PYBULLET_NSTEP, runs, env_id, algo, n_step=n)) for n in (1, 3)}
+    for env_id in PYBULLET_NSTEP.envs for algo in PYBULLET_NSTEP.algos}
+display(Markdown("**Each seed, seeds 0–2 (PyBullet)**\n\n" + markdown_table(seed_table(nstep_pybullet))))
+display(Markdown("**n = 3 against n = 1, seeds 0–2 (PyBullet)**\n\n"
+                 + markdown_table(comparison_table(nstep_pybullet) + comparison_table(nstep_pybullet, "final"))))
+for env_id in PYBULLET_NSTEP.envs:
+    if any(cells["n = 3"] for task, cells in nstep_pybullet.items() if task.startswith(env_id)):
+        plot_seeds({task: cells for task, cells in nstep_pybullet.items() if task.startswith(env_id)},
+                   title=f"PyBullet, {env_id}: n = 3 against n = 1, seeds 0-2")
+        plt.show()
+
+# %% [markdown]
+# On the MuJoCo pendulum every run of the grid reaches 1000 and ends there, so its best and final
+# evaluations cannot tell n = 3 from n = 1: how soon a run gets there can. Each seed's first evaluation of
+# 1000 on both simulators' pendulums, and in brackets how many of its 50 evaluations score 1000.
 
 # %%
 MUJOCO_PENDULUM = task_id("pendulum", "mujoco")
+
+
+def first_1000(run):
+    """The step of the run's first evaluation of 1000, and how many of its evaluations score 1000."""
+    step = run.first_step_reaching(1000)
+    return f"{step:,} ({sum(run.eval_means >= 1000)})" if step else "never"
+
+
 display(Markdown(markdown_table([
-    {"task": task, "": label, **{f"seed {r.seed}": f"{r.first_step_reaching(1000):,} ({sum(r.eval_means >= 1000)})"
-                                 if r.first_step_reaching(1000) else "never" for r in members}}
-    for task, cells in nstep.items() if task.startswith(MUJOCO_PENDULUM) for label, members in cells.items()])))
+    {"task": task, "": label, **{f"seed {s}": first_1000(by_seed[s]) if s in by_seed else "not committed" for s in SEEDS}}
+    for task, cells in (nstep_pybullet | nstep).items() if "Pendulum" in task
+    for label, by_seed in ((label, {r.seed: r for r in members}) for label, members in cells.items())])))
 
 # %% [markdown]
 # ## What the runs say
@@ -845,16 +867,15 @@ else:
 # 4. Write the configs of the n-step grid's PyBullet twin: the `n_step=3` runs of `nstep_mujoco`, each on the
 #    PyBullet task that its MuJoCo task stands in for (12 `TrainConfig`s). *Hint:* `NSTEP.configs()` gives
 #    the MuJoCo grid; `dataclasses.replace(config, env_id=...)` and `on_simulator(env_id, "pybullet")` do
-#    the rest. (`ddpg_lib.experiments.run_configs(configs, "my_results")` would run them: a few hours on a
-#    2-core CPU.)
+#    the rest. The library's own twin is the `nstep` grid: check yours against it.
 #
 # <details><summary>Solution</summary>
 #
 # ```python
 # pybullet_nstep = [dataclasses.replace(c, env_id=on_simulator(c.env_id, "pybullet")) for c in NSTEP.configs() if c.n_step == 3]
 # ```
-# Only the task changes: the protocol, the algorithm, $n$ and the seed stay. The n = 1 half of that grid is
-# committed already, as Table 1's PyBullet runs (`table1`), so these 12 runs would complete it.
+# Only the task changes: the protocol, the algorithm, $n$ and the seed stay. These are the n = 3 half of
+# the `nstep` grid; its n = 1 half is Table 1's PyBullet runs (`table1`).
 #
 # </details>
 
@@ -869,5 +890,6 @@ else:
     mujoco_grid = NSTEP.configs()
     assert all(dataclasses.replace(c, env_id=on_simulator(c.env_id, "mujoco")) in mujoco_grid for c in pybullet_nstep), \
         "only the task changes"
+    assert sorted(map(run_id, pybullet_nstep)) == sorted(run_id(c) for c in NSTEPS["pybullet"].configs() if c.n_step == 3)
 
     print(f"Correct: {len(pybullet_nstep)} configs, e.g. {run_id(pybullet_nstep[0])}")
