@@ -195,10 +195,10 @@ def _train_locked(args: argparse.Namespace, config: TrainConfig, files: RunFiles
     """``train`` of ``config`` into ``files`` while holding its lock; Ctrl-C exits 130, SIGTERM 143."""
     import signal
 
-    from ddpg_lib.run.results import RunResult
+    from ddpg_lib.run.run_files import finished_run
 
     path = files.run_file
-    if args.resume and not args.overwrite and path.exists() and RunResult.load(path).status == "complete":
+    if args.resume and not args.overwrite and finished_run(config, path) is not None:
         print(f"{path} is already a finished run with this config: nothing to do")
         print(f"see it with: {show_command(path)}")
         return 0

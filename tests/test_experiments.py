@@ -122,8 +122,9 @@ def test_report_table_numbers_match_a_hand_computation(tmp_path, capsys, monkeyp
                 config = TrainConfig(env_id=env_id, algo=algo, seed=seed)
                 fake_run(config, [b / 4, b, b / 2]).save(run_file_path(config, tmp_path))
     written = report(tmp_path)
-    # the ablation's default cell and the lap grid's DDPG and PER cells are the same runs: written too
-    assert {p.name for p in written} == {"table1", "figure2", "figure1", "ablation", "lap"}
+    # the ablation's default cell, the lap grid's DDPG and PER cells and nstep's n = 1 cells are the same
+    # runs: written too
+    assert {p.name for p in written} == {"table1", "figure2", "figure1", "ablation", "lap", "nstep"}
     for name in ("table1", "figure2"):
         for f in ("figure.png", "figure.svg", "table.md", "table.csv"):
             assert (tmp_path / name / f).stat().st_size > 0
@@ -244,8 +245,8 @@ def test_quick_reproduce_end_to_end(tmp_path, monkeypatch, capsys):
     assert (tmp_path / "figure1" / "figure.png").exists()
     assert "beta linear 0 0.1" in capsys.readouterr().out
     pybullet = {"table1", "figure2", "figure1", "ablation", "alpha0", "lap", "td3repo", "td3repo_onebyone",
-                "td3repo_onebyone_ddpg"}
-    beyond = {"locomotion_mujoco", "nstep_mujoco"}  # the report's future work, on MuJoCo alone
+                "td3repo_onebyone_ddpg", "nstep"}
+    beyond = {"locomotion_mujoco"}  # the report's future work on MuJoCo alone
     assert set(EXPERIMENTS) == pybullet | {name + "_mujoco" for name in pybullet} | beyond
     with pytest.raises(ValueError, match="no complete run files"):
         report(tmp_path / "empty")

@@ -26,24 +26,19 @@ from ddpg_lib.experiments.naming import run_file_path, run_id
 from ddpg_lib.experiments.quick import QUICK_BUDGET, QUICK_RESULTS, QUICK_SEEDS, quick_values
 from ddpg_lib.experiments.ray_runner import RayOptions
 from ddpg_lib.experiments.reporting import write_outputs
-from ddpg_lib.run.config import TrainConfig, computation_differences
+from ddpg_lib.run.config import TrainConfig
 from ddpg_lib.run.interrupts import handling_signals, interrupted_by
-from ddpg_lib.run.results import RunResult
-from ddpg_lib.run.run_files import RunFiles
+from ddpg_lib.run.run_files import RunFiles, finished_run
 
 
 def is_done(config: TrainConfig, out_dir: str | os.PathLike) -> bool:
     """True if a complete run file exists that computed this config: the same values in every field but
     the execution ones (:func:`~ddpg_lib.run.config.computation_differences`, the rule a resume follows
     too); fields added since the file was written take their defaults, which reproduce what older code did."""
-    path = run_file_path(config, out_dir)
-    if not path.exists():
-        return False
     try:
-        run = RunResult.load(path)
-    except (ValueError, KeyError, OSError):
+        return finished_run(config, run_file_path(config, out_dir)) is not None
+    except (ValueError, OSError):  # unreadable, or the run of another config
         return False
-    return run.status == "complete" and not computation_differences(TrainConfig.from_dict(run.config), config)
 
 
 # "trained", "done" (finished by another process meanwhile), "locked" (another holds it); for a run in a

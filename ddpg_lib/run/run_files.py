@@ -17,6 +17,9 @@ import os
 from dataclasses import dataclass
 from pathlib import Path
 
+from ddpg_lib.run.config import TrainConfig, computation_differences
+from ddpg_lib.run.results import RunResult
+
 RUNS_FOLDER = "runs"
 """The folder of a results folder that holds its run files."""
 
@@ -72,3 +75,17 @@ def check_run_file(path: str | os.PathLike, name: str = "run_file") -> Path:
         raise ValueError(f"{name} must name a .json file (the run's checkpoint, lock and best actor are "
                          f"named after it), got {str(path)!r}")
     return checked
+
+
+def finished_run(config: TrainConfig, run_path: str | os.PathLike, check_config: bool = True) -> RunResult | None:
+    """The finished run in the run file at ``run_path``, None where there is none. With ``check_config``
+    it must have computed ``config`` (:func:`~ddpg_lib.run.config.computation_differences`), else
+    ``ValueError``: what ``train`` with ``resume`` returns instead of training, and what ``reproduce`` skips."""
+    path = Path(run_path)
+    if not path.exists() or (existing := RunResult.load(path)).status != "complete":
+        return None
+    differs = computation_differences(TrainConfig.from_dict(existing.config), config) if check_config else ""
+    if differs:
+        raise ValueError(f"resume: {path} holds a finished run with another config ({differs}); "
+                         "--overwrite replaces it")
+    return existing

@@ -48,7 +48,7 @@ from ddpg_lib.run.interrupts import DeferredInterrupt, interrupted_by
 from ddpg_lib.run.policy import save_actor
 from ddpg_lib.run.progress import progress_bar
 from ddpg_lib.run.results import RunResult
-from ddpg_lib.run.run_files import RunFiles, check_run_file
+from ddpg_lib.run.run_files import RunFiles, check_run_file, finished_run
 from ddpg_lib.run.seeding import SETUP_STREAM, TRAIN_STREAM, episode_seed, generator_seeds
 
 Callback = Callable[[int, DDPG, ReplayBuffer], None]
@@ -453,20 +453,13 @@ def _finished_run_or_refusal(config: TrainConfig, files: RunFiles | None, ckpt: 
 
 
 def _existing_finished_run(config: TrainConfig, files: RunFiles | None, resume: bool) -> RunResult | None:
-    """With ``resume``, the finished run in ``files.run_file`` if it computed this config
-    (:func:`~ddpg_lib.run.config.computation_differences`); without, refuse to overwrite a finished run.
-    None where there is no finished run file."""
-    if files is None or not files.run_file.exists():
+    """With ``resume``, :func:`finished_run`; without, refuse to overwrite a finished run. None where there is
+    no finished run file."""
+    if files is None:
         return None
-    existing = RunResult.load(files.run_file)
-    if existing.status != "complete":
-        return None
-    if not resume:
+    existing = finished_run(config, files.run_file, check_config=resume)
+    if existing is not None and not resume:
         raise FileExistsError(f"{files.run_file} holds a finished run; overwrite=True (--overwrite) trains it again")
-    differs = computation_differences(TrainConfig.from_dict(existing.config), config)
-    if differs:
-        raise ValueError(f"resume: {files.run_file} holds a finished run with another config ({differs}); "
-                         "--overwrite replaces it")
     return existing
 
 
