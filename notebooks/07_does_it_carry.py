@@ -95,6 +95,7 @@ from ddpg_lib.experiments.statistics import (
     p_text,
     probability_of_improvement,
     scores,
+    seed_rows,
     welch_p_value,
 )
 from ddpg_lib.lessons.committed import SIMULATOR_NAMES, both_simulators, cell_runs, committed_line, missing_runs
@@ -404,8 +405,8 @@ if all(len(steps) == 3 for steps in reach.values()):  # the numbers the next par
 #   the report's tasks beside `table1`'s runs.
 #
 # The next cell prints, for each, whether its runs are committed, or which are missing and the command that
-# makes them. Where runs are missing, their rows read *not committed*, their curves are absent, and the
-# checks of the last section skip the claims about them.
+# makes them. Where runs are missing, a seed's score reads *-* (a cell with none has no row), their curves are
+# absent, and the checks of the last section skip the claims about them.
 #
 # **Not run: HalfCheetah and Walker2d on PyBullet.** They have PyBullet twins (`HalfCheetahBulletEnv-v0`,
 # `Walker2DBulletEnv-v0`), but no experiment of the library holds these runs and none has been made. These
@@ -473,19 +474,11 @@ def on_seeds(members, seeds=SEEDS):
     return [r for r in members if r.seed in seeds]
 
 
-def seed_table(cells, seeds=SEEDS):
-    """{task: {label: runs}} -> one row per task, label and metric: each seed's score and their mean."""
-    rows = []
-    for task, by_label in cells.items():
-        for label, members in by_label.items():
-            found = {r.seed: r for r in members}
-            for metric in ("best", "final"):
-                values = [getattr(found[s], metric) for s in seeds if s in found]
-                rows.append({"task": task, "": label, "metric": metric,
-                             **{f"seed {s}": f"{getattr(found[s], metric):.0f}" if s in found else "not committed"
-                                for s in seeds},
-                             "mean": f"{np.mean(values):.0f}" if values else "-"})
-    return rows
+def seed_table(cells):
+    """{task: {label: runs}} -> one row per task, metric and label: each seed's score and their mean
+    (the library's `seed_rows`)."""
+    return [{"task": task, "metric": metric, **row} for task, by_label in cells.items()
+            for metric in ("best", "final") for row in seed_rows(by_label, metric)]
 
 
 def comparison_table(cells, metric="best"):
