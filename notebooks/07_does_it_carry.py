@@ -718,8 +718,8 @@ if not RERUN and all(values.size == 10 for values in hopper_mujoco.values()):
 #   DDPG + PER n = 3 seed scored 1000 at 50,000–54,000 steps, but on Hopper 1000 is a stand (lesson 5):
 #   their best evaluations last 864–1000 steps and move 0.2–1.7 m.
 #
-# So n = 3 helps DDPG and DDPG + PER alike on the pendulum, in speed, and neither detectably on Hopper;
-# nothing here says whether it helps on PyBullet, where these runs have not been made.
+# So on MuJoCo n = 3 helps DDPG and DDPG + PER alike on the pendulum, in speed, and neither detectably on
+# Hopper.
 
 # %%
 # The claims above, checked against the committed runs (skipped while runs are missing, or after RERUN)
@@ -748,6 +748,41 @@ if not RERUN and not missing_runs(NSTEP, runs):
     print("The claims about n-step returns hold for the committed runs.")
 
 # %% [markdown]
+# **On PyBullet** (the `nstep` grid, beside Table 1's PyBullet runs) n = 3 helps the pendulum in another way:
+#
+# - **DDPG + PER leaves the trap.** With one-step targets DDPG + PER never scores 1000 on PyBullet's
+#   pendulum (best evaluations 32, 36 and 583, final 9, 9 and 146: the saturation trap of lessons 3 and 4).
+#   With n = 3 every seed reaches 1000, at 30,000–50,000 steps, and ends there. A clean split again, on
+#   three seeds against three: probability 0.10 were n = 3 and n = 1 alike.
+# - **DDPG keeps what it finds.** One-step DDPG reaches 1000 at 28,000–40,000 steps and loses it (final
+#   evaluations 118–174); with n = 3 it reaches 1000 no sooner (22,000–86,000) but ends at 848, 1000 and 1000
+#   (Welch's p on the final evaluations 0.002).
+# - **Hopper**: its PyBullet runs were still training when this lesson was executed; the line before the
+#   tables says how many are in.
+#
+# So n = 3 helped on both simulators' pendulums, but not in the same way: on MuJoCo it made DDPG learn sooner,
+# on PyBullet it kept DDPG's policy and freed DDPG + PER from the trap. The trap of lesson 3 is a pinned actor (it
+# pushes the cart one way whatever the pole does) and a buffer of 9-step episodes; why three real rewards per
+# target get out of it, these runs do not show. Lesson 3's `TrapProbe` on a run with n = 3 would be the
+# next thing to look at.
+
+# %%
+# The PyBullet claims above, checked against the committed runs (skipped while runs are missing, or after RERUN)
+pendulum_pybullet = {label: cells for label, cells in nstep_pybullet.items() if "Pendulum" in label}
+if not RERUN and all(len(members) == 3 for cells in pendulum_pybullet.values() for members in cells.values()):
+    ddpg_pb, per_pb = pendulum_pybullet.values()
+    assert scores(per_pb["n = 1"]).max() < 600 and [round(v) for v in scores(per_pb["n = 1"])] == [32, 36, 583]
+    assert [round(v) for v in scores(per_pb["n = 1"], "final")] == [9, 9, 146]
+    assert all(r.best == r.final == 1000 for r in per_pb["n = 3"])  # every seed leaves the trap and ends at 1000
+    assert sorted(r.first_step_reaching(1000) for r in per_pb["n = 3"]) == [30_000, 32_000, 50_000]
+    assert sorted(r.first_step_reaching(1000) for r in ddpg_pb["n = 1"]) == [28_000, 38_000, 40_000]
+    assert [round(f(scores(ddpg_pb["n = 1"], "final"))) for f in (min, max)] == [118, 174]
+    assert sorted(r.first_step_reaching(1000) for r in ddpg_pb["n = 3"]) == [22_000, 50_000, 86_000]
+    assert [round(v) for v in scores(ddpg_pb["n = 3"], "final")] == [848, 1000, 1000]
+    assert p_text(welch_p_value(scores(ddpg_pb["n = 1"], "final"), scores(ddpg_pb["n = 3"], "final"))) == "0.002"
+    print("The claims about n-step returns on PyBullet's pendulum hold for the committed runs.")
+
+# %% [markdown]
 # ## Summary
 #
 # - The n-step target sums $k$ real rewards and bootstraps with $\gamma^k$: $k = n$ inside an episode, fewer
@@ -763,8 +798,9 @@ if not RERUN and not missing_runs(NSTEP, runs):
 #   evidence, p = 0.039, with every run still improving), none on Walker2d (p = 0.267, no run walks), and
 #   on Hopper a lead on seeds 0–2 that ten seeds reduce to a tendency.
 # - n = 3 reaches 1000 on the MuJoCo pendulum in less than half the steps, on every seed of DDPG and of
-#   DDPG + PER; on Hopper three seeds cannot tell it from n = 1. Nothing here is PyBullet's: those runs have
-#   not been made.
+#   DDPG + PER; on MuJoCo's Hopper three seeds cannot tell it from n = 1. On PyBullet's pendulum it frees
+#   DDPG + PER from the trap on every seed and lets DDPG keep the 1000 it finds. HalfCheetah and Walker2d
+#   are MuJoCo's only.
 #
 # ## Exercises
 #
