@@ -80,12 +80,14 @@ import inspect
 import matplotlib.pyplot as plt
 import numpy as np
 from IPython.display import Markdown, display
+from scipy.stats import fisher_exact
 
 from ddpg_lib import TrainConfig, train
 from ddpg_lib.core.agent import DDPG
 from ddpg_lib.core.nstep import NStepWindow
 from ddpg_lib.experiments import get_experiment, load_runs, markdown_table, run_id
 from ddpg_lib.experiments.cells import find_cell
+from ddpg_lib.experiments.gaits import best_evaluation_behaviour
 from ddpg_lib.experiments.plotting import plot_seeds
 from ddpg_lib.experiments.quick import quick_mode, quick_run
 from ddpg_lib.experiments.reporting import MIN_SEEDS_FOR_INTERVAL
@@ -757,11 +759,17 @@ if not RERUN and not missing_runs(NSTEP, runs):
 # - **DDPG keeps what it finds.** One-step DDPG reaches 1000 at 28,000–40,000 steps and loses it (final
 #   evaluations 118–174); with n = 3 it reaches 1000 no sooner (22,000–86,000) but ends at 848, 1000 and 1000
 #   (Welch's p on the final evaluations 0.002).
-# - **Hopper**: its PyBullet runs were still training when this lesson was executed; the line before the
-#   tables says how many are in.
+# - **Hopper hops.** With one-step targets every best policy of seeds 0–2 on PyBullet's Hopper stands (6 of
+#   6, lesson 5: about 1000 for 1000 steps of alive bonus, moving half a metre). With n = 3, four of the six
+#   hop: DDPG's seeds 1 and 2 (12.5 and 5.9 m in their best evaluation) and DDPG + PER's seeds 0 and 1 (19.2
+#   and 10.3 m; seed 0's best evaluation scores 1701, where standing earns about 1000). Four of six
+#   against none of six: Fisher's exact test gives p = 0.06, so this is a lead to follow, not a finding. The
+#   scores alone would not show it: the best evaluations cannot tell n = 3 from n = 1 (p = 0.565 for DDPG,
+#   0.347 for DDPG + PER), though DDPG's final ones can (590–875 against 133–177, p = 0.020).
 #
 # So n = 3 helped on both simulators' pendulums, but not in the same way: on MuJoCo it made DDPG learn sooner,
-# on PyBullet it kept DDPG's policy and freed DDPG + PER from the trap. The trap of lesson 3 is a pinned actor (it
+# on PyBullet it kept DDPG's policy and freed DDPG + PER from the trap; and on PyBullet's Hopper it turned
+# stands into hops on four seeds of six. The trap of lesson 3 is a pinned actor (it
 # pushes the cart one way whatever the pole does) and a buffer of 9-step episodes; why three real rewards per
 # target get out of it, these runs do not show. Lesson 3's `TrapProbe` on a run with n = 3 would be the
 # next thing to look at.
@@ -781,6 +789,23 @@ if not RERUN and all(len(members) == 3 for cells in pendulum_pybullet.values() f
     assert [round(v) for v in scores(ddpg_pb["n = 3"], "final")] == [848, 1000, 1000]
     assert p_text(welch_p_value(scores(ddpg_pb["n = 1"], "final"), scores(ddpg_pb["n = 3"], "final"))) == "0.002"
     print("The claims about n-step returns on PyBullet's pendulum hold for the committed runs.")
+hopper_pybullet = {label: cells for label, cells in nstep_pybullet.items() if "Hopper" in label}
+if not RERUN and all(len(members) == 3 for cells in hopper_pybullet.values() for members in cells.values()):
+    gait = {(label, n): [best_evaluation_behaviour(r).label for r in members]
+            for label, cells in hopper_pybullet.items() for n, members in cells.items()}
+    assert [g for (_, n), g in gait.items() if n == "n = 1"] == [["standing"] * 3] * 2
+    assert [g for (_, n), g in gait.items() if n == "n = 3"] == [["standing", "hopping", "hopping"],
+                                                                 ["hopping", "hopping", "standing"]]
+    hops = [r for cells in hopper_pybullet.values() for r in cells["n = 3"] if best_evaluation_behaviour(r).label == "hopping"]
+    assert [round(np.mean(r.eval_distances[r.best_index]), 1) for r in hops] == [12.5, 5.9, 19.2, 10.3]
+    assert round(hops[2].best) == 1701 and hops[2].seed == 0  # DDPG + PER, seed 0
+    assert np.isclose(fisher_exact([[4, 2], [0, 6]]).pvalue, 0.0606, atol=1e-4)  # 4 of 6 hop against 0 of 6
+    ddpg_h, per_h = hopper_pybullet.values()
+    assert [p_text(welch_p_value(*(scores(cells[n], m) for n in ("n = 1", "n = 3")))) for cells in (ddpg_h, per_h)
+            for m in ("best",)] == ["0.565", "0.347"]
+    assert p_text(welch_p_value(scores(ddpg_h["n = 1"], "final"), scores(ddpg_h["n = 3"], "final"))) == "0.020"
+    assert [round(f(scores(ddpg_h[n], "final"))) for n in ("n = 3", "n = 1") for f in (min, max)] == [590, 875, 133, 177]
+    print("The claims about n-step returns on PyBullet's Hopper hold for the committed runs.")
 
 # %% [markdown]
 # ## Summary
@@ -799,7 +824,8 @@ if not RERUN and all(len(members) == 3 for cells in pendulum_pybullet.values() f
 #   on Hopper a lead on seeds 0–2 that ten seeds reduce to a tendency.
 # - n = 3 reaches 1000 on the MuJoCo pendulum in less than half the steps, on every seed of DDPG and of
 #   DDPG + PER; on MuJoCo's Hopper three seeds cannot tell it from n = 1. On PyBullet's pendulum it frees
-#   DDPG + PER from the trap on every seed and lets DDPG keep the 1000 it finds. HalfCheetah and Walker2d
+#   DDPG + PER from the trap on every seed and lets DDPG keep the 1000 it finds; on PyBullet's Hopper four
+#   of six best policies hop where with n = 1 all six stand (p = 0.06: a lead, not a finding). HalfCheetah and Walker2d
 #   are MuJoCo's only.
 #
 # ## Exercises
