@@ -59,7 +59,6 @@ if "google.colab" in sys.modules:
         subprocess.run(["git", "clone", "--depth", "1", "--quiet", url, "ddpg-per"], check=True)
         subprocess.run([sys.executable, "-m", "pip", "install", "--quiet", "-e", "ddpg-per"], check=True)
     sys.path.insert(0, os.path.abspath("ddpg-per"))
-from ddpg_lib.core.algorithms import ALGORITHMS
 from ddpg_lib.lessons.notebook_setup import prepare_notebook
 
 prepare_notebook()
@@ -69,6 +68,7 @@ import numpy as np
 import torch
 from IPython.display import Markdown, display
 
+from ddpg_lib.core.algorithms import ALGORITHMS
 from ddpg_lib.experiments import load_runs, markdown_table
 from ddpg_lib.experiments.naming import setting_label
 from ddpg_lib.experiments.plotting import plot_performance_profiles, plot_seeds

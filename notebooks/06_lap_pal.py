@@ -60,7 +60,6 @@ if "google.colab" in sys.modules:
         subprocess.run(["git", "clone", "--depth", "1", "--quiet", url, "ddpg-per"], check=True)
         subprocess.run([sys.executable, "-m", "pip", "install", "--quiet", "-e", "ddpg-per"], check=True)
     sys.path.insert(0, os.path.abspath("ddpg-per"))
-from ddpg_lib.core.algorithms import ALGORITHMS
 from ddpg_lib.lessons.notebook_setup import prepare_notebook
 
 prepare_notebook()
@@ -74,6 +73,7 @@ import torch
 from IPython.display import Markdown, display
 
 from ddpg_lib import LossAdjustedReplayBuffer, TrainConfig, train
+from ddpg_lib.core.algorithms import ALGORITHMS
 from ddpg_lib.core.losses import huber_loss, pal_loss
 from ddpg_lib.core.replay import PriorityRule, is_weights, lap_priorities, sampling_probabilities
 from ddpg_lib.experiments import load_runs, markdown_table

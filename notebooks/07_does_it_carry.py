@@ -68,7 +68,6 @@ if "google.colab" in sys.modules:
         subprocess.run(["git", "clone", "--depth", "1", "--quiet", url, "ddpg-per"], check=True)
         subprocess.run([sys.executable, "-m", "pip", "install", "--quiet", "-e", "ddpg-per"], check=True)
     sys.path.insert(0, os.path.abspath("ddpg-per"))
-from ddpg_lib.core.algorithms import ALGORITHMS
 from ddpg_lib.lessons.notebook_setup import prepare_notebook
 
 prepare_notebook()
@@ -84,6 +83,7 @@ from scipy.stats import fisher_exact
 
 from ddpg_lib import TrainConfig, train
 from ddpg_lib.core.agent import DDPG
+from ddpg_lib.core.algorithms import ALGORITHMS
 from ddpg_lib.core.nstep import NStepWindow
 from ddpg_lib.experiments import get_experiment, load_runs, markdown_table, run_id
 from ddpg_lib.experiments.cells import find_cell

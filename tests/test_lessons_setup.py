@@ -20,7 +20,7 @@ from ddpg_lib.lessons.notebook_setup import REPO_SLUG, task_env
 from ddpg_lib.lessons.paths import RESULTS_ENV, find_results_dir
 from ddpg_lib.run.envs import pole_lean
 from ddpg_lib.run.evaluation import evaluate_episodes
-from ddpg_lib.run.results import RunResult
+from ddpg_lib.run.results import RunResult, content_digest
 
 ROOT = Path(__file__).resolve().parent.parent
 NOTEBOOKS = sorted((ROOT / "notebooks").glob("[0-9]*.ipynb"))
@@ -168,8 +168,9 @@ def test_run_files_keep_the_new_measurements_and_old_files_still_load(tmp_path):
     np.testing.assert_array_equal(loaded.eval_lengths, run.eval_lengths)
     assert len(loaded.eval_reward_parts["alive"]) == 2
     data = json.loads((tmp_path / "run.json").read_text())
-    for key in ("eval_lengths", "eval_distances", "eval_reward_parts", "sha256"):
+    for key in ("eval_lengths", "eval_distances", "eval_reward_parts"):  # a file from before the measurements
         del data[key]
+    data["sha256"] = content_digest(data)  # with its own checksum, as every run file has one
     (tmp_path / "old.json").write_text(json.dumps(data))
     old = RunResult.load(tmp_path / "old.json")
     assert old.eval_lengths.size == 0 and old.eval_reward_parts == {} and old.best == run.best
