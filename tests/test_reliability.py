@@ -402,7 +402,8 @@ def test_kill_9_at_any_moment_loses_nothing_finished(tmp_path, reference, delay)
     if code == 0:
         pytest.skip("the run finished before the kill arrived")
     assert code == -signal.SIGKILL, f"the run had stopped before the kill (exit code {code})"
-    assert path.with_suffix(".ckpt").exists() and not path.exists()  # killed mid-run, past a checkpoint
+    if not path.exists():  # killed mid-run, past a checkpoint (else after its run file, while it exited)
+        assert path.with_suffix(".ckpt").exists()
     subprocess.run([sys.executable, "-c", SCRIPT, str(path)], check=True)
     np.testing.assert_array_equal(RunResult.load(path).eval_returns, reference.eval_returns)
 
